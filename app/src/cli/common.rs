@@ -1,0 +1,1 @@
+//! Arguments and helpers shared by the subcommands.

@@ -1,0 +1,1 @@
+//! Evaluation against ground truth: part IoU, weighted IoU/precision/recall, binomial test.

@@ -1,0 +1,1 @@
+//! Export of a run: segmentation.ply, vocabulary.json, task.json, grasps.json, view PNGs.

@@ -1,0 +1,1 @@
+//! The Franka Panda hand: dimensions, collision shapes and a visual mesh.

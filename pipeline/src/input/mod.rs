@@ -1,0 +1,1 @@
+//! Object input: STL, OBJ, PLY, PCD and XYZ files into an Object.

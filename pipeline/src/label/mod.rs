@@ -1,0 +1,1 @@
+//! Labelers: candidate part labels for an object, and a label per segment.

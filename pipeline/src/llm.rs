@@ -1,0 +1,1 @@
+//! An OpenAI-compatible chat-completions client: JSON answers, retries, a disk cache.

@@ -1,0 +1,1 @@
+//! Franka Panda arm: kinematics, inverse kinematics, collision checking, path planning.

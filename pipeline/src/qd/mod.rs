@@ -1,0 +1,1 @@
+//! Quality-Diversity grasp search (ME-scs) with grasps evaluated in rapier3d.

@@ -1,0 +1,1 @@
+//! Reasoners: which part to grasp and which part performs the task.

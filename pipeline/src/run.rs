@@ -1,0 +1,1 @@
+//! The full pipeline run: render, segment, label, reason, QD, score, plan, export.

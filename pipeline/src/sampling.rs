@@ -1,0 +1,1 @@
+//! Area-weighted sampling of a mesh into points with normals.

@@ -1,0 +1,1 @@
+//! Segmenters: split an object's views or points into segments.

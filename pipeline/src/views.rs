@@ -1,0 +1,1 @@
+//! The render stage: PCA views of an object through the wgpu renderer.

@@ -1,0 +1,10 @@
+//! wgpu point-splat renderer for tagrasp, independent of the pipeline and of any GUI.
+//!
+//! [`headless`] renders a point cloud offscreen into RGBA, depth and point-id images (the
+//! pipeline's render stage and the tests); [`viewport`] paints points, lines and grasp glyphs
+//! into a render pass that the caller owns (the GUI's egui_wgpu callback). [`adapter`] is the one
+//! place where a GPU adapter is chosen. Inputs are plain slices and column-major matrices.
+
+pub mod adapter;
+pub mod headless;
+pub mod viewport;

@@ -1,0 +1,1 @@
+//! Viewport renderer: paints point clouds, lines and grasp glyphs into a caller render pass.
