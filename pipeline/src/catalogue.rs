@@ -1,1 +1,230 @@
-//! The bundled objects of assets/objects.json: name -> mesh file and Table I tasks.
+//! The bundled objects of `assets/objects.json`: name (and aliases) -> mesh file and Table I tasks.
+//!
+//! [`Catalogue::bundled`] finds the assets folder: the environment variable `TAGRASP_ASSETS` when
+//! set, else the repository's `assets/` (known at compile time). [`Catalogue::find`] matches a
+//! name or an alias case-insensitively, with `_`, `-` and runs of spaces treated alike.
+
+use crate::input::{InputError, LoadOptions, load_object};
+use crate::object::Object;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// The `format` value of a catalogue file this version reads.
+pub const CATALOGUE_FORMAT: &str = "tagrasp-objects/1";
+
+/// Environment variable naming the assets folder (the one holding `objects.json`).
+pub const ASSETS_ENV: &str = "TAGRASP_ASSETS";
+
+/// The file name of the catalogue inside the assets folder.
+pub const CATALOGUE_FILE: &str = "objects.json";
+
+/// Why the catalogue could not be read or a name not found.
+#[derive(Debug, thiserror::Error)]
+pub enum CatalogueError {
+    /// No assets folder could be found.
+    #[error(
+        "cannot find the bundled assets (tried {tried}); set {ASSETS_ENV} to the folder holding {CATALOGUE_FILE}"
+    )]
+    NoAssets {
+        /// The folders tried, in order.
+        tried: String,
+    },
+    /// The catalogue file could not be read.
+    #[error("{}: cannot read the catalogue: {source}", .path.display())]
+    Io {
+        /// The catalogue file.
+        path: PathBuf,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
+    /// The catalogue file is not valid.
+    #[error("{}: invalid catalogue: {message}", .path.display())]
+    Invalid {
+        /// The catalogue file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// No entry has this name or alias.
+    #[error(
+        "unknown object {name:?}; the bundled objects are: {known} (or give --mesh PATH for any other object)"
+    )]
+    UnknownObject {
+        /// The name asked for.
+        name: String,
+        /// The known names, comma-separated, sorted.
+        known: String,
+    },
+    /// The entry was found but its file could not be loaded.
+    #[error(transparent)]
+    Input(#[from] InputError),
+}
+
+/// One bundled object.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CatalogueEntry {
+    /// The Table I name, e.g. `"powerdrill"`.
+    pub name: String,
+    /// Other names a user may type, e.g. `"power drill"`.
+    pub aliases: Vec<String>,
+    /// The mesh file, resolved against the catalogue's folder.
+    pub mesh: PathBuf,
+    /// The Table I tasks of this object.
+    pub tasks: Vec<String>,
+}
+
+/// The bundled objects.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Catalogue {
+    /// The catalogue file it was read from.
+    pub path: PathBuf,
+    /// The objects, in file order.
+    pub entries: Vec<CatalogueEntry>,
+}
+
+#[derive(Deserialize)]
+struct CatalogueFile {
+    format: String,
+    objects: Vec<EntryFile>,
+}
+
+#[derive(Deserialize)]
+struct EntryFile {
+    name: String,
+    #[serde(default)]
+    aliases: Vec<String>,
+    mesh: PathBuf,
+    #[serde(default)]
+    tasks: Vec<String>,
+}
+
+/// A name as [`Catalogue::find`] compares it: lower case, `_`/`-`/whitespace runs as one space.
+pub fn normalise_name(name: &str) -> String {
+    name.split(|c: char| c.is_whitespace() || c == '_' || c == '-')
+        .filter(|w| !w.is_empty())
+        .map(str::to_lowercase)
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+impl Catalogue {
+    /// Reads a catalogue file; mesh paths are resolved against its folder. Duplicate names or
+    /// aliases are an error.
+    pub fn load(path: &Path) -> Result<Self, CatalogueError> {
+        let text = std::fs::read_to_string(path).map_err(|source| CatalogueError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let invalid = |message: String| CatalogueError::Invalid {
+            path: path.to_path_buf(),
+            message,
+        };
+        let file: CatalogueFile =
+            serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
+        if file.format != CATALOGUE_FORMAT {
+            return Err(invalid(format!(
+                "format is {:?}, expected {CATALOGUE_FORMAT:?}",
+                file.format
+            )));
+        }
+        let folder = path.parent().unwrap_or(Path::new("."));
+        let mut seen: Vec<(String, String)> = Vec::new();
+        let mut entries = Vec::with_capacity(file.objects.len());
+        for e in file.objects {
+            for key in std::iter::once(&e.name).chain(&e.aliases) {
+                let normal = normalise_name(key);
+                if normal.is_empty() {
+                    return Err(invalid(format!(
+                        "object {:?} has an empty name or alias",
+                        e.name
+                    )));
+                }
+                if let Some((_, owner)) = seen.iter().find(|(n, _)| *n == normal) {
+                    return Err(invalid(format!(
+                        "the name {key:?} of {:?} is already used by {owner:?}",
+                        e.name
+                    )));
+                }
+                seen.push((normal, e.name.clone()));
+            }
+            entries.push(CatalogueEntry {
+                mesh: folder.join(&e.mesh),
+                name: e.name,
+                aliases: e.aliases,
+                tasks: e.tasks,
+            });
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            entries,
+        })
+    }
+
+    /// The assets folder: `$TAGRASP_ASSETS` when set (it must hold `objects.json`), else the
+    /// repository's `assets/`.
+    pub fn assets_dir() -> Result<PathBuf, CatalogueError> {
+        if let Some(dir) = std::env::var_os(ASSETS_ENV).filter(|d| !d.is_empty()) {
+            let dir = PathBuf::from(dir);
+            if dir.join(CATALOGUE_FILE).is_file() {
+                return Ok(dir);
+            }
+            return Err(CatalogueError::NoAssets {
+                tried: format!("{ASSETS_ENV}={}", dir.display()),
+            });
+        }
+        let built_in = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets"));
+        if built_in.join(CATALOGUE_FILE).is_file() {
+            return Ok(built_in);
+        }
+        Err(CatalogueError::NoAssets {
+            tried: format!("{ASSETS_ENV} (unset), {}", built_in.display()),
+        })
+    }
+
+    /// The bundled catalogue (see [`Catalogue::assets_dir`]).
+    pub fn bundled() -> Result<Self, CatalogueError> {
+        Self::load(&Self::assets_dir()?.join(CATALOGUE_FILE))
+    }
+
+    /// The entry whose name or alias is `name` (see [`normalise_name`]).
+    pub fn find(&self, name: &str) -> Result<&CatalogueEntry, CatalogueError> {
+        let wanted = normalise_name(name);
+        self.entries
+            .iter()
+            .find(|e| {
+                std::iter::once(&e.name)
+                    .chain(&e.aliases)
+                    .any(|n| normalise_name(n) == wanted)
+            })
+            .ok_or_else(|| CatalogueError::UnknownObject {
+                name: name.to_owned(),
+                known: self.names().join(", "),
+            })
+    }
+
+    /// The objects' names, sorted.
+    pub fn names(&self) -> Vec<&str> {
+        let mut names: Vec<&str> = self.entries.iter().map(|e| e.name.as_str()).collect();
+        names.sort_unstable();
+        names
+    }
+
+    /// Loads the object `name` (its catalogue name becomes [`Object::name`]).
+    pub fn load_object(&self, name: &str, opts: &LoadOptions) -> Result<Object, CatalogueError> {
+        let entry = self.find(name)?;
+        Ok(load_object(&entry.mesh, &entry.name, opts)?)
+    }
+}
+
+/// Where an object comes from: `mesh` when given (any file, the object called `name`), else the
+/// bundled catalogue's entry for `name`. This is what `--object NAME [--mesh PATH]` means.
+pub fn resolve_object(
+    name: &str,
+    mesh: Option<&Path>,
+    opts: &LoadOptions,
+) -> Result<Object, CatalogueError> {
+    match mesh {
+        Some(path) => Ok(load_object(path, name, opts)?),
+        None => Catalogue::bundled()?.load_object(name, opts),
+    }
+}

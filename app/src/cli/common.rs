@@ -1,1 +1,127 @@
 //! Arguments and helpers shared by the subcommands.
+
+use anyhow::Context as _;
+use std::path::PathBuf;
+use tagrasp_pipeline::Object;
+use tagrasp_pipeline::catalogue::resolve_object;
+use tagrasp_pipeline::input::LoadOptions;
+
+/// Which object to work on: a bundled one by name (`--object mug`), or any mesh or point cloud file
+/// (`--mesh PATH --object NAME`). Subcommands `#[command(flatten)]` it.
+#[derive(clap::Args, Clone, Debug, PartialEq, Eq)]
+pub struct ObjectArgs {
+    /// The object's name: a bundled object (e.g. mug, knife, powerdrill), or with --mesh the
+    /// category of the object in that file.
+    #[arg(long, value_name = "NAME")]
+    pub object: String,
+    /// A mesh (STL, OBJ, PLY) or point cloud (PLY, PCD, XYZ) file, in metres, instead of the
+    /// bundled mesh.
+    #[arg(long, value_name = "PATH")]
+    pub mesh: Option<PathBuf>,
+    /// Points to sample from a mesh (the most kept from a point cloud).
+    #[arg(long, value_name = "N", default_value_t = 20_000)]
+    pub points: usize,
+    /// Seed of the sampling (same seed, same points).
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+}
+
+// The subcommands that flatten `ObjectArgs` are written by other modules; until they exist the
+// binary does not call these.
+#[allow(dead_code)]
+impl ObjectArgs {
+    /// The load options these arguments ask for.
+    pub fn load_options(&self) -> LoadOptions {
+        LoadOptions {
+            num_points: self.points,
+            seed: self.seed,
+            ..LoadOptions::default()
+        }
+    }
+
+    /// Loads the object: `--mesh` when given, else the bundled catalogue's `--object`.
+    /// The error names the file (or lists the bundled names for an unknown object).
+    pub fn load(&self) -> anyhow::Result<Object> {
+        let name = self.object.trim();
+        anyhow::ensure!(
+            !name.is_empty(),
+            "--object needs a name (a bundled object, or the category of the object in --mesh)"
+        );
+        resolve_object(name, self.mesh.as_deref(), &self.load_options())
+            .with_context(|| format!("cannot load object {name:?}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        object: ObjectArgs,
+    }
+
+    fn parse(args: &[&str]) -> ObjectArgs {
+        Cli::try_parse_from(std::iter::once("tagrasp").chain(args.iter().copied()))
+            .unwrap()
+            .object
+    }
+
+    #[test]
+    fn defaults_and_flags() {
+        let a = parse(&["--object", "mug"]);
+        assert_eq!(a.points, 20_000);
+        assert_eq!(a.seed, 0);
+        assert_eq!(a.mesh, None);
+        let b = parse(&[
+            "--object", "x", "--mesh", "m.stl", "--points", "500", "--seed", "3",
+        ]);
+        assert_eq!(b.mesh, Some(PathBuf::from("m.stl")));
+        assert_eq!(b.load_options().num_points, 500);
+        assert_eq!(b.load_options().seed, 3);
+        assert!(
+            Cli::try_parse_from(["tagrasp"]).is_err(),
+            "--object is required"
+        );
+    }
+
+    #[test]
+    fn bundled_object_loads_by_alias() {
+        let object = parse(&["--object", "Cup", "--points", "1000"])
+            .load()
+            .unwrap();
+        assert_eq!(object.name, "mug");
+        assert_eq!(object.points.len(), 1000);
+        assert!(object.mesh.is_some());
+    }
+
+    #[test]
+    fn missing_mesh_error_names_the_file() {
+        let err = parse(&["--object", "x", "--mesh", "missing.stl"])
+            .load()
+            .unwrap_err();
+        let line = err
+            .chain()
+            .map(|e| e.to_string())
+            .collect::<Vec<_>>()
+            .join(": ");
+        assert!(line.contains("missing.stl"), "{line}");
+        assert!(line.contains("no such file"), "{line}");
+    }
+
+    #[test]
+    fn unknown_object_lists_the_bundled_names() {
+        let err = parse(&["--object", "teapot"]).load().unwrap_err();
+        let line = err
+            .chain()
+            .map(|e| e.to_string())
+            .collect::<Vec<_>>()
+            .join(": ");
+        assert!(
+            line.contains("teapot") && line.contains("knife") && line.contains("mug"),
+            "{line}"
+        );
+    }
+}
