@@ -112,7 +112,8 @@ mod tests {
     #[test]
     fn cylinder_long_axis_first_and_sign_is_deterministic() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
-        // A cylinder of length 4 along z, radius 0.5, with extra points at +z so the sign is fixed.
+        // A cylinder of length 4 along z, radius 0.5, with a cluster of extra points at +z: the
+        // centroid moves towards +z, so the cloud reaches further towards -z (negative skew).
         let mut pts: Vec<_> = (0..4000)
             .map(|_| {
                 let a = rng.random_range(0.0..std::f32::consts::TAU);
@@ -121,7 +122,7 @@ mod tests {
             .collect();
         pts.extend((0..400).map(|i| Point3::new(0.0, 0.0, 1.9 + i as f32 * 1e-4)));
         let frame = PcaFrame::from_points(&pts).unwrap();
-        assert!(frame.axis(0).z > 0.99, "long axis points to the heavier end: {:?}", frame.axis(0));
+        assert!(frame.axis(0).z < -0.99, "x points to the far-reaching end: {:?}", frame.axis(0));
         let mut reversed = pts.clone();
         reversed.reverse();
         let again = PcaFrame::from_points(&reversed).unwrap();
