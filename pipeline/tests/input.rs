@@ -4,7 +4,7 @@
 use nalgebra::{Point3, Vector3};
 use std::path::{Path, PathBuf};
 use tagrasp_pipeline::catalogue::{Catalogue, CatalogueError};
-use tagrasp_pipeline::input::{InputError, LoadOptions, load_object};
+use tagrasp_pipeline::input::{InputError, LoadOptions, load_object, signed_volume};
 use tagrasp_pipeline::{Object, TriMesh};
 
 const HALF: f32 = 0.05;
@@ -155,6 +155,19 @@ fn stl_winding_follows_the_facet_normal() {
     }
     let path = write(dir.path(), "flipped.stl", &bytes);
     assert_is_cube(&load_object(&path, "cube", &opts(500)).unwrap(), 500);
+}
+
+#[test]
+fn inside_out_mesh_is_flipped_outward() {
+    let dir = tempfile::tempdir().unwrap();
+    let reversed: Vec<[Point3<f32>; 3]> = cube_triangles()
+        .iter()
+        .map(|t| [t[0], t[2], t[1]])
+        .collect();
+    let path = write(dir.path(), "inside_out.stl", &binary_stl(&reversed, b""));
+    let object = load_object(&path, "cube", &opts(500)).unwrap();
+    assert_is_cube(&object, 500);
+    assert!((signed_volume(object.mesh.as_ref().unwrap()) - 1e-3).abs() < 1e-9);
 }
 
 #[test]
@@ -901,6 +914,12 @@ fn all_bundled_objects_load_with_a_plausible_size() {
             "{}: vertices are welded",
             entry.name
         );
+        let volume = signed_volume(mesh);
+        assert!(
+            volume > 0.0,
+            "{}: volume {volume} m³, triangles face outward",
+            entry.name
+        );
         assert_eq!(object.points.len(), 2000);
         assert!(!entry.tasks.is_empty());
         assert_eq!(object.name, entry.name);
@@ -972,5 +991,87 @@ fn catalogue_file_errors_name_the_file() {
     assert!(
         err.to_string().contains("ghost.stl") && err.to_string().contains("no such file"),
         "{err}"
+    );
+}
+
+#[test]
+fn corrupted_files_give_errors_never_panics() {
+    use rand::{Rng as _, SeedableRng as _};
+    let dir = tempfile::tempdir().unwrap();
+    let (points, normals) = sphere(150, Vector3::zeros());
+    let (v, quads) = cube();
+    let faces: Vec<Vec<i32>> = quads
+        .iter()
+        .map(|q| q.iter().map(|&i| i as i32).collect())
+        .collect();
+    let mut obj = String::new();
+    for p in &v {
+        obj += &format!("v {} {} {}\n", p.x, p.y, p.z);
+    }
+    for q in &quads {
+        obj += &format!("f {} {} {} {}\n", q[0] + 1, q[1] + 1, q[2] + 1, q[3] + 1);
+    }
+    let xyz: String = points
+        .iter()
+        .map(|p| format!("{} {} {}\n", p.x, p.y, p.z))
+        .collect();
+    let originals: Vec<(&str, Vec<u8>)> = vec![
+        ("stl", binary_stl(&cube_triangles(), b"solid x")),
+        ("stl", ascii_stl(&cube_triangles()).into_bytes()),
+        ("obj", obj.into_bytes()),
+        ("ply", ply_bytes(PlyEncoding::Ascii, &v, None, &faces)),
+        ("ply", ply_bytes(PlyEncoding::Little, &v, None, &faces)),
+        (
+            "ply",
+            ply_bytes(PlyEncoding::Big, &points, Some(&normals), &[]),
+        ),
+        ("pcd", pcd_file(&points, Some(&normals), "ascii")),
+        ("pcd", pcd_file(&points, None, "binary")),
+        (
+            "pcd",
+            pcd_file(&points, Some(&normals), "binary_compressed"),
+        ),
+        ("xyz", xyz.into_bytes()),
+    ];
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(99);
+    let o = opts(200);
+    let mut failures = 0;
+    for (case, (ext, original)) in originals.iter().enumerate() {
+        for trial in 0..60 {
+            let mut bytes = original.clone();
+            match trial % 3 {
+                0 => bytes.truncate(rng.random_range(0..bytes.len())),
+                1 => {
+                    for _ in 0..rng.random_range(1..8) {
+                        let i = rng.random_range(0..bytes.len());
+                        bytes[i] = rng.random();
+                    }
+                }
+                _ => {
+                    // Digits into other digits or signs: keeps the structure, breaks the values.
+                    for _ in 0..rng.random_range(1..4) {
+                        let i = rng.random_range(0..bytes.len());
+                        if bytes[i].is_ascii_digit() {
+                            bytes[i] = b"-9e+x0"[rng.random_range(0..6)];
+                        }
+                    }
+                }
+            }
+            let path = write(dir.path(), &format!("fuzz_{case}_{trial}.{ext}"), &bytes);
+            if let Err(e) = load_object(&path, "x", &o) {
+                failures += 1;
+                let message = e.to_string();
+                assert!(
+                    message.contains(&format!("fuzz_{case}_{trial}.{ext}")),
+                    "{message}"
+                );
+                assert!(!message.contains('\n'), "{message}");
+            }
+        }
+    }
+    // Most corruptions must be caught (truncations always are).
+    assert!(
+        failures > 200,
+        "only {failures} of 600 corrupted files were refused"
     );
 }

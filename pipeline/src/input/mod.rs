@@ -447,6 +447,34 @@ fn check_units(points: &[Point3<f32>], path: &Path) -> Result<(), InputError> {
     })
 }
 
+/// Signed volume enclosed by a mesh (m³): positive when its triangles are counter-clockwise seen
+/// from outside. Taken about the vertex centroid, so that for an open mesh it still tells which way
+/// most triangles face.
+pub fn signed_volume(mesh: &TriMesh) -> f64 {
+    let Some(first) = mesh.vertices.first() else {
+        return 0.0;
+    };
+    let origin = mesh
+        .vertices
+        .iter()
+        .fold(Vector3::<f64>::zeros(), |acc, v| {
+            acc + (v - first).cast::<f64>()
+        })
+        / mesh.vertices.len() as f64
+        + first.coords.cast::<f64>();
+    mesh.triangles
+        .iter()
+        .filter_map(|t| {
+            let [a, b, c] = t.map(|i| {
+                mesh.vertices
+                    .get(i as usize)
+                    .map(|v| v.coords.cast::<f64>() - origin)
+            });
+            Some(a?.dot(&b?.cross(&c?)) / 6.0)
+        })
+        .sum()
+}
+
 /// Merges vertices with identical coordinates (so that a triangle soup such as STL becomes a
 /// connected mesh), drops unreferenced vertices and degenerate triangles (repeated vertex or zero
 /// area). Vertex order is the order of first use, so the result is deterministic.
@@ -517,6 +545,13 @@ fn object_from_mesh(
         });
     }
     check_units(&welded.vertices, path)?;
+    let mut welded = welded;
+    if signed_volume(&welded) < 0.0 {
+        tracing::info!(path = %path.display(), "mesh is inside out (negative volume); flipping its triangles");
+        for t in &mut welded.triangles {
+            t.swap(1, 2);
+        }
+    }
     let (points, normals) =
         sample_surface(&welded, opts.num_points, opts.seed).map_err(|e| match e {
             SamplingError::ZeroArea { .. } | SamplingError::NoTriangles => {
