@@ -870,9 +870,10 @@ fn units_out_of_range_are_reported_with_the_size() {
         panic!("{err}")
     };
     assert!((diagonal_m - 173.2).abs() < 0.1, "{diagonal_m}");
-    assert!(err.to_string().contains("1.7321e2"), "{err}");
+    assert!(err.to_string().contains("173.2 m across"), "{err}");
     let km = write(dir.path(), "km.stl", &binary_stl(&scaled(1e-3), b""));
-    expect_error(&km, &o, "kilometres");
+    let err = expect_error(&km, &o, "kilometres");
+    assert!(err.to_string().contains("1.732e-4 m across"), "{err}");
 }
 
 #[test]

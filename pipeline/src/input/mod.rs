@@ -162,8 +162,9 @@ pub enum InputError {
     },
     /// The object's size says the file is not in metres.
     #[error(
-        "{}: the object is {diagonal_m:.4e} m across (bounding-box diagonal): {hint}; tagrasp expects metres",
-        .path.display()
+        "{}: the object is {} m across (bounding-box diagonal): {hint}; tagrasp expects metres",
+        .path.display(),
+        significant(*.diagonal_m)
     )]
     Units {
         /// The file.
@@ -200,6 +201,17 @@ impl InputError {
             | Self::Units { path, .. }
             | Self::InvalidOptions { path, .. } => path,
         }
+    }
+}
+
+/// A length with four significant digits, in plain notation from 0.001 to 10^6, else scientific.
+fn significant(x: f32) -> String {
+    let magnitude = x.abs();
+    if (1e-3..1e6).contains(&magnitude) {
+        let decimals = (3 - magnitude.log10().floor() as i32).max(0) as usize;
+        format!("{x:.decimals$}")
+    } else {
+        format!("{x:.3e}")
     }
 }
 
