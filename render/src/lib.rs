@@ -8,3 +8,11 @@
 pub mod adapter;
 pub mod headless;
 pub mod viewport;
+
+pub use adapter::{
+    AdapterPreference, AdapterRequest, AdapterSummary, GpuContext, RenderError, create_context,
+    create_headless_context,
+};
+pub use headless::{
+    HeadlessRenderer, NO_POINT, RenderedImage, SplatCamera, SplatCloud, splat_radius_for,
+};
