@@ -68,15 +68,15 @@ pub struct RenderedImage {
     pub point_id: Vec<u32>,
 }
 
-/// The splat radius that closes the surface of a uniformly sampled cloud: 2.5 times the mean
-/// distance from a point to its nearest neighbour, which leaves under 1 % of a randomly sampled
+/// The splat radius that closes the surface of a uniformly sampled cloud: 3 times the mean
+/// distance from a point to its nearest neighbour, which leaves under 0.1 % of a randomly sampled
 /// surface uncovered (a point of the surface is missed by all splats with probability
-/// `exp(-pi * 2.5^2 / 4)` for Poisson sampling, where the mean spacing is `0.5 / sqrt(density)`).
+/// `exp(-pi * 3^2 / 4)` for Poisson sampling, where the mean spacing is `0.5 / sqrt(density)`).
 ///
 /// The spacing is measured on up to 4,096 evenly strided query points against all points, with a
 /// uniform grid; 0 for fewer than two distinct points.
 pub fn splat_radius_for(positions: &[[f32; 3]]) -> f32 {
-    2.5 * mean_nearest_neighbour_distance(positions, 4096)
+    3.0 * mean_nearest_neighbour_distance(positions, 4096)
 }
 
 /// Mean distance from up to `max_queries` evenly strided points to their nearest other point.
@@ -859,7 +859,7 @@ mod tests {
             .collect();
         let d = mean_nearest_neighbour_distance(&pts, 10_000);
         assert!((d - 0.002).abs() < 1e-5, "{d}");
-        assert!((splat_radius_for(&pts) - 0.005).abs() < 3e-5);
+        assert!((splat_radius_for(&pts) - 0.006).abs() < 3e-5);
         assert_eq!(mean_nearest_neighbour_distance(&pts[..1], 10), 0.0);
         assert_eq!(mean_nearest_neighbour_distance(&[[1.0; 3]; 4], 10), 0.0);
     }
