@@ -20,7 +20,8 @@ struct ViewUniforms {
     splat_offset_x: vec4<f32>,
     // Camera y axis in the object frame, times the splat radius (xyz); w unused.
     splat_offset_y: vec4<f32>,
-    // x = near (m), y = far (m): the depth range of the depth cue; z = 1 to use point colours.
+    // x = near (m), y = far (m): the depth range of the depth cue; z = 1 to use point colours;
+    // w = 1 to drop splats whose (outward) normal clearly faces away from the camera.
     depth_range: vec4<f32>,
     // Colour of points when the cloud has no colours (linear 0..1, as written to the image).
     base_color: vec4<f32>,
@@ -47,6 +48,9 @@ const HEADLIGHT: f32 = 0.62;
 const FILL: f32 = 0.28;
 const AMBIENT: f32 = 0.18;
 const DEPTH_CUE: f32 = 0.45;
+// Splats facing away by more than this (cosine) are culled when culling is on; nearly edge-on
+// splats are kept so that silhouettes stay closed.
+const BACK_FACING: f32 = 0.25;
 
 @vertex
 fn vs_splat(in: SplatIn, @builtin(vertex_index) vertex: u32, @builtin(instance_index) instance: u32) -> SplatOut {
@@ -64,6 +68,16 @@ fn vs_splat(in: SplatIn, @builtin(vertex_index) vertex: u32, @builtin(instance_i
     } else {
         n = vec3<f32>(0.0, 0.0, 1.0);
     }
+    var out: SplatOut;
+    // Back-face culling (outward normals only): a degenerate quad outside the clip volume.
+    if view.depth_range.w > 0.5 && n.z < -BACK_FACING {
+        out.clip = vec4<f32>(2.0, 2.0, 2.0, 1.0);
+        out.disc = disc;
+        out.color = vec4<f32>(0.0);
+        out.depth_m = depth_m;
+        out.id_plus_one = 0u;
+        return out;
+    }
     // Two-sided: light the side that faces the camera.
     if n.z < 0.0 {
         n = -n;
@@ -80,7 +94,6 @@ fn vs_splat(in: SplatIn, @builtin(vertex_index) vertex: u32, @builtin(instance_i
         albedo = in.color.rgb;
     }
 
-    var out: SplatOut;
     out.clip = view.clip_from_object * vec4<f32>(corner, 1.0);
     out.disc = disc;
     out.color = vec4<f32>(clamp(albedo * light * cue, vec3<f32>(0.0), vec3<f32>(1.0)), 1.0);

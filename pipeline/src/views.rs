@@ -22,12 +22,19 @@
 //! far enclose the object's depth range with a small pad. Points are splats of radius
 //! [`splat_radius_for`] (3 x the mean nearest-neighbour spacing), so a sampled surface is
 //! closed; the point-id image says which point is nearest to the camera at each pixel.
+//!
+//! Files ([`write_views_dir`], [`read_views_dir`]): `views/<view>.png` (colour),
+//! `views/<view>_ids.png` (point ids, [`ID_PNG_ENCODING`]) and `views.json` ([`ViewsFile`],
+//! format [`VIEWS_FORMAT`]: image size, the PCA frame, per view its camera, and the adapter).
 
 use crate::object::Object;
 use crate::pca::PcaFrame;
-use crate::view::{OrthoCamera, ViewImage};
+use crate::pose::Pose;
+use crate::view::{NO_POINT, OrthoCamera, ViewImage};
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
-use tagrasp_render::{HeadlessRenderer, RenderError, SplatCamera, SplatCloud};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use tagrasp_render::{AdapterSummary, HeadlessRenderer, RenderError, SplatCamera, SplatCloud};
 
 /// Margin factor of the framing: half extent = 1.05 x the object's larger in-plane half extent.
 pub const FRAME_MARGIN: f32 = 1.05;
@@ -297,6 +304,8 @@ pub fn render_views(
         normals: &normals,
         colors: None,
         splat_radius_m,
+        // Normals sampled from a mesh are its (outward) face normals; a cloud's may have any sign.
+        cull_back_facing: object.mesh.is_some(),
     };
     let images = renderer.render_many(&cloud, &splat_cameras, opts.size, opts.size)?;
     tracing::debug!(
@@ -321,10 +330,353 @@ pub fn render_views(
     Ok((frame, views))
 }
 
+/// `format` key of `views.json`.
+pub const VIEWS_FORMAT: &str = "tagrasp-views/1";
+
+/// How `<view>_ids.png` stores the point ids (also written into `views.json`).
+pub const ID_PNG_ENCODING: &str = "RGBA8 PNG; value = point id + 1 as a 24-bit little-endian \
+     integer in R (low byte), G, B; A = 255; value 0 = no point at that pixel";
+
+/// Largest point count the id PNG can hold (ids 0 ..= 2^24 - 2).
+pub const MAX_ID_PNG_POINTS: usize = (1 << 24) - 1;
+
+/// The adapter that rendered the views, as recorded in `views.json`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AdapterRecord {
+    /// Adapter name.
+    pub name: String,
+    /// Backend (`vulkan`, `gl`, ...).
+    pub backend: String,
+    /// Device type (`cpu`, `discrete_gpu`, ...).
+    pub device_type: String,
+    /// Driver and version.
+    pub driver: String,
+}
+
+impl From<&AdapterSummary> for AdapterRecord {
+    fn from(a: &AdapterSummary) -> Self {
+        Self {
+            name: a.name.clone(),
+            backend: a.backend.clone(),
+            device_type: a.device_type.clone(),
+            driver: a.driver.clone(),
+        }
+    }
+}
+
+/// An [`OrthoCamera`] as recorded in `views.json`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CameraRecord {
+    /// Pose of the object frame in the camera frame (camera x right, y up, looking along -z).
+    pub camera_from_object: Pose,
+    /// Half of the visible width and height (metres).
+    pub half_extent_m: [f32; 2],
+    /// Near clip distance (metres).
+    pub near_m: f32,
+    /// Far clip distance (metres).
+    pub far_m: f32,
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+}
+
+impl From<&OrthoCamera> for CameraRecord {
+    fn from(c: &OrthoCamera) -> Self {
+        Self {
+            camera_from_object: Pose::from(&c.camera_from_object),
+            half_extent_m: c.half_extent_m,
+            near_m: c.near_m,
+            far_m: c.far_m,
+            width: c.width,
+            height: c.height,
+        }
+    }
+}
+
+impl CameraRecord {
+    /// The camera; `None` if the pose or extents are not valid.
+    pub fn to_camera(&self) -> Option<OrthoCamera> {
+        let valid = self.half_extent_m.iter().all(|h| h.is_finite() && *h > 0.0)
+            && self.near_m.is_finite()
+            && self.far_m.is_finite()
+            && self.far_m > self.near_m
+            && self.width > 0
+            && self.height > 0;
+        valid.then_some(())?;
+        Some(OrthoCamera {
+            camera_from_object: self.camera_from_object.to_isometry()?,
+            half_extent_m: self.half_extent_m,
+            near_m: self.near_m,
+            far_m: self.far_m,
+            width: self.width,
+            height: self.height,
+        })
+    }
+}
+
+/// One view in `views.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ViewRecord {
+    /// View name ([`ViewKind::name`]).
+    pub name: String,
+    /// Colour image, relative to the folder of `views.json`.
+    pub image: String,
+    /// Point-id image ([`ID_PNG_ENCODING`]), relative to the folder of `views.json`.
+    pub ids: String,
+    /// The camera.
+    pub camera: CameraRecord,
+}
+
+/// `views.json`: what `tagrasp render` writes beside `views/`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ViewsFile {
+    /// [`VIEWS_FORMAT`].
+    pub format: String,
+    /// Object name.
+    pub object: String,
+    /// The file the object came from, if any.
+    pub source: Option<String>,
+    /// Number of points rendered (point ids index them).
+    pub points: usize,
+    /// Image width and height in pixels.
+    pub image_size: [u32; 2],
+    /// Splat radius used (metres).
+    pub splat_radius_m: f32,
+    /// The PCA frame: pose of the PCA frame in the object frame.
+    pub object_from_pca: Pose,
+    /// Variances along the PCA axes, largest first (m²).
+    pub pca_variances: [f32; 3],
+    /// How the id images store point ids ([`ID_PNG_ENCODING`]).
+    pub id_encoding: String,
+    /// The adapter that rendered the views.
+    pub adapter: AdapterRecord,
+    /// The views, in render order.
+    pub views: Vec<ViewRecord>,
+}
+
+/// Errors writing or reading the views folder.
+#[derive(Debug, thiserror::Error)]
+pub enum ViewsFileError {
+    /// File system error on a path.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// A file's content is wrong.
+    #[error("{path}: {reason}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// Packs point ids into RGBA8 ([`ID_PNG_ENCODING`]); `None` if an id is over the 24-bit range.
+pub fn encode_ids_rgba(point_id: &[u32]) -> Option<Vec<u8>> {
+    let mut out = Vec::with_capacity(point_id.len() * 4);
+    for &id in point_id {
+        let value = if id == NO_POINT {
+            0
+        } else {
+            id.checked_add(1)?
+        };
+        if value >= 1 << 24 {
+            return None;
+        }
+        let [r, g, b, _] = value.to_le_bytes();
+        out.extend_from_slice(&[r, g, b, 255]);
+    }
+    Some(out)
+}
+
+/// Unpacks point ids from RGBA8 ([`ID_PNG_ENCODING`]); [`NO_POINT`] where the value is 0.
+pub fn decode_ids_rgba(rgba: &[u8]) -> Vec<u32> {
+    rgba.chunks_exact(4)
+        .map(|p| {
+            let value = u32::from_le_bytes([p[0], p[1], p[2], 0]);
+            if value == 0 { NO_POINT } else { value - 1 }
+        })
+        .collect()
+}
+
+fn encode_png(rgba: &[u8], width: u32, height: u32) -> Result<Vec<u8>, image::ImageError> {
+    use image::ImageEncoder as _;
+    let mut bytes = Vec::new();
+    image::codecs::png::PngEncoder::new_with_quality(
+        &mut bytes,
+        image::codecs::png::CompressionType::Fast,
+        image::codecs::png::FilterType::Adaptive,
+    )
+    .write_image(rgba, width, height, image::ExtendedColorType::Rgba8)?;
+    Ok(bytes)
+}
+
+/// Writes `dir/views/<view>.png`, `dir/views/<view>_ids.png` and then `dir/views.json`, each
+/// atomically (`views.json` last, so a reader that finds it finds complete images). Returns the
+/// record written.
+pub fn write_views_dir(
+    dir: &Path,
+    object: &Object,
+    frame: &PcaFrame,
+    views: &[ViewImage],
+    adapter: &AdapterSummary,
+) -> Result<ViewsFile, ViewsFileError> {
+    let invalid = |path: &Path, reason: String| ViewsFileError::Invalid {
+        path: path.to_path_buf(),
+        reason,
+    };
+    if object.points.len() > MAX_ID_PNG_POINTS {
+        return Err(invalid(
+            &dir.join("views"),
+            format!(
+                "{} points do not fit the 24-bit id images (at most {MAX_ID_PNG_POINTS})",
+                object.points.len()
+            ),
+        ));
+    }
+    let mut records = Vec::with_capacity(views.len());
+    for view in views {
+        let (w, h) = (view.width(), view.height());
+        let image = format!("views/{}.png", view.name);
+        let ids = format!("views/{}_ids.png", view.name);
+        let ids_rgba = encode_ids_rgba(&view.point_id)
+            .ok_or_else(|| invalid(&dir.join(&ids), "a point id is over 2^24 - 2".to_owned()))?;
+        for (rel, rgba) in [(&image, &view.rgba), (&ids, &ids_rgba)] {
+            let path = dir.join(rel);
+            let png = encode_png(rgba, w, h).map_err(|e| invalid(&path, e.to_string()))?;
+            crate::write_atomic(&path, &png).map_err(|source| ViewsFileError::Io {
+                path: path.clone(),
+                source,
+            })?;
+        }
+        records.push(ViewRecord {
+            name: view.name.clone(),
+            image,
+            ids,
+            camera: CameraRecord::from(&view.camera),
+        });
+    }
+    let first = views
+        .first()
+        .map(|v| [v.width(), v.height()])
+        .unwrap_or([0, 0]);
+    let file = ViewsFile {
+        format: VIEWS_FORMAT.to_owned(),
+        object: object.name.clone(),
+        source: object.source.as_ref().map(|p| p.display().to_string()),
+        points: object.points.len(),
+        image_size: first,
+        splat_radius_m: splat_radius_for(&object.points),
+        object_from_pca: Pose::from(&frame.object_from_pca),
+        pca_variances: frame.variances,
+        id_encoding: ID_PNG_ENCODING.to_owned(),
+        adapter: AdapterRecord::from(adapter),
+        views: records,
+    };
+    let path = dir.join("views.json");
+    let json = serde_json::to_vec_pretty(&file).map_err(|e| invalid(&path, e.to_string()))?;
+    crate::write_atomic(&path, &json).map_err(|source| ViewsFileError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    Ok(file)
+}
+
+/// Reads `dir/views.json` and the images it names back into [`ViewImage`]s (colour and point ids;
+/// depth is not stored, so it is `f32::INFINITY` where empty and, where a point is visible, that
+/// point's depth when `points` are given, else NaN).
+pub fn read_views_dir(
+    dir: &Path,
+    points: Option<&[Point3<f32>]>,
+) -> Result<(ViewsFile, Vec<ViewImage>), ViewsFileError> {
+    let path = dir.join("views.json");
+    let bytes = std::fs::read(&path).map_err(|source| ViewsFileError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    let invalid = |path: &Path, reason: String| ViewsFileError::Invalid {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let file: ViewsFile =
+        serde_json::from_slice(&bytes).map_err(|e| invalid(&path, e.to_string()))?;
+    if file.format != VIEWS_FORMAT {
+        return Err(invalid(
+            &path,
+            format!("format is {:?}, expected {VIEWS_FORMAT:?}", file.format),
+        ));
+    }
+    let mut views = Vec::with_capacity(file.views.len());
+    for record in &file.views {
+        let camera = record.camera.to_camera().ok_or_else(|| {
+            invalid(
+                &path,
+                format!("view {:?} has an invalid camera", record.name),
+            )
+        })?;
+        let read = |rel: &str| -> Result<Vec<u8>, ViewsFileError> {
+            let p = dir.join(rel);
+            let img = image::open(&p)
+                .map_err(|e| invalid(&p, e.to_string()))?
+                .into_rgba8();
+            if img.dimensions() != (camera.width, camera.height) {
+                return Err(invalid(
+                    &p,
+                    format!(
+                        "image is {}x{}, the camera says {}x{}",
+                        img.width(),
+                        img.height(),
+                        camera.width,
+                        camera.height
+                    ),
+                ));
+            }
+            Ok(img.into_raw())
+        };
+        let rgba = read(&record.image)?;
+        let point_id = decode_ids_rgba(&read(&record.ids)?);
+        if let Some(bad) = point_id
+            .iter()
+            .find(|&&id| id != NO_POINT && id as usize >= file.points)
+        {
+            return Err(invalid(
+                &dir.join(&record.ids),
+                format!(
+                    "point id {bad} is out of range (the file has {} points)",
+                    file.points
+                ),
+            ));
+        }
+        let depth = point_id
+            .iter()
+            .map(|&id| match (id, points) {
+                (NO_POINT, _) => f32::INFINITY,
+                (id, Some(pts)) => pts
+                    .get(id as usize)
+                    .map(|p| camera.project(p).2)
+                    .unwrap_or(f32::NAN),
+                (_, None) => f32::NAN,
+            })
+            .collect();
+        views.push(ViewImage {
+            name: record.name.clone(),
+            camera,
+            rgba,
+            depth,
+            point_id,
+        });
+    }
+    Ok((file, views))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::view::NO_POINT;
     use rand::{Rng as _, SeedableRng as _};
     use std::sync::OnceLock;
     use tagrasp_render::{AdapterPreference, GpuContext, create_headless_context};
@@ -342,7 +694,7 @@ mod tests {
     /// A bundled YCB mesh sampled area-weighted into `n` points with face normals (test helper:
     /// the pipeline's own reader and sampler live in `input` and `sampling`).
     fn ycb_object(file: &str, n: usize, seed: u64) -> Object {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../assets/ycb")
             .join(file);
         let mut f = std::fs::File::open(&path).expect("bundled mesh");
@@ -377,10 +729,19 @@ mod tests {
             points.push(a + (b - a) * s + (c - a) * u);
             normals.push(normal.normalize());
         }
+        let mesh = crate::object::TriMesh {
+            vertices: mesh.vertices.iter().map(|v| Point3::from(v.0)).collect(),
+            triangles: mesh
+                .faces
+                .iter()
+                .map(|t| t.vertices.map(|i| i as u32))
+                .collect(),
+        };
         Object {
             name: file.to_owned(),
             points,
             normals,
+            mesh: Some(mesh),
             ..Default::default()
         }
     }
@@ -569,7 +930,23 @@ mod tests {
             let mut min_any = vec![f32::INFINITY; n * n];
             let projected: Vec<(f32, f32, f32)> =
                 object.points.iter().map(|p| v.camera.project(p)).collect();
-            for &(u, w, d) in &projected {
+            // Culling (objects from meshes): splats facing away by a cosine below -0.25 are not
+            // drawn; within 1e-3 of the threshold either is allowed.
+            let facing: Vec<f32> = object
+                .normals
+                .iter()
+                .map(|nrm| (v.camera.camera_from_object.rotation * nrm).z)
+                .collect();
+            let culls = object.mesh.is_some();
+            for (k, &(u, w, d)) in projected.iter().enumerate() {
+                let (sure, maybe) = if culls {
+                    (facing[k] >= -0.249, facing[k] >= -0.251)
+                } else {
+                    (true, true)
+                };
+                if !maybe {
+                    continue;
+                }
                 let xs =
                     ((u - r_px - 1.0).max(0.0) as usize)..=((u + r_px + 1.0) as usize).min(n - 1);
                 for y in
@@ -579,7 +956,7 @@ mod tests {
                         let dist =
                             ((x as f32 + 0.5 - u).powi(2) + (y as f32 + 0.5 - w).powi(2)).sqrt();
                         let i = y * n + x;
-                        if dist < r_px - tol {
+                        if sure && dist < r_px - tol {
                             min_definite[i] = min_definite[i].min(d);
                         }
                         if dist <= r_px + tol {
@@ -663,5 +1040,96 @@ mod tests {
             render_views(knife(), &huge, r),
             Err(ViewError::BadOptions(_))
         ));
+    }
+
+    #[test]
+    fn id_encoding_round_trips() {
+        let ids = vec![NO_POINT, 0, 1, 255, 256, 65_535, 65_536, (1 << 24) - 2];
+        let rgba = encode_ids_rgba(&ids).expect("in range");
+        assert_eq!(&rgba[..8], &[0, 0, 0, 255, 1, 0, 0, 255]);
+        assert_eq!(&rgba[12..16], &[0, 1, 0, 255], "255 + 1 = 0x100");
+        assert_eq!(decode_ids_rgba(&rgba), ids);
+        assert!(encode_ids_rgba(&[(1 << 24) - 1]).is_none());
+    }
+
+    #[test]
+    fn views_folder_round_trips() {
+        let object = knife();
+        let (frame, views) =
+            render_views(object, &ViewOptions::with_size(48), renderer()).expect("views");
+        let dir = tempfile::tempdir().expect("temp dir");
+        let adapter = AdapterSummary {
+            name: "test adapter".to_owned(),
+            backend: "vulkan".to_owned(),
+            device_type: "cpu".to_owned(),
+            driver: "x 1.0".to_owned(),
+        };
+        let written = write_views_dir(dir.path(), object, &frame, &views, &adapter).expect("write");
+        assert!(dir.path().join("views/front.png").is_file());
+        assert!(dir.path().join("views/right_ids.png").is_file());
+        let json: serde_json::Value = serde_json::from_slice(
+            &std::fs::read(dir.path().join("views.json")).expect("views.json"),
+        )
+        .expect("json");
+        assert_eq!(json["format"], VIEWS_FORMAT);
+        assert_eq!(json["adapter"]["backend"], "vulkan");
+        assert_eq!(
+            json["views"][0]["camera"]["camera_from_object"]["orientation"]
+                .as_array()
+                .map(Vec::len),
+            Some(4)
+        );
+        let (read, back) = read_views_dir(dir.path(), Some(&object.points)).expect("read");
+        assert_eq!(read, written);
+        assert_eq!(back.len(), views.len());
+        for (a, b) in views.iter().zip(&back) {
+            assert_eq!(a.name, b.name);
+            assert_eq!(a.rgba, b.rgba);
+            assert_eq!(a.point_id, b.point_id);
+            let pose_error = (a.camera.camera_from_object.inverse() * b.camera.camera_from_object)
+                .to_homogeneous()
+                - nalgebra::Matrix4::identity();
+            assert!(pose_error.norm() < 1e-5);
+            for (da, db) in a.depth.iter().zip(&b.depth) {
+                assert!(da == db || (da - db).abs() < 1e-5, "{da} vs {db}");
+            }
+        }
+        // Bad files: another format, an id past the point count, a missing image.
+        let mut other = written.clone();
+        other.format = "something/2".to_owned();
+        std::fs::write(
+            dir.path().join("views.json"),
+            serde_json::to_vec(&other).unwrap(),
+        )
+        .unwrap();
+        let err = read_views_dir(dir.path(), None).unwrap_err().to_string();
+        assert!(
+            err.contains("views.json") && err.contains("something/2"),
+            "{err}"
+        );
+        let mut fewer = written.clone();
+        fewer.points = 3;
+        std::fs::write(
+            dir.path().join("views.json"),
+            serde_json::to_vec(&fewer).unwrap(),
+        )
+        .unwrap();
+        let err = read_views_dir(dir.path(), None).unwrap_err().to_string();
+        assert!(
+            err.contains("_ids.png") && err.contains("out of range"),
+            "{err}"
+        );
+        std::fs::write(
+            dir.path().join("views.json"),
+            serde_json::to_vec(&written).unwrap(),
+        )
+        .unwrap();
+        std::fs::remove_file(dir.path().join("views/top.png")).unwrap();
+        let err = read_views_dir(dir.path(), None).unwrap_err().to_string();
+        assert!(err.contains("top.png"), "{err}");
+        let err = read_views_dir(&dir.path().join("nowhere"), None)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("views.json"), "{err}");
     }
 }

@@ -34,6 +34,10 @@ pub struct SplatCloud<'a> {
     pub colors: Option<&'a [[u8; 4]]>,
     /// Splat radius in metres, e.g. from [`splat_radius_for`]; never drawn smaller than 0.75 px.
     pub splat_radius_m: f32,
+    /// Whether the normals are outward (e.g. sampled from a consistently wound mesh): splats that
+    /// clearly face away from the camera (cosine below -0.25) are then skipped, which halves the
+    /// work for closed surfaces. Leave `false` for normals of unknown sign.
+    pub cull_back_facing: bool,
 }
 
 /// An orthographic camera as plain data.
@@ -829,7 +833,7 @@ fn view_uniforms(cloud: &SplatCloud<'_>, camera: &SplatCamera) -> ViewUniforms {
             camera.near_m,
             camera.far_m,
             if cloud.colors.is_some() { 1.0 } else { 0.0 },
-            0.0,
+            if cloud.cull_back_facing { 1.0 } else { 0.0 },
         ],
         base_color: base,
     }
@@ -841,7 +845,7 @@ mod tests {
 
     #[test]
     fn uniforms_match_the_shader_layout() {
-        assert_eq!(std::mem::size_of::<ViewUniforms>() as u64, UNIFORM_SIZE);
+        assert_eq!(size_of::<ViewUniforms>() as u64, UNIFORM_SIZE);
     }
 
     #[test]

@@ -188,6 +188,7 @@ fn point_ids_are_exact_against_a_cpu_reference() {
         normals: &normals,
         colors: None,
         splat_radius_m: tagrasp_render::splat_radius_for(&positions),
+        cull_back_facing: false,
     };
     for (yaw, size) in [(0.0, 128), (0.7, 100), (2.5, 97)] {
         let camera = TestCamera::new(yaw, 1.0, 0.07, size);
@@ -196,6 +197,31 @@ fn point_ids_are_exact_against_a_cpu_reference() {
             .expect("render");
         assert_eq!(image.rgba.len(), (size * size * 4) as usize);
         assert_ids_exact(&image, &cloud, &camera);
+        // With outward normals, culling back-facing splats keeps the picture: the same ids
+        // almost everywhere, and never a point that faces away.
+        let culled = SplatCloud {
+            cull_back_facing: true,
+            ..cloud
+        };
+        let culled_image = renderer
+            .render(&culled, &camera.splat_camera(), size, size)
+            .expect("render");
+        let same = image
+            .point_id
+            .iter()
+            .zip(&culled_image.point_id)
+            .filter(|(a, b)| a == b)
+            .count();
+        assert!(same as f32 > 0.99 * image.point_id.len() as f32, "{same}");
+        for &id in culled_image.point_id.iter().filter(|&&id| id != NO_POINT) {
+            let n = normals[id as usize];
+            let m = &camera.camera_from_object;
+            let n_cam_z = m[0][2] * n[0] + m[1][2] * n[1] + m[2][2] * n[2];
+            assert!(
+                n_cam_z >= -0.26,
+                "point {id} faces away ({n_cam_z}) but was drawn"
+            );
+        }
     }
 }
 
@@ -208,6 +234,7 @@ fn render_many_equals_single_renders() {
         normals: &normals,
         colors: None,
         splat_radius_m: 0.004,
+        cull_back_facing: false,
     };
     let cameras: Vec<SplatCamera> = [0.0, 1.5, 3.0]
         .iter()
@@ -237,6 +264,7 @@ fn shading_follows_normals_and_colours() {
         normals: &normals,
         colors: Some(&red),
         splat_radius_m: tagrasp_render::splat_radius_for(&positions),
+        cull_back_facing: false,
     };
     let camera = TestCamera::new(0.0, 1.0, 0.07, 128);
     let image = renderer
@@ -286,6 +314,7 @@ fn bad_input_is_an_error_not_a_panic() {
         normals: &normals[..10],
         colors: None,
         splat_radius_m: 0.01,
+        cull_back_facing: false,
     };
     let err = renderer
         .render(&cloud, &camera, 32, 32)
@@ -316,6 +345,7 @@ fn bad_input_is_an_error_not_a_panic() {
         normals: &[],
         colors: None,
         splat_radius_m: 0.01,
+        cull_back_facing: false,
     };
     let image = renderer
         .render(&empty, &camera, 32, 32)
