@@ -85,26 +85,31 @@ pub fn tcp_error(target: &Isometry3<f64>, q: &Joints) -> (f64, f64) {
 }
 
 /// One damped-least-squares descent from `start`; returns the final configuration and its
-/// position and orientation errors. `reference` is where the null-space term pulls.
+/// position and orientation errors. `reference` is where the null-space term pulls; at least
+/// `min_iterations` steps are taken even when the pose is already within tolerance, so that the
+/// pull acts.
 pub fn descend(
     target: &Isometry3<f64>,
     start: &Joints,
     reference: &Joints,
+    min_iterations: usize,
     cfg: &IkConfig,
 ) -> (Joints, f64, f64) {
     let mut q = clamp_to_limits(start);
     let lambda2 = cfg.damping * cfg.damping;
     let mut best = (q, f64::INFINITY, f64::INFINITY);
-    for _ in 0..cfg.max_iterations {
+    for iteration in 0..cfg.max_iterations.max(min_iterations) {
         let frames = forward(&q);
         let e = pose_error(target, &frames.base_from_tcp);
         let ep = Vector3::new(e[0], e[1], e[2]).norm();
         let eo = Vector3::new(e[3], e[4], e[5]).norm();
-        if ep + eo * 0.1 < best.1 + best.2 * 0.1 {
+        // Converge well inside the tolerance so that a solution survives f32 round trips.
+        let converged =
+            ep < cfg.position_tolerance_m * 0.1 && eo < cfg.orientation_tolerance_rad * 0.1;
+        if converged || ep + eo * 0.1 < best.1 + best.2 * 0.1 {
             best = (q, ep, eo);
         }
-        // Converge well inside the tolerance so that a solution survives f32 round trips.
-        if ep < cfg.position_tolerance_m * 0.1 && eo < cfg.orientation_tolerance_rad * 0.1 {
+        if converged && iteration >= min_iterations {
             break;
         }
         let j = jacobian_of(&frames);
@@ -129,6 +134,11 @@ pub fn descend(
         q = clamp_to_limits(&next);
     }
     best
+}
+
+/// The middle of every joint's range.
+pub fn mid_range() -> Joints {
+    std::array::from_fn(|i| 0.5 * (Q_MIN[i] + Q_MAX[i]))
 }
 
 /// Squared joint-space distance between two configurations.
@@ -163,7 +173,7 @@ pub fn solve_all(
         } else {
             random_configuration(&mut rng)
         };
-        let (q, ep, eo) = descend(target, &start, current, cfg);
+        let (q, ep, eo) = descend(target, &start, current, 0, cfg);
         if ep < best_residual.0 {
             best_residual = (ep, eo);
         }
