@@ -387,3 +387,36 @@ impl CollisionScene {
         None
     }
 }
+
+/// The arm's public parameters and the collision model as JSON data: the content of
+/// `assets/panda_arm/panda_arm.json` (a test keeps the two equal).
+pub fn panda_arm_description() -> serde_json::Value {
+    use super::kinematics as k;
+    serde_json::json!({
+        "format": "tagrasp-panda-arm/1",
+        "about": "Franka Emika Panda: modified DH parameters (Craig convention, Franka documentation), joint limits, the Franka hand's mounting, and the capsule/cuboid collision model tagrasp plans with. Frames: link0 = base, link1..7 = joint frames (= URDF link frames), hand = flange rotated by hand_yaw_on_flange about z (z approach, y closing). Units: m, rad, s.",
+        "joint_names": k::JOINT_NAMES,
+        "dh_convention": "modified: frame_{i-1}_from_frame_i = RotX(alpha_i) TransX(a_i) RotZ(q_i) TransZ(d_i)",
+        "a": k::DH_A,
+        "d": k::DH_D,
+        "alpha": k::DH_ALPHA,
+        "flange_d": k::FLANGE_D,
+        "hand_yaw_on_flange": k::HAND_YAW_ON_FLANGE,
+        "flange_to_tcp": k::FLANGE_TO_TCP,
+        "q_min": k::Q_MIN,
+        "q_max": k::Q_MAX,
+        "velocity_max": k::VELOCITY_MAX,
+        "acceleration_max": k::ACCELERATION_MAX,
+        "home": k::Q_HOME,
+        "link_shapes": arm_link_shapes(),
+        "finger": {
+            "base_z": FINGER_BASE_Z,
+            "length": FINGER_LENGTH,
+            "thickness": FINGER_THICKNESS,
+            "width": FINGER_WIDTH,
+            "max_opening": MAX_OPENING,
+            "placement": "cuboids centred at (0, +-(opening/2 + thickness/2), base_z + length/2) in the hand frame"
+        },
+        "self_collision": "checked between bodies two or more apart in the chain link0..link7, hand, fingers, except pairs among link0..link4",
+    })
+}

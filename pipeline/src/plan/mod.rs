@@ -338,13 +338,17 @@ pub fn plan_grasp(
     plan_in_scene(&scene, object_from_hand, width_m, cfg)
 }
 
+/// The outcome of [`plan_first_reachable`]: the first plannable grasp (its index and plan), and
+/// why each grasp before it failed (index, error).
+pub type FirstReachable = (Option<(usize, Plan)>, Vec<(usize, PlanError)>);
+
 /// Plans the grasps in rank order until one succeeds: the first plannable grasp (its index and
 /// plan), and why each grasp before it failed.
 pub fn plan_first_reachable(
     object: &Object,
     grasps: &[GraspCandidate],
     cfg: &PlanConfig,
-) -> (Option<(usize, Plan)>, Vec<(usize, PlanError)>) {
+) -> FirstReachable {
     let mut failures = Vec::new();
     let scene = match build_scene(object, cfg) {
         Ok(s) => s,
