@@ -67,6 +67,9 @@ pub enum IkError {
     },
 }
 
+/// A descent stops after this many iterations without a 0.1 % improvement of its error.
+const STALL_ITERATIONS: usize = 20;
+
 /// Position and orientation error of configuration `q` against `target` (TCP poses in the base
 /// frame): the 6-D error vector.
 fn pose_error(target: &Isometry3<f64>, current: &Isometry3<f64>) -> Vector6<f64> {
@@ -98,6 +101,7 @@ pub fn descend(
     let mut q = clamp_to_limits(start);
     let lambda2 = cfg.damping * cfg.damping;
     let mut best = (q, f64::INFINITY, f64::INFINITY);
+    let mut last_improvement = 0;
     for iteration in 0..cfg.max_iterations.max(min_iterations) {
         let frames = forward(&q);
         let e = pose_error(target, &frames.base_from_tcp);
@@ -106,10 +110,19 @@ pub fn descend(
         // Converge well inside the tolerance so that a solution survives f32 round trips.
         let converged =
             ep < cfg.position_tolerance_m * 0.1 && eo < cfg.orientation_tolerance_rad * 0.1;
-        if converged || ep + eo * 0.1 < best.1 + best.2 * 0.1 {
+        let score = ep + eo * 0.1;
+        let best_score = best.1 + best.2 * 0.1;
+        if score < best_score * (1.0 - 1e-3) {
+            last_improvement = iteration;
+        }
+        if converged || score < best_score {
             best = (q, ep, eo);
         }
         if converged && iteration >= min_iterations {
+            break;
+        }
+        // A descent stuck against the joint limits or in a local minimum: give up on this seed.
+        if !converged && iteration - last_improvement > STALL_ITERATIONS {
             break;
         }
         let j = jacobian_of(&frames);
