@@ -1,1 +1,263 @@
 //! Quality-Diversity grasp search (ME-scs) with grasps evaluated in rapier3d.
+//!
+//! - [`model`]: the object's collision shape (its own triangle mesh, so thin walls stay thin),
+//!   mass from a density, a k-d tree of its surface points;
+//! - [`episode`]: one grasp: parry pre-checks, closing of the coupled fingers under the force
+//!   limit, lift and shake with gravity; records width, p_g, F;
+//! - [`search`]: the `contact_me_scs` genome of QD-Grasp-6DoF, ME-scs and a random baseline,
+//!   in deterministic parallel batches, then K noisy replays of every elite for its robustness.
+
+pub mod convert;
+pub mod episode;
+pub mod model;
+pub mod search;
+
+pub use episode::{GraspOutcome, GraspStatus, PhysicsConfig, simulate};
+pub use model::{MassModel, ObjectModel};
+pub use search::{
+    Genome, NoiseConfig, QdConfig, QdMethod, QdProgress, QdRun, QdStats, decode_genome,
+    generate_archive, robustness, run_search,
+};
+
+use crate::hand::PandaHand;
+use nalgebra::Isometry3;
+
+/// Errors of the QD stage.
+#[derive(Debug, thiserror::Error)]
+pub enum QdError {
+    /// The object cannot be simulated.
+    #[error("object unusable for grasp simulation: {0}")]
+    BadObject(String),
+    /// A setting is out of range.
+    #[error("invalid QD setting: {0}")]
+    BadConfig(String),
+}
+
+/// Evaluates one grasp (`object_from_hand`) on the object at rest in its own frame with the
+/// given friction: the nominal episode of the search.
+pub fn evaluate_grasp(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    object_from_hand: &Isometry3<f32>,
+    friction: f32,
+) -> GraspOutcome {
+    simulate(
+        model,
+        hand,
+        physics,
+        object_from_hand,
+        &Isometry3::identity(),
+        friction,
+    )
+}
+
+#[cfg(test)]
+pub(crate) mod testutil {
+    //! Objects for the unit tests.
+    use crate::object::{Object, TriMesh};
+    use nalgebra::{Point3, Vector3};
+    use rand::{Rng as _, SeedableRng as _};
+
+    /// A closed box mesh centred at the origin.
+    pub fn box_mesh(hx: f32, hy: f32, hz: f32) -> TriMesh {
+        let b = crate::hand::HandBox {
+            center: Point3::origin(),
+            half_extents: Vector3::new(hx, hy, hz),
+        };
+        let mut mesh = TriMesh::default();
+        mesh.vertices.extend_from_slice(&b.corners());
+        for [a, b, c, d] in [
+            [0u32, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ] {
+            mesh.triangles.push([a, b, c]);
+            mesh.triangles.push([a, c, d]);
+        }
+        mesh
+    }
+
+    /// A closed UV sphere.
+    pub fn sphere_mesh(radius: f32, rings: u32, segments: u32) -> TriMesh {
+        let mut mesh = TriMesh::default();
+        mesh.vertices.push(Point3::new(0.0, 0.0, radius));
+        for r in 1..rings {
+            let th = std::f32::consts::PI * r as f32 / rings as f32;
+            for s in 0..segments {
+                let ph = std::f32::consts::TAU * s as f32 / segments as f32;
+                mesh.vertices.push(Point3::new(
+                    radius * th.sin() * ph.cos(),
+                    radius * th.sin() * ph.sin(),
+                    radius * th.cos(),
+                ));
+            }
+        }
+        mesh.vertices.push(Point3::new(0.0, 0.0, -radius));
+        let bottom = mesh.vertices.len() as u32 - 1;
+        let ring = |r: u32, s: u32| 1 + (r - 1) * segments + (s % segments);
+        for s in 0..segments {
+            mesh.triangles.push([0, ring(1, s), ring(1, s + 1)]);
+            mesh.triangles
+                .push([bottom, ring(rings - 1, s + 1), ring(rings - 1, s)]);
+        }
+        for r in 1..rings - 1 {
+            for s in 0..segments {
+                let (a, b, c, d) = (ring(r, s), ring(r + 1, s), ring(r + 1, s + 1), ring(r, s + 1));
+                mesh.triangles.push([a, b, c]);
+                mesh.triangles.push([a, c, d]);
+            }
+        }
+        mesh
+    }
+
+    /// An object from a mesh, sampled area-weighted.
+    pub fn object_from_mesh(name: &str, mesh: TriMesh, n: usize) -> Object {
+        let areas: Vec<f32> = mesh.triangles.iter().map(|t| mesh.triangle_area(t)).collect();
+        let total: f32 = areas.iter().sum();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut points = Vec::with_capacity(n);
+        let mut normals = Vec::with_capacity(n);
+        let mut cdf = Vec::with_capacity(areas.len());
+        let mut acc = 0.0;
+        for a in &areas {
+            acc += a / total;
+            cdf.push(acc);
+        }
+        for _ in 0..n {
+            let u: f32 = rng.random();
+            let i = cdf.partition_point(|&c| c < u).min(areas.len() - 1);
+            let [a, b, c] = mesh.triangles[i].map(|k| mesh.vertices[k as usize]);
+            let (mut r1, mut r2): (f32, f32) = (rng.random(), rng.random());
+            if r1 + r2 > 1.0 {
+                r1 = 1.0 - r1;
+                r2 = 1.0 - r2;
+            }
+            points.push(a + (b - a) * r1 + (c - a) * r2);
+            normals.push((b - a).cross(&(c - a)).normalize());
+        }
+        Object {
+            name: name.to_owned(),
+            source: None,
+            points,
+            normals,
+            mesh: Some(mesh),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::testutil::*;
+    use super::*;
+    use nalgebra::{Translation3, UnitQuaternion, Vector3};
+
+    fn model_of(object: &crate::object::Object) -> ObjectModel {
+        ObjectModel::new(object, PhysicsConfig::default().density).unwrap()
+    }
+
+    /// Hand above the object, approaching along -z (object frame), closing along `closing`.
+    fn top_down(z_tcp: f32, closing_along_x: bool) -> Isometry3<f32> {
+        // Hand +z = object -z.
+        let flip = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::PI);
+        let yaw = if closing_along_x {
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f32::consts::FRAC_PI_2)
+        } else {
+            UnitQuaternion::identity()
+        };
+        Isometry3::from_parts(Translation3::new(0.0, 0.0, z_tcp), flip * yaw)
+    }
+
+    #[test]
+    fn box_40mm_is_grasped_with_force_near_the_limit() {
+        // 40 mm across x, 100 mm along y, 60 mm tall.
+        let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
+        let model = model_of(&object);
+        assert_eq!(model.mass_model, MassModel::SolidMesh);
+        let hand = PandaHand::default();
+        let physics = PhysicsConfig::default();
+        // TCP 15 mm below the top face, closing across the 40 mm width (hand +y = object x).
+        let pose = top_down(0.015, true);
+        let out = evaluate_grasp(&model, &hand, &physics, &pose, 1.0);
+        assert_eq!(out.status, GraspStatus::Held, "{out:?}");
+        assert!((out.width - 0.04).abs() < 0.002, "width {}", out.width);
+        assert!(
+            (out.force - hand.max_force).abs() < 0.1 * hand.max_force,
+            "force {} vs limit {}",
+            out.force,
+            hand.max_force
+        );
+        // p_g between the pads: on the box's mid-plane x = 0, near the TCP height.
+        assert!(out.contact.x.abs() < 0.003, "{:?}", out.contact);
+        assert!((out.contact.z - 0.015).abs() < 0.012, "{:?}", out.contact);
+        // A lower force limit is read back as such.
+        let weak = hand.clone().with_max_force(30.0);
+        let out = evaluate_grasp(&model, &weak, &physics, &pose, 1.0);
+        assert_eq!(out.status, GraspStatus::Held, "{out:?}");
+        assert!((out.force - 30.0).abs() < 3.0, "force {}", out.force);
+    }
+
+    #[test]
+    fn box_too_wide_collides_before_simulation() {
+        // Closing across the 100 mm side: the open fingers (80 mm) intersect the box.
+        let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
+        let model = model_of(&object);
+        let out = evaluate_grasp(&model, &PandaHand::default(), &PhysicsConfig::default(), &top_down(0.015, false), 1.0);
+        assert_eq!(out.status, GraspStatus::Collision);
+        assert_eq!(out.steps, 0);
+    }
+
+    #[test]
+    fn sphere_120mm_is_never_graspable() {
+        let object = object_from_mesh("ball", sphere_mesh(0.06, 24, 48), 4000);
+        let model = model_of(&object);
+        let hand = PandaHand::default();
+        let physics = PhysicsConfig::default();
+        let mut simulated = 0;
+        for k in 0..40 {
+            let a = k as f32 * 0.7;
+            let dir = Vector3::new(a.cos() * (k as f32 * 0.3).sin(), a.sin(), (k as f32 * 0.5).cos()).normalize();
+            for depth in [-0.01f32, 0.0, 0.01, 0.03] {
+                // Approach along -dir towards the centre, TCP at radius 0.06 - depth.
+                let rot = UnitQuaternion::rotation_between(&Vector3::z(), &(-dir))
+                    .unwrap_or_else(UnitQuaternion::identity);
+                let spin = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), k as f32);
+                let pose = Isometry3::from_parts(Translation3::from(dir * (0.06 - depth)), rot * spin);
+                let out = evaluate_grasp(&model, &hand, &physics, &pose, 1.0);
+                assert!(!out.success(), "held at {pose:?}: {out:?}");
+                simulated += usize::from(out.steps > 0);
+            }
+        }
+        // Not all of them were rejected up front: the fingertips reach the cap and slide off.
+        assert!(simulated > 0);
+    }
+
+    #[test]
+    fn pose_inside_the_object_is_rejected_before_simulation() {
+        let object = object_from_mesh("big box", box_mesh(0.2, 0.2, 0.2), 3000);
+        let model = model_of(&object);
+        assert!(model.solid);
+        let out = evaluate_grasp(&model, &PandaHand::default(), &PhysicsConfig::default(), &Isometry3::identity(), 1.0);
+        assert_eq!(out.status, GraspStatus::Inside);
+        assert_eq!(out.steps, 0);
+    }
+
+    #[test]
+    fn friction_decides_a_grasp() {
+        // A heavy-ish 40 mm box held across its width from the side: gravity pulls along the
+        // pads, only friction holds it.
+        let object = object_from_mesh("box", box_mesh(0.02, 0.03, 0.05), 3000);
+        let mut physics = PhysicsConfig::default();
+        physics.density = 2500.0;
+        let model = ObjectModel::new(&object, physics.density).unwrap();
+        let hand = PandaHand::default();
+        let pose = top_down(0.035, true);
+        let held = evaluate_grasp(&model, &hand, &physics, &pose, 1.0);
+        assert_eq!(held.status, GraspStatus::Held, "{held:?}");
+        let slippery = evaluate_grasp(&model, &hand, &physics, &pose, 0.05);
+        assert_eq!(slippery.status, GraspStatus::Dropped, "{slippery:?}");
+    }
+}

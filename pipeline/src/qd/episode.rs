@@ -1,0 +1,590 @@
+//! One grasp episode in rapier3d: pre-checks with parry, close the coupled fingers under the
+//! force limit on the free object, then lift and shake with gravity on.
+
+use super::convert::{isometry_from_pose, point_from_vec, pose_from_isometry, vec_from_point};
+use super::model::ObjectModel;
+use crate::hand::{HandBox, PandaHand};
+use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use rapier3d::parry::query;
+use rapier3d::parry::shape::Cuboid;
+use rapier3d::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Settings of the simulated episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhysicsConfig {
+    /// Time step (s).
+    pub dt: f32,
+    /// Solver substeps per step.
+    pub substeps: usize,
+    /// Natural frequency of the contact constraints (Hz); stiff so that 70 N fingers do not
+    /// pass through thin walls.
+    pub contact_hz: f32,
+    /// Damping ratio of the contact constraints.
+    pub contact_damping: f32,
+    /// Object density (kg/m³).
+    pub density: f32,
+    /// Gravity in the object's input frame (m/s²), switched on after closing.
+    pub gravity: [f32; 3],
+    /// Longest closing phase (s).
+    pub close_time_s: f32,
+    /// Gain of the finger coupling (1/s): the software mimic joint that keeps both fingers
+    /// symmetric about the TCP, as the Panda's mechanism does.
+    pub coupling_gain: f32,
+    /// Lift distance along -gravity before the shake (m).
+    pub lift: f32,
+    /// Amplitude of the translational shake along each world axis (m).
+    pub shake_translation: f32,
+    /// Duration of one translational shake (s).
+    pub shake_translation_period_s: f32,
+    /// Amplitude of the rotational shake about each hand axis (rad).
+    pub shake_rotation: f32,
+    /// Duration of one rotational shake (s).
+    pub shake_rotation_period_s: f32,
+    /// Steps without any finger contact after which the object counts as lost.
+    pub lost_steps: u32,
+    /// Deepest finger-object penetration still trusted (m); deeper contacts mark the episode
+    /// as an anomaly (not a success).
+    pub max_penetration: f32,
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        Self {
+            dt: 1.0 / 240.0,
+            substeps: 4,
+            contact_hz: 1000.0,
+            contact_damping: 1.0,
+            density: 700.0,
+            gravity: [0.0, 0.0, -9.81],
+            close_time_s: 0.6,
+            coupling_gain: 40.0,
+            lift: 0.05,
+            shake_translation: 0.015,
+            shake_translation_period_s: 0.2,
+            shake_rotation: 0.26,
+            shake_rotation_period_s: 0.3,
+            lost_steps: 10,
+            max_penetration: 0.003,
+        }
+    }
+}
+
+/// How an episode ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum GraspStatus {
+    /// The open hand intersects the object: rejected before simulation.
+    Collision,
+    /// The hand starts inside the object: rejected before simulation.
+    Inside,
+    /// Nothing of the object lies between the fingers: rejected before simulation.
+    Miss,
+    /// The fingers closed without both touching the object.
+    NoContact,
+    /// The object was lost during the shake.
+    Dropped,
+    /// Rapier reported a finger penetrating the object deeper than trusted.
+    Anomaly,
+    /// The object is still between the fingers after the shake.
+    Held,
+}
+
+/// The outcome of one episode.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GraspOutcome {
+    /// How it ended.
+    pub status: GraspStatus,
+    /// Finger opening after closing (m).
+    pub width: f32,
+    /// p_g: mean finger-object contact point after closing, in the object frame.
+    pub contact: Point3<f32>,
+    /// Clamping force after the shake (N): the finger contact forces (impulse / dt, summed over
+    /// both fingers' contacts) divided by the two jaws.
+    pub force: f32,
+    /// Largest drift of the object relative to the hand during the shake (m); smaller is steadier.
+    pub slip: f32,
+    /// Simulation steps run.
+    pub steps: u32,
+}
+
+impl GraspOutcome {
+    /// Whether the grasp held.
+    pub fn success(&self) -> bool {
+        self.status == GraspStatus::Held
+    }
+
+    /// Whether the fingers closed on the object (a candidate parent for the search).
+    pub fn touched(&self) -> bool {
+        matches!(
+            self.status,
+            GraspStatus::Held | GraspStatus::Dropped | GraspStatus::Anomaly
+        )
+    }
+
+    fn rejected(status: GraspStatus) -> Self {
+        Self {
+            status,
+            width: 0.0,
+            contact: Point3::origin(),
+            force: 0.0,
+            slip: 0.0,
+            steps: 0,
+        }
+    }
+}
+
+fn cuboid(b: &HandBox) -> Cuboid {
+    Cuboid::new(Vector::new(b.half_extents.x, b.half_extents.y, b.half_extents.z))
+}
+
+fn box_pose(world_from_hand: &Isometry3<f32>, b: &HandBox) -> Pose {
+    pose_from_isometry(&(world_from_hand * Translation3::from(b.center.coords)))
+}
+
+/// The parry checks before any simulation: `None` when the episode must be simulated.
+pub fn precheck(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    world_from_object: &Isometry3<f32>,
+    world_from_hand: &Isometry3<f32>,
+) -> Option<GraspStatus> {
+    let object_pose = pose_from_isometry(world_from_object);
+    let shape = model.shape.as_ref();
+    for b in hand.boxes(hand.max_width) {
+        let hit = query::intersection_test(&box_pose(world_from_hand, &b), &cuboid(&b), &object_pose, shape)
+            .map(|r| r.intersecting)
+            .unwrap_or(true);
+        if hit {
+            return Some(GraspStatus::Collision);
+        }
+    }
+    let object_from_hand = world_from_object.inverse() * world_from_hand;
+    if model.solid {
+        // The TCP lies inside the object in a grasp; the hand's own parts must not.
+        let probes = [
+            hand.palm_box().center,
+            hand.finger_box(hand.max_width, 1.0).center,
+            hand.finger_box(hand.max_width, -1.0).center,
+        ];
+        if probes
+            .iter()
+            .any(|p| shape.contains_local_point(vec_from_point(&(object_from_hand * p))))
+        {
+            return Some(GraspStatus::Inside);
+        }
+    }
+    let region = hand.closing_region(hand.max_width);
+    let touches = query::intersection_test(
+        &box_pose(world_from_hand, &region),
+        &cuboid(&region),
+        &object_pose,
+        shape,
+    )
+    .map(|r| r.intersecting)
+    .unwrap_or(true);
+    if !touches {
+        // The object could still lie wholly inside the closing region.
+        let hand_from_object = object_from_hand.inverse();
+        let p = hand_from_object * model.points[0];
+        let d = p - region.center;
+        let h = region.half_extents;
+        if !(d.x.abs() <= h.x && d.y.abs() <= h.y && d.z.abs() <= h.z) {
+            return Some(GraspStatus::Miss);
+        }
+    }
+    None
+}
+
+struct Scene {
+    world: PhysicsWorld,
+    object: RigidBodyHandle,
+    object_collider: ColliderHandle,
+    palm: RigidBodyHandle,
+    fingers: [RigidBodyHandle; 2],
+    finger_colliders: [ColliderHandle; 2],
+    joints: [ImpulseJointHandle; 2],
+}
+
+const SIDES: [f32; 2] = [1.0, -1.0];
+
+impl Scene {
+    fn new(
+        model: &ObjectModel,
+        hand: &PandaHand,
+        physics: &PhysicsConfig,
+        world_from_object: &Isometry3<f32>,
+        world_from_hand: &Isometry3<f32>,
+        friction: f32,
+    ) -> Self {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::ZERO;
+        let p = &mut world.integration_parameters;
+        p.dt = physics.dt;
+        p.num_solver_iterations = physics.substeps.max(1);
+        p.max_ccd_substeps = 0;
+        p.contact_softness = SpringCoefficients::new(physics.contact_hz, physics.contact_damping);
+        p.static_contact_softness = p.contact_softness;
+        p.normalized_prediction_distance = 0.004;
+        p.contact_recycling = false;
+        p.normalized_allowed_linear_error = 0.001;
+
+        let hand_groups = InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
+        let object_groups = InteractionGroups::new(Group::GROUP_2, Group::GROUP_1, InteractionTestMode::And);
+
+        let object_body = RigidBodyBuilder::dynamic()
+            .pose(pose_from_isometry(world_from_object))
+            .can_sleep(false)
+            .build();
+        let object_col = ColliderBuilder::new(model.shape.clone())
+            .mass_properties(model.mass_properties)
+            .friction(friction)
+            .collision_groups(object_groups)
+            .build();
+        let (object, object_collider) = world.insert(object_body, object_col);
+
+        let palm_box = hand.palm_box();
+        let palm_body = RigidBodyBuilder::kinematic_position_based()
+            .pose(pose_from_isometry(world_from_hand))
+            .build();
+        let palm_col = ColliderBuilder::cuboid(
+            palm_box.half_extents.x,
+            palm_box.half_extents.y,
+            palm_box.half_extents.z,
+        )
+        .translation(vec_from_point(&palm_box.center))
+        .friction(friction)
+        .collision_groups(hand_groups)
+        .build();
+        let (palm, _) = world.insert(palm_body, palm_col);
+
+        let mut fingers = [palm; 2];
+        let mut finger_colliders = [object_collider; 2];
+        let mut joints = Vec::with_capacity(2);
+        for (k, side) in SIDES.into_iter().enumerate() {
+            let b = hand.finger_box(hand.max_width, side);
+            let body = RigidBodyBuilder::dynamic()
+                .pose(pose_from_isometry(&(world_from_hand * Translation3::from(b.center.coords))))
+                .gravity_scale(0.0)
+                .can_sleep(false)
+                .build();
+            let col = ColliderBuilder::cuboid(b.half_extents.x, b.half_extents.y, b.half_extents.z)
+                .mass(hand.finger_mass)
+                .friction(friction)
+                .collision_groups(hand_groups)
+                .build();
+            let (finger, finger_col) = world.insert(body, col);
+            fingers[k] = finger;
+            finger_colliders[k] = finger_col;
+            let closed = hand.finger_box(0.0, side);
+            let joint = PrismaticJointBuilder::new(Vector::Y * side)
+                .local_anchor1(vec_from_point(&closed.center))
+                .local_anchor2(Vector::ZERO)
+                .limits([0.0, hand.finger_travel()])
+                .motor_model(MotorModel::ForceBased)
+                .motor_velocity(-hand.finger_speed, 1.0e4)
+                .motor_max_force(hand.max_force)
+                .contacts_enabled(false)
+                .build();
+            joints.push(world.insert_impulse_joint(palm, finger, joint));
+        }
+        Self {
+            world,
+            object,
+            object_collider,
+            palm,
+            fingers,
+            finger_colliders,
+            joints: [joints[0], joints[1]],
+        }
+    }
+
+    fn palm_pose(&self) -> Isometry3<f32> {
+        isometry_from_pose(self.world.bodies[self.palm].position())
+    }
+
+    fn object_pose(&self) -> Isometry3<f32> {
+        isometry_from_pose(self.world.bodies[self.object].position())
+    }
+
+    /// Opening of each finger (m): its pad's distance from the TCP plane.
+    fn finger_openings(&self, hand: &PandaHand) -> [f32; 2] {
+        let palm = self.world.bodies[self.palm].position();
+        let mut out = [0.0; 2];
+        for (k, side) in SIDES.into_iter().enumerate() {
+            let p = palm.inverse_transform_point(self.world.bodies[self.fingers[k]].translation());
+            out[k] = side * p.y - 0.5 * hand.finger_thickness;
+        }
+        out
+    }
+
+    fn finger_speeds(&self) -> [f32; 2] {
+        let palm = self.world.bodies[self.palm].position();
+        let palm_vel = self.world.bodies[self.palm].linvel();
+        let mut out = [0.0; 2];
+        for k in 0..2 {
+            let v = self.world.bodies[self.fingers[k]].linvel() - palm_vel;
+            out[k] = palm.rotation.inverse().mul_vec3(v).y.abs();
+        }
+        out
+    }
+
+    /// Drives both motors: closing at the hand's speed, plus the coupling that keeps the
+    /// fingers symmetric.
+    fn drive(&mut self, hand: &PandaHand, physics: &PhysicsConfig) {
+        let q = self.finger_openings(hand);
+        let asym = q[0] - q[1];
+        let targets = [
+            -hand.finger_speed - physics.coupling_gain * asym,
+            -hand.finger_speed + physics.coupling_gain * asym,
+        ];
+        for k in 0..2 {
+            if let Some(j) = self.world.impulse_joints.get_mut(self.joints[k], false) {
+                j.data.set_motor_velocity(JointAxis::LinX, targets[k], 1.0e4);
+            }
+        }
+    }
+
+    fn pair(&self, k: usize) -> Option<&ContactPair> {
+        self.world
+            .contact_pair(self.object_collider, self.finger_colliders[k])
+    }
+
+    /// Normal force (N) a finger presses the object with, from the solver's impulses.
+    fn finger_force(&self, k: usize) -> f32 {
+        self.pair(k)
+            .map(|p| p.total_impulse_magnitude() / self.world.integration_parameters.dt)
+            .unwrap_or(0.0)
+    }
+
+    fn pressing(&self, k: usize) -> bool {
+        self.finger_force(k) > 1e-3
+    }
+
+    /// World contact points of finger `k` on the object (finger side).
+    fn contact_points(&self, k: usize, out: &mut Vec<Vector>) {
+        let Some(pair) = self.pair(k) else { return };
+        let finger_col = self.finger_colliders[k];
+        let finger_is_1 = pair.collider1 == finger_col;
+        let pose = *self.world.colliders[finger_col].position();
+        for m in pair.manifolds() {
+            for c in &m.points {
+                if c.dist <= 0.001 {
+                    let local = if finger_is_1 { c.local_p1 } else { c.local_p2 };
+                    out.push(pose.transform_point(local));
+                }
+            }
+        }
+    }
+
+    fn deepest(&self, k: usize) -> f32 {
+        self.pair(k)
+            .and_then(|p| p.find_deepest_contact().map(|(_, c)| c.dist))
+            .unwrap_or(0.0)
+    }
+
+    /// Rapier's penetration against parry's own distance: both a too-deep contact and a deep
+    /// contact that parry says is apart are untrusted.
+    fn penetration_anomaly(&self, hand: &PandaHand, physics: &PhysicsConfig, model: &ObjectModel) -> bool {
+        for k in 0..2 {
+            if self.deepest(k) < -physics.max_penetration {
+                return true;
+            }
+            // Parry: the finger shrunk by the tolerance must not overlap the object.
+            let b = hand.finger_box(0.0, SIDES[k]);
+            let shrunk = Cuboid::new(Vector::new(
+                (b.half_extents.x - physics.max_penetration).max(1e-4),
+                (b.half_extents.y - physics.max_penetration).max(1e-4),
+                (b.half_extents.z - physics.max_penetration).max(1e-4),
+            ));
+            let finger_pose = self.world.bodies[self.fingers[k]].position();
+            let object_pose = self.world.bodies[self.object].position();
+            let overlap = query::intersection_test(finger_pose, &shrunk, object_pose, model.shape.as_ref())
+                .map(|r| r.intersecting)
+                .unwrap_or(false);
+            if overlap {
+                return true;
+            }
+        }
+        false
+    }
+}
+
+/// A smooth bump on [0, 1]: zero value and zero slope at both ends.
+fn window(s: f32) -> f32 {
+    let w = (std::f32::consts::PI * s).sin();
+    w * w
+}
+
+/// The hand's pose during the shake, `t` seconds after it began, relative to `start`.
+fn shake_pose(
+    physics: &PhysicsConfig,
+    start: &Isometry3<f32>,
+    up: &Vector3<f32>,
+    t: f32,
+) -> Option<Isometry3<f32>> {
+    let lift_time = 0.25f32;
+    let tt = physics.shake_translation_period_s;
+    let tr = physics.shake_rotation_period_s;
+    let tau = std::f32::consts::TAU;
+    let lift_s = (t / lift_time).min(1.0);
+    let lift = up * (physics.lift * 0.5 * (1.0 - (std::f32::consts::PI * lift_s).cos()));
+    let lifted = Translation3::from(lift) * start;
+    let mut u = t - lift_time;
+    if u < 0.0 {
+        return Some(lifted);
+    }
+    let axes = [Vector3::x(), Vector3::y(), Vector3::z()];
+    for axis in &axes {
+        if u < tt {
+            let s = u / tt;
+            let d = axis * (physics.shake_translation * (tau * s).sin() * window(s) * 2.0);
+            return Some(Translation3::from(d) * lifted);
+        }
+        u -= tt;
+    }
+    for axis in &axes {
+        if u < tr {
+            let s = u / tr;
+            let a = physics.shake_rotation * (tau * s).sin() * window(s) * 2.0;
+            let r = UnitQuaternion::from_scaled_axis(axis * a);
+            return Some(lifted * r);
+        }
+        u -= tr;
+    }
+    None
+}
+
+/// Simulates one grasp. `world_from_object` places the object (identity for the nominal
+/// episode, a perturbed pose for a noisy replay); `object_from_hand` is the grasp, given in the
+/// object's nominal frame, so the hand goes to `object_from_hand` in the world.
+pub fn simulate(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    object_from_hand: &Isometry3<f32>,
+    world_from_object: &Isometry3<f32>,
+    friction: f32,
+) -> GraspOutcome {
+    let world_from_hand = *object_from_hand;
+    if let Some(status) = precheck(model, hand, world_from_object, &world_from_hand) {
+        return GraspOutcome::rejected(status);
+    }
+    let mut scene = Scene::new(model, hand, physics, world_from_object, &world_from_hand, friction);
+    let dt = physics.dt;
+    let close_steps = (physics.close_time_s / dt).ceil() as u32;
+    let mut steps = 0u32;
+    let mut still = 0u32;
+    for i in 0..close_steps {
+        scene.drive(hand, physics);
+        scene.world.step();
+        steps += 1;
+        let q = scene.finger_openings(hand);
+        if q[0] + q[1] < 5e-4 {
+            break;
+        }
+        let v = scene.finger_speeds();
+        if i > 4 && v[0] < 2e-3 && v[1] < 2e-3 && scene.pressing(0) && scene.pressing(1) {
+            still += 1;
+            if still >= 4 {
+                break;
+            }
+        } else {
+            still = 0;
+        }
+    }
+    let q = scene.finger_openings(hand);
+    let width = q[0] + q[1];
+    let mut outcome = GraspOutcome {
+        status: GraspStatus::NoContact,
+        width,
+        contact: Point3::origin(),
+        force: 0.0,
+        slip: 0.0,
+        steps,
+    };
+    if width < 5e-4 || !(scene.pressing(0) && scene.pressing(1)) {
+        return outcome;
+    }
+    // p_g: the midpoint of the two fingers' mean contact points (so that a finger with more
+    // contact points does not pull it to its side).
+    let mut centroids = [Vector::ZERO; 2];
+    for (k, c) in centroids.iter_mut().enumerate() {
+        let mut points = Vec::new();
+        scene.contact_points(k, &mut points);
+        if points.is_empty() {
+            return outcome;
+        }
+        *c = points.iter().fold(Vector::ZERO, |a, p| a + *p) / points.len() as f32;
+    }
+    let mean = 0.5 * (centroids[0] + centroids[1]);
+    let object_pose = scene.object_pose();
+    outcome.contact = object_pose.inverse() * point_from_vec(mean);
+    if scene.penetration_anomaly(hand, physics, model) {
+        outcome.status = GraspStatus::Anomaly;
+        return outcome;
+    }
+
+    // Shake with gravity on.
+    let g = Vector3::from(physics.gravity);
+    scene.world.gravity = Vector::new(g.x, g.y, g.z);
+    let up = if g.norm() > 0.0 { -g.normalize() } else { Vector3::z() };
+    let start = scene.palm_pose();
+    let hand_from_object0 = start.inverse() * scene.object_pose();
+    let mut t = 0.0f32;
+    let mut lost = 0u32;
+    let mut slip = 0.0f32;
+    let hold_steps = 12u32;
+    let mut hold = 0u32;
+    loop {
+        t += dt;
+        let target = match shake_pose(physics, &start, &up, t) {
+            Some(p) => p,
+            None => {
+                hold += 1;
+                if hold > hold_steps {
+                    break;
+                }
+                scene.palm_pose()
+            }
+        };
+        scene
+            .world
+            .bodies
+            .get_mut(scene.palm)
+            .expect("palm body exists")
+            .set_next_kinematic_position(pose_from_isometry(&target));
+        scene.drive(hand, physics);
+        scene.world.step();
+        steps += 1;
+        let hand_from_object = scene.palm_pose().inverse() * scene.object_pose();
+        slip = slip.max(
+            (hand_from_object.translation.vector - hand_from_object0.translation.vector).norm(),
+        );
+        if scene.pressing(0) || scene.pressing(1) {
+            lost = 0;
+        } else {
+            lost += 1;
+        }
+        if lost >= physics.lost_steps || slip > 0.1 {
+            outcome.status = GraspStatus::Dropped;
+            outcome.slip = slip;
+            outcome.steps = steps;
+            return outcome;
+        }
+    }
+    outcome.steps = steps;
+    outcome.slip = slip;
+    let q = scene.finger_openings(hand);
+    let held = scene.pressing(0) && scene.pressing(1) && q[0] + q[1] > 5e-4;
+    if !held {
+        outcome.status = GraspStatus::Dropped;
+        return outcome;
+    }
+    if scene.penetration_anomaly(hand, physics, model) {
+        outcome.status = GraspStatus::Anomaly;
+        return outcome;
+    }
+    outcome.force = 0.5 * (scene.finger_force(0) + scene.finger_force(1));
+    outcome.status = GraspStatus::Held;
+    outcome
+}

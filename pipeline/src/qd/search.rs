@@ -1,0 +1,464 @@
+//! The search: QD-Grasp-6DoF's `contact_me_scs` genome, ME-scs and a random baseline.
+
+use super::QdError;
+use super::episode::{GraspOutcome, GraspStatus, PhysicsConfig, simulate};
+use super::model::ObjectModel;
+use crate::archive::{Archive, Grasp};
+use crate::hand::PandaHand;
+use crate::object::Object;
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// Number of genes.
+pub const GENES: usize = 7;
+
+/// A genome: seven genes in [-1, 1]. Genes 0-2: a point in the object's bounding box (snapped
+/// to the nearest surface point); 3: rotation of the hand about the surface normal; 4: approach
+/// angle off the normal (tilt about the hand's x axis); 5: rotation about the closing axis;
+/// 6: stand-off (how far the TCP goes past the surface point along the approach).
+pub type Genome = [f32; GENES];
+
+/// The search algorithm.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum QdMethod {
+    /// MAP-Elites sampling parents from successful elites first (QD-Grasp-6DoF's ME-scs).
+    #[default]
+    MeScs,
+    /// Uniform random genomes (the baseline).
+    Random,
+}
+
+impl std::str::FromStr for QdMethod {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "me-scs" => Ok(Self::MeScs),
+            "random" => Ok(Self::Random),
+            other => Err(format!("unknown QD method {other:?} (me-scs or random)")),
+        }
+    }
+}
+
+/// Domain randomisation of the robustness replays.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NoiseConfig {
+    /// RMS displacement of the object (m).
+    pub position: f32,
+    /// Standard deviation of the object's rotation angle (rad), about a random axis through its
+    /// centre of mass.
+    pub rotation: f32,
+    /// Friction coefficient range of the replays.
+    pub friction: [f32; 2],
+}
+
+impl Default for NoiseConfig {
+    fn default() -> Self {
+        Self {
+            position: 0.005,
+            rotation: 3f32.to_radians(),
+            friction: [0.5, 1.0],
+        }
+    }
+}
+
+/// Settings of the search.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct QdConfig {
+    /// Evaluation budget (genomes simulated or rejected by the pre-checks).
+    pub evaluations: u64,
+    /// Seed of every random choice.
+    pub seed: u64,
+    /// Algorithm.
+    pub method: QdMethod,
+    /// Worker threads (`None`: all cores). The archive does not depend on it.
+    pub threads: Option<usize>,
+    /// Genomes per batch: they are drawn from the archive as it was before the batch, evaluated
+    /// in parallel, and inserted in order, so the result is deterministic.
+    pub batch_size: usize,
+    /// The hand.
+    pub hand: PandaHand,
+    /// The episode.
+    pub physics: PhysicsConfig,
+    /// Friction coefficient of the nominal episode.
+    pub friction: f32,
+    /// Noisy replays per elite (K) for its robustness.
+    pub replays: usize,
+    /// Noise of the replays.
+    pub noise: NoiseConfig,
+    /// Edge of an archive cell (m).
+    pub cell_size: f32,
+    /// Standard deviation of the Gaussian mutation (in gene units, genes span [-1, 1]).
+    pub mutation_sigma: f32,
+    /// Random genomes evaluated before mutation starts.
+    pub initial_random: u64,
+    /// Successful elites needed before parents are drawn only from them.
+    pub min_successful_parents: usize,
+    /// Largest approach angle off the surface normal (rad).
+    pub max_approach_angle: f32,
+    /// Largest rotation about the closing axis (rad).
+    pub max_closing_axis_rotation: f32,
+    /// Stand-off range: TCP depth past the surface point along the approach (m).
+    pub standoff: [f32; 2],
+}
+
+impl Default for QdConfig {
+    fn default() -> Self {
+        Self {
+            evaluations: 20_000,
+            seed: 0,
+            method: QdMethod::MeScs,
+            threads: None,
+            batch_size: 64,
+            hand: PandaHand::default(),
+            physics: PhysicsConfig::default(),
+            friction: 1.0,
+            replays: 4,
+            noise: NoiseConfig::default(),
+            cell_size: 0.01,
+            mutation_sigma: 0.04,
+            initial_random: 1000,
+            min_successful_parents: 10,
+            max_approach_angle: 50f32.to_radians(),
+            max_closing_axis_rotation: 50f32.to_radians(),
+            standoff: [-0.01, 0.04],
+        }
+    }
+}
+
+/// Progress of a search, reported after every batch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QdProgress {
+    /// Evaluations done.
+    pub evaluations: u64,
+    /// The budget.
+    pub budget: u64,
+    /// Successful evaluations so far.
+    pub successes: u64,
+    /// Archive cells filled.
+    pub cells: usize,
+    /// Evaluations per second (wall time).
+    pub evals_per_s: f64,
+    /// `"search"` or `"robustness"`.
+    pub phase: &'static str,
+}
+
+/// Counts of episode outcomes.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct QdStats {
+    /// Outcomes by status, in the order of [`GraspStatus`].
+    pub by_status: BTreeMap<String, u64>,
+    /// Successful evaluations.
+    pub successes: u64,
+    /// Evaluations done.
+    pub evaluations: u64,
+    /// Simulation steps run.
+    pub steps: u64,
+    /// Wall time of the search phase (s).
+    pub search_s: f64,
+    /// Wall time of the robustness replays (s).
+    pub robustness_s: f64,
+    /// Whether the search was cancelled.
+    pub cancelled: bool,
+}
+
+/// A finished (or cancelled) search.
+#[derive(Clone, Debug)]
+pub struct QdRun {
+    /// The archive.
+    pub archive: Archive,
+    /// What happened.
+    pub stats: QdStats,
+}
+
+#[derive(Clone, Debug)]
+struct Elite {
+    genome: Genome,
+    pose: Isometry3<f32>,
+    outcome: GraspOutcome,
+}
+
+/// A frame whose z is `z` (unit), with a deterministic x.
+fn frame_with_z(z: &Vector3<f32>) -> Rotation3<f32> {
+    let helper = if z.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let x = helper.cross(z).normalize();
+    let y = z.cross(&x);
+    Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, *z]))
+}
+
+/// The hand pose (`object_from_hand`) a genome stands for.
+pub fn decode_genome(model: &ObjectModel, cfg: &QdConfig, g: &Genome) -> Isometry3<f32> {
+    let (lo, hi) = model.bounds;
+    let u = |v: f32| 0.5 * (v.clamp(-1.0, 1.0) + 1.0);
+    let target = Point3::new(
+        lo.x + u(g[0]) * (hi.x - lo.x),
+        lo.y + u(g[1]) * (hi.y - lo.y),
+        lo.z + u(g[2]) * (hi.z - lo.z),
+    );
+    let i = model.nearest_point(&target);
+    let surface = model.points[i];
+    let normal = model.normals[i];
+    let base = frame_with_z(&(-normal));
+    let about_normal = Rotation3::from_axis_angle(&Vector3::z_axis(), g[3] * std::f32::consts::PI);
+    let approach = Rotation3::from_axis_angle(&Vector3::x_axis(), g[4] * cfg.max_approach_angle);
+    let closing = Rotation3::from_axis_angle(&Vector3::y_axis(), g[5] * cfg.max_closing_axis_rotation);
+    let rot = base * about_normal * approach * closing;
+    let depth = cfg.standoff[0] + u(g[6]) * (cfg.standoff[1] - cfg.standoff[0]);
+    let tcp = surface + rot * Vector3::z() * depth;
+    Isometry3::from_parts(Translation3::from(tcp.coords), UnitQuaternion::from_rotation_matrix(&rot))
+}
+
+/// The archive cell of a grasp position.
+pub fn cell_of(p: &Point3<f32>, cell_size: f32) -> [i32; 3] {
+    [p.x, p.y, p.z].map(|v| (v / cell_size).floor() as i32)
+}
+
+fn random_genome(rng: &mut ChaCha8Rng) -> Genome {
+    std::array::from_fn(|_| rng.random_range(-1.0f32..=1.0))
+}
+
+fn mutate(parent: &Genome, sigma: f32, rng: &mut ChaCha8Rng) -> Genome {
+    let normal = Normal::new(0.0f32, sigma.max(1e-6)).expect("finite sigma");
+    std::array::from_fn(|k| (parent[k] + normal.sample(rng)).clamp(-1.0, 1.0))
+}
+
+fn validate(cfg: &QdConfig) -> Result<(), QdError> {
+    let bad = |m: String| Err(QdError::BadConfig(m));
+    if cfg.batch_size == 0 {
+        return bad("batch size must be at least 1".into());
+    }
+    if !(cfg.cell_size.is_finite() && cfg.cell_size > 0.0) {
+        return bad(format!("cell size {} must be > 0", cfg.cell_size));
+    }
+    if !(cfg.friction.is_finite() && cfg.friction >= 0.0) {
+        return bad(format!("friction {} must be >= 0", cfg.friction));
+    }
+    if !(cfg.hand.max_force.is_finite() && cfg.hand.max_force > 0.0) {
+        return bad(format!("force limit {} N must be > 0", cfg.hand.max_force));
+    }
+    if !(cfg.physics.dt.is_finite() && cfg.physics.dt > 0.0 && cfg.physics.dt < 0.1) {
+        return bad(format!("time step {} s out of range", cfg.physics.dt));
+    }
+    if cfg.threads == Some(0) {
+        return bad("threads must be at least 1".into());
+    }
+    Ok(())
+}
+
+/// Robustness of a grasp: the share of `replays` noisy episodes (object pose and friction
+/// randomised with a seed) that hold.
+pub fn robustness(
+    model: &ObjectModel,
+    cfg: &QdConfig,
+    object_from_hand: &Isometry3<f32>,
+    seed: u64,
+) -> f32 {
+    if cfg.replays == 0 {
+        return 0.0;
+    }
+    let held = (0..cfg.replays)
+        .filter(|&r| replay(model, cfg, object_from_hand, seed, r as u64).success())
+        .count();
+    held as f32 / cfg.replays as f32
+}
+
+fn replay(
+    model: &ObjectModel,
+    cfg: &QdConfig,
+    object_from_hand: &Isometry3<f32>,
+    seed: u64,
+    replay: u64,
+) -> GraspOutcome {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ replay.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let n = cfg.noise.position / 3f32.sqrt();
+    let normal = Normal::new(0.0f32, n.max(1e-9)).expect("finite");
+    let d = Vector3::new(normal.sample(&mut rng), normal.sample(&mut rng), normal.sample(&mut rng));
+    let axis = Vector3::new(
+        rng.random_range(-1.0f32..1.0),
+        rng.random_range(-1.0f32..1.0),
+        rng.random_range(-1.0f32..1.0),
+    );
+    let angle = Normal::new(0.0f32, cfg.noise.rotation.max(1e-9))
+        .expect("finite")
+        .sample(&mut rng);
+    let rot = if axis.norm() > 1e-3 {
+        UnitQuaternion::from_scaled_axis(axis.normalize() * angle)
+    } else {
+        UnitQuaternion::identity()
+    };
+    let [f0, f1] = cfg.noise.friction;
+    let friction = if f1 > f0 { rng.random_range(f0..f1) } else { f0 };
+    let com = model.center_of_mass().coords;
+    let world_from_object = Translation3::from(com + d) * rot * Translation3::from(-com);
+    simulate(model, &cfg.hand, &cfg.physics, object_from_hand, &world_from_object, friction)
+}
+
+/// Runs the search and the robustness replays, reporting progress after every batch; when
+/// `cancel` is set it stops after the current batch and returns what was found (the elites
+/// found so far still get their replays).
+pub fn run_search(
+    object: &Object,
+    cfg: &QdConfig,
+    progress: &dyn Fn(&QdProgress),
+    cancel: &AtomicBool,
+) -> Result<QdRun, QdError> {
+    validate(cfg)?;
+    let model = ObjectModel::new(object, cfg.physics.density)?;
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = cfg.threads {
+        builder = builder.num_threads(n);
+    }
+    let pool = builder
+        .build()
+        .map_err(|e| QdError::BadConfig(format!("cannot start worker threads: {e}")))?;
+    tracing::info!(
+        object = %object.name,
+        mass_kg = model.mass,
+        mass_model = ?model.mass_model,
+        threads = pool.current_num_threads(),
+        "QD search"
+    );
+    let started = Instant::now();
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let mut archive: BTreeMap<[i32; 3], Elite> = BTreeMap::new();
+    let mut touched: BTreeMap<[i32; 3], Elite> = BTreeMap::new();
+    let mut stats = QdStats::default();
+    let mut status_counts: BTreeMap<GraspStatus, u64> = BTreeMap::new();
+    while stats.evaluations < cfg.evaluations {
+        if cancel.load(Ordering::Relaxed) {
+            stats.cancelled = true;
+            break;
+        }
+        let n = (cfg.evaluations - stats.evaluations).min(cfg.batch_size as u64) as usize;
+        let successful: Vec<&Elite> = archive.values().collect();
+        let fallback: Vec<&Elite> = touched.values().collect();
+        let explore = cfg.method == QdMethod::Random || stats.evaluations < cfg.initial_random;
+        let genomes: Vec<Genome> = (0..n)
+            .map(|_| {
+                let parents = if successful.len() >= cfg.min_successful_parents {
+                    &successful
+                } else if !successful.is_empty() || !fallback.is_empty() {
+                    if successful.is_empty() { &fallback } else { &successful }
+                } else {
+                    return random_genome(&mut rng);
+                };
+                if explore {
+                    random_genome(&mut rng)
+                } else {
+                    let p = parents[rng.random_range(0..parents.len())];
+                    mutate(&p.genome, cfg.mutation_sigma, &mut rng)
+                }
+            })
+            .collect();
+        let results: Vec<(Isometry3<f32>, GraspOutcome)> = pool.install(|| {
+            genomes
+                .par_iter()
+                .map(|g| {
+                    let pose = decode_genome(&model, cfg, g);
+                    let out = simulate(
+                        &model,
+                        &cfg.hand,
+                        &cfg.physics,
+                        &pose,
+                        &Isometry3::identity(),
+                        cfg.friction,
+                    );
+                    (pose, out)
+                })
+                .collect()
+        });
+        for (genome, (pose, outcome)) in genomes.into_iter().zip(results) {
+            stats.steps += u64::from(outcome.steps);
+            *status_counts.entry(outcome.status).or_insert(0) += 1;
+            let cell = cell_of(&Point3::from(pose.translation.vector), cfg.cell_size);
+            let target = if outcome.success() {
+                stats.successes += 1;
+                &mut archive
+            } else if outcome.touched() {
+                &mut touched
+            } else {
+                continue;
+            };
+            let better = target
+                .get(&cell)
+                .is_none_or(|e| outcome.slip < e.outcome.slip);
+            if better {
+                target.insert(cell, Elite { genome, pose, outcome });
+            }
+        }
+        stats.evaluations += n as u64;
+        let elapsed = started.elapsed().as_secs_f64().max(1e-9);
+        progress(&QdProgress {
+            evaluations: stats.evaluations,
+            budget: cfg.evaluations,
+            successes: stats.successes,
+            cells: archive.len(),
+            evals_per_s: stats.evaluations as f64 / elapsed,
+            phase: "search",
+        });
+    }
+    stats.search_s = started.elapsed().as_secs_f64();
+    stats.by_status = status_counts
+        .into_iter()
+        .map(|(k, v)| (format!("{k:?}"), v))
+        .collect();
+
+    // Robustness: K noisy replays of every elite, in parallel, seeded per elite.
+    let robust_started = Instant::now();
+    let elites: Vec<([i32; 3], Elite)> = archive.into_iter().collect();
+    let robustness_values: Vec<f32> = pool.install(|| {
+        elites
+            .par_iter()
+            .enumerate()
+            .map(|(i, (_, e))| robustness(&model, cfg, &e.pose, cfg.seed.wrapping_add(1 + i as u64)))
+            .collect()
+    });
+    stats.robustness_s = robust_started.elapsed().as_secs_f64();
+    progress(&QdProgress {
+        evaluations: stats.evaluations,
+        budget: cfg.evaluations,
+        successes: stats.successes,
+        cells: elites.len(),
+        evals_per_s: stats.evaluations as f64 / stats.search_s.max(1e-9),
+        phase: "robustness",
+    });
+    let grasps = elites
+        .into_iter()
+        .zip(robustness_values)
+        .map(|((cell, e), robustness)| Grasp {
+            object_from_hand: e.pose,
+            width: e.outcome.width,
+            contact: e.outcome.contact,
+            force: e.outcome.force,
+            success: true,
+            robustness,
+            cell,
+        })
+        .collect();
+    let archive = Archive {
+        object: object.name.clone(),
+        seed: cfg.seed,
+        evaluations: stats.evaluations,
+        elapsed_s: started.elapsed().as_secs_f64(),
+        gripper: cfg.hand.spec(),
+        grasps,
+    };
+    Ok(QdRun { archive, stats })
+}
+
+/// Generates a grasp archive for `object` (see [`run_search`]).
+pub fn generate_archive(
+    object: &Object,
+    cfg: &QdConfig,
+    progress: &dyn Fn(&QdProgress),
+    cancel: &AtomicBool,
+) -> Result<Archive, QdError> {
+    run_search(object, cfg, progress, cancel).map(|r| r.archive)
+}
