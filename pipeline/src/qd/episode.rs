@@ -41,6 +41,12 @@ pub struct PhysicsConfig {
     pub shake_rotation: f32,
     /// Duration of one rotational shake (s).
     pub shake_rotation_period_s: f32,
+    /// Distance within which rapier generates (speculative) contacts (m).
+    pub prediction_distance: f32,
+    /// A contact pair whose relative pose moved less than this since its last full update keeps
+    /// its contacts (m; 0 disables recycling). Small, so that closing fingers are re-examined
+    /// every step or two while a steady grasp is not recomputed from scratch.
+    pub contact_recycle_distance: f32,
     /// Steps without any finger contact after which the object counts as lost.
     pub lost_steps: u32,
     /// Deepest finger-object penetration still trusted (m); deeper contacts mark the episode
@@ -64,6 +70,8 @@ impl Default for PhysicsConfig {
             shake_translation_period_s: 0.2,
             shake_rotation: 0.26,
             shake_rotation_period_s: 0.3,
+            prediction_distance: 0.002,
+            contact_recycle_distance: 0.0,
             lost_steps: 10,
             max_penetration: 0.003,
         }
@@ -168,7 +176,11 @@ pub fn precheck(
         ];
         if probes
             .iter()
-            .any(|p| shape.contains_local_point(vec_from_point(&(object_from_hand * p))))
+            .any(|p| {
+                model
+                    .exact_shape
+                    .contains_local_point(vec_from_point(&(object_from_hand * p)))
+            })
         {
             return Some(GraspStatus::Inside);
         }
@@ -224,9 +236,13 @@ impl Scene {
         p.max_ccd_substeps = 0;
         p.contact_softness = SpringCoefficients::new(physics.contact_hz, physics.contact_damping);
         p.static_contact_softness = p.contact_softness;
-        p.normalized_prediction_distance = 0.004;
-        p.contact_recycling = false;
+        p.normalized_prediction_distance = physics.prediction_distance;
+        p.contact_recycling = physics.contact_recycle_distance > 0.0;
+        p.normalized_contact_recycle_distance = physics.contact_recycle_distance;
         p.normalized_allowed_linear_error = 0.001;
+        // Clustering merges the manifolds of the object's convex pieces; its impulse bookkeeping
+        // read 1.46x the motor force on a test box, so the plain manifolds are solved.
+        p.contact_clustering = false;
 
         let hand_groups = InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
         let object_groups = InteractionGroups::new(Group::GROUP_2, Group::GROUP_1, InteractionTestMode::And);
@@ -349,11 +365,14 @@ impl Scene {
             .contact_pair(self.object_collider, self.finger_colliders[k])
     }
 
-    /// Normal force (N) a finger presses the object with, from the solver's impulses.
+    /// Force (N) a finger presses the object with along the closing axis: the solver's contact
+    /// impulses of the pair summed as vectors (over all its manifolds and substeps), divided by
+    /// the step, projected on the hand's closing axis. Summing magnitudes instead would count
+    /// the oblique contacts at the edges of the object's convex pieces more than once.
     fn finger_force(&self, k: usize) -> f32 {
-        self.pair(k)
-            .map(|p| p.total_impulse_magnitude() / self.world.integration_parameters.dt)
-            .unwrap_or(0.0)
+        let Some(pair) = self.pair(k) else { return 0.0 };
+        let closing = self.world.bodies[self.palm].rotation().mul_vec3(Vector::Y);
+        pair.total_impulse().dot(closing).abs() / self.world.integration_parameters.dt
     }
 
     fn pressing(&self, k: usize) -> bool {
@@ -535,11 +554,15 @@ pub fn simulate(
     let mut slip = 0.0f32;
     let hold_steps = 12u32;
     let mut hold = 0u32;
+    let mut hold_force = 0.0f32;
     loop {
         t += dt;
         let target = match shake_pose(physics, &start, &up, t) {
             Some(p) => p,
             None => {
+                if hold > 0 {
+                    hold_force += 0.5 * (scene.finger_force(0) + scene.finger_force(1));
+                }
                 hold += 1;
                 if hold > hold_steps {
                     break;
@@ -584,7 +607,8 @@ pub fn simulate(
         outcome.status = GraspStatus::Anomaly;
         return outcome;
     }
-    outcome.force = 0.5 * (scene.finger_force(0) + scene.finger_force(1));
+    // F: the clamping force averaged over the hold at the end of the shake.
+    outcome.force = hold_force / hold_steps as f32;
     outcome.status = GraspStatus::Held;
     outcome
 }

@@ -28,9 +28,14 @@ pub enum MassModel {
 
 /// The object's physics model, built once and shared (read-only) by every evaluation.
 pub struct ObjectModel {
-    /// Collision shape in the object frame: the triangle mesh itself (faithful thin walls), or
-    /// the convex hull of the points when there is no mesh.
+    /// Exact shape in the object frame: the triangle mesh itself, or the convex hull of the
+    /// points when there is no mesh. Used for the "inside" test.
+    pub exact_shape: SharedShape,
+    /// Collision shape of the simulation and the pre-checks: the mesh's surface patches as
+    /// thin convex plates (see [`surface_patches`]), or the hull when there is no mesh.
     pub shape: SharedShape,
+    /// Number of convex pieces in [`Self::shape`].
+    pub pieces: usize,
     /// Mass properties in the object frame.
     pub mass_properties: MassProperties,
     /// Mass (kg).
@@ -78,6 +83,9 @@ impl ObjectModel {
         let (shape, mass_properties, mass_model, solid) = match &object.mesh {
             Some(mesh) if !mesh.triangles.is_empty() => {
                 let (vertices, triangles) = weld(&mesh.vertices, &mesh.triangles);
+                if triangles.is_empty() {
+                    return Err(QdError::BadObject("the mesh has no usable triangles".to_owned()));
+                }
                 let closed = is_closed(&triangles);
                 let verts: Vec<Vector> = vertices.iter().map(vec_from_point).collect();
                 let oriented = TriMeshFlags::ORIENTED
@@ -116,12 +124,21 @@ impl ObjectModel {
         if !(mass.is_finite() && mass > 0.0) {
             return Err(QdError::BadObject(format!("mass {mass} kg is not positive")));
         }
+        let (collision, pieces) = match &object.mesh {
+            Some(mesh) if mass_model != MassModel::PointHull => {
+                let (vertices, triangles) = weld(&mesh.vertices, &mesh.triangles);
+                surface_patches(&vertices, &triangles, PATCH_SIZE, PATCH_THICKNESS)?
+            }
+            _ => (shape.clone(), 1),
+        };
         let mut tree: KdTree<f32, 3> = KdTree::with_capacity(object.points.len());
         for (i, p) in object.points.iter().enumerate() {
             tree.add(&[p.x, p.y, p.z], i as u64);
         }
         Ok(Self {
-            shape,
+            exact_shape: shape,
+            shape: collision,
+            pieces,
             mass_properties,
             mass,
             mass_model,
@@ -142,6 +159,62 @@ impl ObjectModel {
     pub fn center_of_mass(&self) -> Point3<f32> {
         Point3::from(vector_from_vec(self.mass_properties.local_com))
     }
+}
+
+/// Edge of the cells that cut the surface into patches (m).
+pub const PATCH_SIZE: f32 = 0.012;
+/// Thickness of a patch plate, extruded inwards from the surface (m).
+pub const PATCH_THICKNESS: f32 = 0.001;
+
+/// The surface as a compound of thin convex plates: the triangles are grouped by the cell of
+/// their centroid (edge `cell`) and by the dominant signed axis of their normal, and each group
+/// becomes the convex hull of its vertices and of the same vertices moved `thickness` inwards.
+///
+/// This keeps thin walls thin (the two sides of a wall face opposite ways, so they never share
+/// a plate; a plate bulges by at most the sagitta of its patch, 0.3 mm for a 12 mm patch on a
+/// 60 mm radius), while a finger meets a few dozen convex pieces instead of hundreds of
+/// triangles. Adjacent plates share the vertices of the triangles that straddle them, so
+/// the surface has no gaps.
+pub fn surface_patches(
+    vertices: &[Point3<f32>],
+    triangles: &[[u32; 3]],
+    cell: f32,
+    thickness: f32,
+) -> Result<(SharedShape, usize), QdError> {
+    let mut groups: std::collections::BTreeMap<([i32; 3], u8), Vec<usize>> = Default::default();
+    let mut normals = Vec::with_capacity(triangles.len());
+    for (i, t) in triangles.iter().enumerate() {
+        let [a, b, c] = t.map(|k| vertices[k as usize]);
+        let n = (b - a).cross(&(c - a));
+        let len = n.norm();
+        let n = if len > 0.0 { n / len } else { Vector3::z() };
+        normals.push(n);
+        let centroid = (a.coords + b.coords + c.coords) / 3.0;
+        let key = centroid.map(|v| (v / cell).floor() as i32);
+        let axis = n.iamax();
+        let dir = (axis as u8) * 2 + u8::from(n[axis] < 0.0);
+        groups.entry(([key.x, key.y, key.z], dir)).or_default().push(i);
+    }
+    let mut parts = Vec::with_capacity(groups.len());
+    for members in groups.values() {
+        let mut pts: Vec<Vector> = Vec::with_capacity(members.len() * 6);
+        for &i in members {
+            let n = normals[i];
+            for k in triangles[i] {
+                let p = vertices[k as usize];
+                pts.push(vec_from_point(&p));
+                pts.push(vec_from_point(&(p - n * thickness)));
+            }
+        }
+        if let Some(hull) = SharedShape::convex_hull(&pts) {
+            parts.push((rapier3d::math::Pose::IDENTITY, hull));
+        }
+    }
+    if parts.is_empty() {
+        return Err(QdError::BadObject("no surface patch could be built".to_owned()));
+    }
+    let n = parts.len();
+    Ok((SharedShape::compound(parts), n))
 }
 
 fn plain_trimesh(verts: Vec<Vector>, triangles: Vec<[u32; 3]>) -> Result<SharedShape, QdError> {
