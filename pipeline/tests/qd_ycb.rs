@@ -1,0 +1,57 @@
+//! The QD search on bundled YCB objects: enough successful grasps, on every part.
+
+mod qd_common;
+
+use qd_common::{knife_blade, mug_handle, ycb};
+use std::sync::atomic::AtomicBool;
+use tagrasp_pipeline::qd::{QdConfig, run_search};
+
+fn run(name: &str, file: &str) -> tagrasp_pipeline::qd::QdRun {
+    let object = ycb(name, file);
+    let cfg = QdConfig {
+        evaluations: std::env::var("QD_EVALS").ok().and_then(|v| v.parse().ok()).unwrap_or(20_000),
+        seed: 0,
+        ..QdConfig::default()
+    };
+    let t = std::time::Instant::now();
+    let run = run_search(
+        &object,
+        &cfg,
+        &|p| {
+            if p.evaluations % 640 == 0 {
+                eprintln!("{p:?}");
+            }
+        },
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    eprintln!(
+        "{name}: {} successes, {} cells in {:.1} s ({:.1} s search), {:?}",
+        run.stats.successes,
+        run.archive.grasps.len(),
+        t.elapsed().as_secs_f64(),
+        run.stats.search_s,
+        run.stats.by_status
+    );
+    run
+}
+
+#[test]
+fn mug_grasps_cover_handle_and_body() {
+    let run = run("mug", "025_mug.stl");
+    assert!(run.stats.successes >= 200, "{}", run.stats.successes);
+    let on_handle = run.archive.grasps.iter().filter(|g| mug_handle(&g.contact)).count();
+    let on_body = run.archive.grasps.len() - on_handle;
+    eprintln!("mug: handle {on_handle}, body {on_body}");
+    assert!(on_handle >= 5 && on_body >= 5, "handle {on_handle}, body {on_body}");
+}
+
+#[test]
+fn knife_grasps_cover_handle_and_blade() {
+    let run = run("knife", "032_knife.stl");
+    assert!(run.stats.successes >= 200, "{}", run.stats.successes);
+    let on_blade = run.archive.grasps.iter().filter(|g| knife_blade(&g.contact)).count();
+    let on_handle = run.archive.grasps.len() - on_blade;
+    eprintln!("knife: blade {on_blade}, handle {on_handle}");
+    assert!(on_blade >= 5 && on_handle >= 5, "blade {on_blade}, handle {on_handle}");
+}
