@@ -417,7 +417,8 @@ impl Scene {
             ));
             let finger_pose = self.world.bodies[self.fingers[k]].position();
             let object_pose = self.world.bodies[self.object].position();
-            let overlap = query::intersection_test(finger_pose, &shrunk, object_pose, model.shape.as_ref())
+            // Checked against the exact mesh, not the convex plates the solver used.
+            let overlap = query::intersection_test(finger_pose, &shrunk, object_pose, model.exact_shape.as_ref())
                 .map(|r| r.intersecting)
                 .unwrap_or(false);
             if overlap {

@@ -127,7 +127,7 @@ impl ObjectModel {
         let (collision, pieces) = match &object.mesh {
             Some(mesh) if mass_model != MassModel::PointHull => {
                 let (vertices, triangles) = weld(&mesh.vertices, &mesh.triangles);
-                surface_patches(&vertices, &triangles, PATCH_SIZE, PATCH_THICKNESS)?
+                surface_patches(&vertices, &triangles, PATCH_SIZE, PATCH_THICKNESS, Some(&shape))?
             }
             _ => (shape.clone(), 1),
         };
@@ -163,12 +163,15 @@ impl ObjectModel {
 
 /// Edge of the cells that cut the surface into patches (m).
 pub const PATCH_SIZE: f32 = 0.012;
-/// Thickness of a patch plate, extruded inwards from the surface (m).
-pub const PATCH_THICKNESS: f32 = 0.001;
+/// Least thickness of a patch plate, extruded inwards from the surface (m).
+pub const PATCH_THICKNESS: f32 = 0.0005;
+/// Greatest thickness of a patch plate (m).
+pub const PATCH_MAX_DEPTH: f32 = 0.006;
 
-/// The surface as a compound of thin convex plates: the triangles are grouped by the cell of
+/// The surface as a compound of convex plates: the triangles are grouped by the cell of
 /// their centroid (edge `cell`) and by the dominant signed axis of their normal, and each group
-/// becomes the convex hull of its vertices and of the same vertices moved `thickness` inwards.
+/// becomes the convex hull of its vertices and of the same vertices moved inwards by the local
+/// material depth (measured on `exact` with a ray; `thickness` at least).
 ///
 /// This keeps thin walls thin (the two sides of a wall face opposite ways, so they never share
 /// a plate; a plate bulges by at most the sagitta of its patch, 0.3 mm for a 12 mm patch on a
@@ -180,6 +183,7 @@ pub fn surface_patches(
     triangles: &[[u32; 3]],
     cell: f32,
     thickness: f32,
+    exact: Option<&SharedShape>,
 ) -> Result<(SharedShape, usize), QdError> {
     let mut groups: std::collections::BTreeMap<([i32; 3], u8), Vec<usize>> = Default::default();
     let mut normals = Vec::with_capacity(triangles.len());
@@ -197,13 +201,42 @@ pub fn surface_patches(
     }
     let mut parts = Vec::with_capacity(groups.len());
     for members in groups.values() {
+        // How deep the material goes under this patch: a ray from the patch's centre along the
+        // inward normal to the opposite surface. The plate fills 80 % of it (at most
+        // PATCH_MAX_DEPTH), so it is as thick as the wall allows and never pokes out of the
+        // other side; a thick plate keeps a fast finger from crossing it.
+        let mut centre = Vector3::zeros();
+        let mut mean_n = Vector3::zeros();
+        for &i in members {
+            let [a, b, c] = triangles[i].map(|k| vertices[k as usize].coords);
+            centre += (a + b + c) / 3.0;
+            mean_n += normals[i];
+        }
+        centre /= members.len() as f32;
+        let inward = mean_n.try_normalize(1e-6);
+        let depth = match (exact, inward) {
+            (Some(shape), Some(n)) => {
+                let origin = centre - n * 1e-4;
+                let ray = rapier3d::parry::query::Ray::new(
+                    Vector::new(origin.x, origin.y, origin.z),
+                    Vector::new(-n.x, -n.y, -n.z),
+                );
+                shape
+                    .cast_local_ray(&ray, PATCH_MAX_DEPTH / 0.8, false)
+                    .map(|t| (0.8 * t).clamp(thickness, PATCH_MAX_DEPTH))
+                    .unwrap_or(thickness)
+            }
+            _ => thickness,
+        };
         let mut pts: Vec<Vector> = Vec::with_capacity(members.len() * 6);
         for &i in members {
-            let n = normals[i];
+            // Every vertex is pushed along the patch's mean normal, the direction the depth
+            // was measured in.
+            let n = inward.unwrap_or(normals[i]);
             for k in triangles[i] {
                 let p = vertices[k as usize];
                 pts.push(vec_from_point(&p));
-                pts.push(vec_from_point(&(p - n * thickness)));
+                pts.push(vec_from_point(&(p - n * depth)));
             }
         }
         if let Some(hull) = SharedShape::convex_hull(&pts) {
