@@ -15,7 +15,11 @@ pub fn ycb(name: &str, file: &str) -> Object {
     let mut f = std::fs::File::open(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let stl = stl_io::read_stl(&mut f).unwrap();
     let mesh = TriMesh {
-        vertices: stl.vertices.iter().map(|v| Point3::new(v[0], v[1], v[2])).collect(),
+        vertices: stl
+            .vertices
+            .iter()
+            .map(|v| Point3::new(v[0], v[1], v[2]))
+            .collect(),
         triangles: stl
             .faces
             .iter()
@@ -27,7 +31,11 @@ pub fn ycb(name: &str, file: &str) -> Object {
 
 /// Area-weighted samples of a mesh with the triangles' normals.
 pub fn sample(name: &str, mesh: TriMesh, n: usize) -> Object {
-    let areas: Vec<f32> = mesh.triangles.iter().map(|t| mesh.triangle_area(t)).collect();
+    let areas: Vec<f32> = mesh
+        .triangles
+        .iter()
+        .map(|t| mesh.triangle_area(t))
+        .collect();
     let total: f32 = areas.iter().sum();
     let mut cdf = Vec::with_capacity(areas.len());
     let mut acc = 0.0;

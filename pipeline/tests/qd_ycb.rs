@@ -1,4 +1,8 @@
 //! The QD search on bundled YCB objects: enough successful grasps, on every part.
+//!
+//! Ignored by default: 20,000 evaluations take several minutes in the dev profile on two
+//! cores (run with `cargo test -p tagrasp-pipeline --test qd_ycb -- --ignored`;
+//! `QD_EVALS` overrides the budget).
 
 mod qd_common;
 
@@ -9,7 +13,10 @@ use tagrasp_pipeline::qd::{QdConfig, run_search};
 fn run(name: &str, file: &str) -> tagrasp_pipeline::qd::QdRun {
     let object = ycb(name, file);
     let cfg = QdConfig {
-        evaluations: std::env::var("QD_EVALS").ok().and_then(|v| v.parse().ok()).unwrap_or(20_000),
+        evaluations: std::env::var("QD_EVALS")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(20_000),
         seed: 0,
         ..QdConfig::default()
     };
@@ -37,21 +44,46 @@ fn run(name: &str, file: &str) -> tagrasp_pipeline::qd::QdRun {
 }
 
 #[test]
+#[ignore = "minutes in the dev profile"]
 fn mug_grasps_cover_handle_and_body() {
     let run = run("mug", "025_mug.stl");
     assert!(run.stats.successes >= 200, "{}", run.stats.successes);
-    let on_handle = run.archive.grasps.iter().filter(|g| mug_handle(&g.contact)).count();
+    let on_handle = run
+        .archive
+        .grasps
+        .iter()
+        .filter(|g| mug_handle(&g.contact))
+        .count();
     let on_body = run.archive.grasps.len() - on_handle;
     eprintln!("mug: handle {on_handle}, body {on_body}");
-    assert!(on_handle >= 5 && on_body >= 5, "handle {on_handle}, body {on_body}");
+    assert!(
+        on_handle >= 5 && on_body >= 5,
+        "handle {on_handle}, body {on_body}"
+    );
 }
 
 #[test]
+#[ignore = "minutes in the dev profile"]
 fn knife_grasps_cover_handle_and_blade() {
     let run = run("knife", "032_knife.stl");
     assert!(run.stats.successes >= 200, "{}", run.stats.successes);
-    let on_blade = run.archive.grasps.iter().filter(|g| knife_blade(&g.contact)).count();
+    let on_blade = run
+        .archive
+        .grasps
+        .iter()
+        .filter(|g| knife_blade(&g.contact))
+        .count();
     let on_handle = run.archive.grasps.len() - on_blade;
     eprintln!("knife: blade {on_blade}, handle {on_handle}");
-    assert!(on_blade >= 5 && on_handle >= 5, "blade {on_blade}, handle {on_handle}");
+    assert!(
+        on_blade >= 5 && on_handle >= 5,
+        "blade {on_blade}, handle {on_handle}"
+    );
+}
+
+#[test]
+#[ignore = "minutes in the dev profile"]
+fn power_drill_has_enough_grasps() {
+    let run = run("powerdrill", "035_power_drill.stl");
+    assert!(run.stats.successes >= 200, "{}", run.stats.successes);
 }

@@ -64,10 +64,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let bar = indicatif::ProgressBar::new(args.evals);
     bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {pos}/{len} {msg}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let progress = |p: &QdProgress| {
         bar.set_position(p.evaluations);
@@ -125,7 +123,13 @@ fn line(img: &mut RgbImage, a: (f32, f32), b: (f32, f32), c: Rgb<u8>) {
     let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()) as usize).max(1);
     for i in 0..=n {
         let t = i as f32 / n as f32;
-        put(img, (a.0 + (b.0 - a.0) * t) as i64, (a.1 + (b.1 - a.1) * t) as i64, c, 0);
+        put(
+            img,
+            (a.0 + (b.0 - a.0) * t) as i64,
+            (a.1 + (b.1 - a.1) * t) as i64,
+            c,
+            0,
+        );
     }
 }
 
@@ -182,7 +186,11 @@ fn write_picture(object: &Object, archive: &Archive, path: &Path) -> anyhow::Res
         let y0 = 0.1 * h as f32;
         for (&(i, j), &n) in &counts {
             let t = n as f32 / max as f32;
-            let c = Rgb([(255.0 * t) as u8, (80.0 + 100.0 * (1.0 - t)) as u8, (255.0 * (1.0 - t)) as u8]);
+            let c = Rgb([
+                (255.0 * t) as u8,
+                (80.0 + 100.0 * (1.0 - t)) as u8,
+                (255.0 * (1.0 - t)) as u8,
+            ]);
             let px = x0 + (i - i0) as f32 * cell_px;
             let py = y0 + (j1 - j) as f32 * cell_px;
             for y in py as i64..(py + cell_px - 1.0) as i64 {
@@ -193,8 +201,11 @@ fn write_picture(object: &Object, archive: &Archive, path: &Path) -> anyhow::Res
         }
     }
     let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .context("encoding the archive picture")?;
+    img.write_to(
+        &mut std::io::Cursor::new(&mut bytes),
+        image::ImageFormat::Png,
+    )
+    .context("encoding the archive picture")?;
     tagrasp_pipeline::write_atomic(path, &bytes)
         .with_context(|| format!("cannot write {}", path.display()))
 }

@@ -56,7 +56,8 @@ pub fn write(archive: &Archive, object_id: u32, path: &Path) -> Result<(), Archi
             .writer(&mut bytes)
             .begin_nd()
             .map_err(|e| ArchiveError::io(path, e))?;
-        w.extend(data.iter().copied()).map_err(|e| ArchiveError::io(path, e))?;
+        w.extend(data.iter().copied())
+            .map_err(|e| ArchiveError::io(path, e))?;
         w.finish().map_err(|e| ArchiveError::io(path, e))?;
     }
     crate::write_atomic(path, &bytes).map_err(|e| ArchiveError::io(path, e))
@@ -88,7 +89,10 @@ pub fn read(path: &Path) -> Result<Vec<GraspnetGrasp>, ArchiveError> {
         .map_err(|e| ArchiveError::format(path, format!("not an .npy file: {e}")))?;
     let shape = npy.shape().to_vec();
     if shape.len() != 2 || shape[1] != COLUMNS as u64 {
-        return Err(ArchiveError::format(path, format!("shape {shape:?}, expected (N, 17)")));
+        return Err(ArchiveError::format(
+            path,
+            format!("shape {shape:?}, expected (N, 17)"),
+        ));
     }
     let data: Vec<f32> = npy
         .into_vec()
@@ -134,7 +138,10 @@ mod tests {
         let back = read(&path).unwrap();
         assert_eq!(back.len(), archive.grasps.len());
         for (g, b) in archive.grasps.iter().zip(&back) {
-            assert_eq!((b.score, b.width, b.object_id), (g.robustness, g.width, 7.0));
+            assert_eq!(
+                (b.score, b.width, b.object_id),
+                (g.robustness, g.width, 7.0)
+            );
             assert!(b.rotation.angle_to(&g.object_from_hand.rotation) < 1e-4);
             let t = g.object_from_hand.translation.vector;
             assert_eq!(b.translation, [t.x, t.y, t.z]);

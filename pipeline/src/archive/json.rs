@@ -153,9 +153,21 @@ pub(crate) mod tests {
         let back = read(&path).unwrap();
         assert_eq!(back.grasps.len(), 3);
         for (a, b) in archive.grasps.iter().zip(&back.grasps) {
-            assert!((a.object_from_hand.translation.vector - b.object_from_hand.translation.vector).norm() < 1e-6);
-            assert!(a.object_from_hand.rotation.angle_to(&b.object_from_hand.rotation) < 1e-5);
-            assert_eq!((a.width, a.force, a.robustness, a.cell, a.contact), (b.width, b.force, b.robustness, b.cell, b.contact));
+            assert!(
+                (a.object_from_hand.translation.vector - b.object_from_hand.translation.vector)
+                    .norm()
+                    < 1e-6
+            );
+            assert!(
+                a.object_from_hand
+                    .rotation
+                    .angle_to(&b.object_from_hand.rotation)
+                    < 1e-5
+            );
+            assert_eq!(
+                (a.width, a.force, a.robustness, a.cell, a.contact),
+                (b.width, b.force, b.robustness, b.cell, b.contact)
+            );
         }
         assert_eq!(back.gripper, archive.gripper);
         // Errors name the file.
@@ -165,9 +177,15 @@ pub(crate) mod tests {
         assert!(err.contains("bad.json") && err.contains("other/2"), "{err}");
         std::fs::write(&bad, &text[..text.len() / 2]).unwrap();
         assert!(read(&bad).unwrap_err().to_string().contains("bad.json"));
-        let err = read(&dir.path().join("missing.json")).unwrap_err().to_string();
+        let err = read(&dir.path().join("missing.json"))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("missing.json"), "{err}");
-        std::fs::write(&bad, text.replacen("\"robustness\": 0.0", "\"robustness\": 7.0", 1)).unwrap();
+        std::fs::write(
+            &bad,
+            text.replacen("\"robustness\": 0.0", "\"robustness\": 7.0", 1),
+        )
+        .unwrap();
         assert!(read(&bad).unwrap_err().to_string().contains("robustness"));
     }
 }

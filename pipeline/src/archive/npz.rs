@@ -61,8 +61,8 @@ fn read_floats<R: Read + Seek>(
 /// Reads a QD-Grasp-6DoF success archive into an [`Archive`] for `gripper`; grasps keep the
 /// file's order; `cell_size` (m) gives each grasp its cell from its position.
 pub fn read(path: &Path, gripper: &GripperSpec, cell_size: f32) -> Result<Archive, ArchiveError> {
-    let mut npz =
-        npyz::npz::NpzArchive::open(path).map_err(|e| ArchiveError::format(path, format!("not an .npz archive: {e}")))?;
+    let mut npz = npyz::npz::NpzArchive::open(path)
+        .map_err(|e| ArchiveError::format(path, format!("not an .npz archive: {e}")))?;
     let keys: Vec<String> = {
         let npy = npz
             .by_name("infos_keys")
@@ -101,8 +101,14 @@ pub fn read(path: &Path, gripper: &GripperSpec, cell_size: f32) -> Result<Archiv
         let v = |k: usize| row[c[k]] as f32;
         let q = Quaternion::new(v(10), v(7), v(8), v(9));
         let p = [v(4), v(5), v(6)];
-        if !(q.norm() > 1e-6 && q.coords.iter().all(|x| x.is_finite()) && p.iter().all(|x| x.is_finite())) {
-            return Err(ArchiveError::format(path, format!("grasp {i}: invalid pose")));
+        if !(q.norm() > 1e-6
+            && q.coords.iter().all(|x| x.is_finite())
+            && p.iter().all(|x| x.is_finite()))
+        {
+            return Err(ArchiveError::format(
+                path,
+                format!("grasp {i}: invalid pose"),
+            ));
         }
         let pose = Isometry3::from_parts(
             Translation3::new(p[0], p[1], p[2]),
@@ -158,7 +164,11 @@ pub fn write(archive: &Archive, path: &Path) -> Result<(), ArchiveError> {
             fit.push(f64::from(g.robustness));
         }
         let mut put = |name: &str, shape: &[u64], data: &[f64]| -> std::io::Result<()> {
-            let mut w = npz.array::<f64>(name, Default::default())?.default_dtype().shape(shape).begin_nd()?;
+            let mut w = npz
+                .array::<f64>(name, Default::default())?
+                .default_dtype()
+                .shape(shape)
+                .begin_nd()?;
             w.extend(data.iter().copied())?;
             w.finish()
         };
@@ -180,7 +190,9 @@ pub fn write(archive: &Archive, path: &Path) -> Result<(), ArchiveError> {
             w.push(k).map_err(io)?;
         }
         w.finish().map_err(io)?;
-        npz.zip_writer().finish().map_err(|e| io(std::io::Error::other(e)))?;
+        npz.zip_writer()
+            .finish()
+            .map_err(|e| io(std::io::Error::other(e)))?;
     }
     crate::write_atomic(path, &bytes.into_inner()).map_err(io)
 }
@@ -199,8 +211,17 @@ mod tests {
         assert_eq!(back.grasps.len(), archive.grasps.len());
         assert_eq!(back.evaluations, archive.evaluations);
         for (a, b) in archive.grasps.iter().zip(&back.grasps) {
-            assert!((a.object_from_hand.translation.vector - b.object_from_hand.translation.vector).norm() < 1e-6);
-            assert!(a.object_from_hand.rotation.angle_to(&b.object_from_hand.rotation) < 1e-5);
+            assert!(
+                (a.object_from_hand.translation.vector - b.object_from_hand.translation.vector)
+                    .norm()
+                    < 1e-6
+            );
+            assert!(
+                a.object_from_hand
+                    .rotation
+                    .angle_to(&b.object_from_hand.rotation)
+                    < 1e-5
+            );
             assert_eq!(a.robustness, b.robustness);
             assert!(b.success);
         }

@@ -142,7 +142,11 @@ impl GraspOutcome {
 }
 
 fn cuboid(b: &HandBox) -> Cuboid {
-    Cuboid::new(Vector::new(b.half_extents.x, b.half_extents.y, b.half_extents.z))
+    Cuboid::new(Vector::new(
+        b.half_extents.x,
+        b.half_extents.y,
+        b.half_extents.z,
+    ))
 }
 
 fn box_pose(world_from_hand: &Isometry3<f32>, b: &HandBox) -> Pose {
@@ -159,9 +163,14 @@ pub fn precheck(
     let object_pose = pose_from_isometry(world_from_object);
     let shape = model.shape.as_ref();
     for b in hand.boxes(hand.max_width) {
-        let hit = query::intersection_test(&box_pose(world_from_hand, &b), &cuboid(&b), &object_pose, shape)
-            .map(|r| r.intersecting)
-            .unwrap_or(true);
+        let hit = query::intersection_test(
+            &box_pose(world_from_hand, &b),
+            &cuboid(&b),
+            &object_pose,
+            shape,
+        )
+        .map(|r| r.intersecting)
+        .unwrap_or(true);
         if hit {
             return Some(GraspStatus::Collision);
         }
@@ -174,14 +183,11 @@ pub fn precheck(
             hand.finger_box(hand.max_width, 1.0).center,
             hand.finger_box(hand.max_width, -1.0).center,
         ];
-        if probes
-            .iter()
-            .any(|p| {
-                model
-                    .exact_shape
-                    .contains_local_point(vec_from_point(&(object_from_hand * p)))
-            })
-        {
+        if probes.iter().any(|p| {
+            model
+                .exact_shape
+                .contains_local_point(vec_from_point(&(object_from_hand * p)))
+        }) {
             return Some(GraspStatus::Inside);
         }
     }
@@ -244,8 +250,10 @@ impl Scene {
         // read 1.46x the motor force on a test box, so the plain manifolds are solved.
         p.contact_clustering = false;
 
-        let hand_groups = InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
-        let object_groups = InteractionGroups::new(Group::GROUP_2, Group::GROUP_1, InteractionTestMode::And);
+        let hand_groups =
+            InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
+        let object_groups =
+            InteractionGroups::new(Group::GROUP_2, Group::GROUP_1, InteractionTestMode::And);
 
         let object_body = RigidBodyBuilder::dynamic()
             .pose(pose_from_isometry(world_from_object))
@@ -279,7 +287,9 @@ impl Scene {
         for (k, side) in SIDES.into_iter().enumerate() {
             let b = hand.finger_box(hand.max_width, side);
             let body = RigidBodyBuilder::dynamic()
-                .pose(pose_from_isometry(&(world_from_hand * Translation3::from(b.center.coords))))
+                .pose(pose_from_isometry(
+                    &(world_from_hand * Translation3::from(b.center.coords)),
+                ))
                 .gravity_scale(0.0)
                 .can_sleep(false)
                 .build();
@@ -355,7 +365,8 @@ impl Scene {
         ];
         for k in 0..2 {
             if let Some(j) = self.world.impulse_joints.get_mut(self.joints[k], false) {
-                j.data.set_motor_velocity(JointAxis::LinX, targets[k], 1.0e4);
+                j.data
+                    .set_motor_velocity(JointAxis::LinX, targets[k], 1.0e4);
             }
         }
     }
@@ -403,7 +414,12 @@ impl Scene {
 
     /// Rapier's penetration against parry's own distance: both a too-deep contact and a deep
     /// contact that parry says is apart are untrusted.
-    fn penetration_anomaly(&self, hand: &PandaHand, physics: &PhysicsConfig, model: &ObjectModel) -> bool {
+    fn penetration_anomaly(
+        &self,
+        hand: &PandaHand,
+        physics: &PhysicsConfig,
+        model: &ObjectModel,
+    ) -> bool {
         for k in 0..2 {
             if self.deepest(k) < -physics.max_penetration {
                 return true;
@@ -418,9 +434,14 @@ impl Scene {
             let finger_pose = self.world.bodies[self.fingers[k]].position();
             let object_pose = self.world.bodies[self.object].position();
             // Checked against the exact mesh, not the convex plates the solver used.
-            let overlap = query::intersection_test(finger_pose, &shrunk, object_pose, model.exact_shape.as_ref())
-                .map(|r| r.intersecting)
-                .unwrap_or(false);
+            let overlap = query::intersection_test(
+                finger_pose,
+                &shrunk,
+                object_pose,
+                model.exact_shape.as_ref(),
+            )
+            .map(|r| r.intersecting)
+            .unwrap_or(false);
             if overlap {
                 return true;
             }
@@ -489,7 +510,14 @@ pub fn simulate(
     if let Some(status) = precheck(model, hand, world_from_object, &world_from_hand) {
         return GraspOutcome::rejected(status);
     }
-    let mut scene = Scene::new(model, hand, physics, world_from_object, &world_from_hand, friction);
+    let mut scene = Scene::new(
+        model,
+        hand,
+        physics,
+        world_from_object,
+        &world_from_hand,
+        friction,
+    );
     let dt = physics.dt;
     let close_steps = (physics.close_time_s / dt).ceil() as u32;
     let mut steps = 0u32;
@@ -547,7 +575,11 @@ pub fn simulate(
     // Shake with gravity on.
     let g = Vector3::from(physics.gravity);
     scene.world.gravity = Vector::new(g.x, g.y, g.z);
-    let up = if g.norm() > 0.0 { -g.normalize() } else { Vector3::z() };
+    let up = if g.norm() > 0.0 {
+        -g.normalize()
+    } else {
+        Vector3::z()
+    };
     let start = scene.palm_pose();
     let hand_from_object0 = start.inverse() * scene.object_pose();
     let mut t = 0.0f32;

@@ -106,7 +106,12 @@ pub(crate) mod testutil {
         }
         for r in 1..rings - 1 {
             for s in 0..segments {
-                let (a, b, c, d) = (ring(r, s), ring(r + 1, s), ring(r + 1, s + 1), ring(r, s + 1));
+                let (a, b, c, d) = (
+                    ring(r, s),
+                    ring(r + 1, s),
+                    ring(r + 1, s + 1),
+                    ring(r, s + 1),
+                );
                 mesh.triangles.push([a, b, c]);
                 mesh.triangles.push([a, c, d]);
             }
@@ -116,7 +121,11 @@ pub(crate) mod testutil {
 
     /// An object from a mesh, sampled area-weighted.
     pub fn object_from_mesh(name: &str, mesh: TriMesh, n: usize) -> Object {
-        let areas: Vec<f32> = mesh.triangles.iter().map(|t| mesh.triangle_area(t)).collect();
+        let areas: Vec<f32> = mesh
+            .triangles
+            .iter()
+            .map(|t| mesh.triangle_area(t))
+            .collect();
         let total: f32 = areas.iter().sum();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let mut points = Vec::with_capacity(n);
@@ -205,7 +214,13 @@ mod tests {
         // Closing across the 100 mm side: the open fingers (80 mm) intersect the box.
         let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
         let model = model_of(&object);
-        let out = evaluate_grasp(&model, &PandaHand::default(), &PhysicsConfig::default(), &top_down(0.015, false), 1.0);
+        let out = evaluate_grasp(
+            &model,
+            &PandaHand::default(),
+            &PhysicsConfig::default(),
+            &top_down(0.015, false),
+            1.0,
+        );
         assert_eq!(out.status, GraspStatus::Collision);
         assert_eq!(out.steps, 0);
     }
@@ -219,13 +234,19 @@ mod tests {
         let mut simulated = 0;
         for k in 0..40 {
             let a = k as f32 * 0.7;
-            let dir = Vector3::new(a.cos() * (k as f32 * 0.3).sin(), a.sin(), (k as f32 * 0.5).cos()).normalize();
+            let dir = Vector3::new(
+                a.cos() * (k as f32 * 0.3).sin(),
+                a.sin(),
+                (k as f32 * 0.5).cos(),
+            )
+            .normalize();
             for depth in [-0.01f32, 0.0, 0.01, 0.03] {
                 // Approach along -dir towards the centre, TCP at radius 0.06 - depth.
                 let rot = UnitQuaternion::rotation_between(&Vector3::z(), &(-dir))
                     .unwrap_or_else(UnitQuaternion::identity);
                 let spin = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), k as f32);
-                let pose = Isometry3::from_parts(Translation3::from(dir * (0.06 - depth)), rot * spin);
+                let pose =
+                    Isometry3::from_parts(Translation3::from(dir * (0.06 - depth)), rot * spin);
                 let out = evaluate_grasp(&model, &hand, &physics, &pose, 1.0);
                 assert!(!out.success(), "held at {pose:?}: {out:?}");
                 simulated += usize::from(out.steps > 0);
@@ -240,7 +261,13 @@ mod tests {
         let object = object_from_mesh("big box", box_mesh(0.2, 0.2, 0.2), 3000);
         let model = model_of(&object);
         assert!(model.solid);
-        let out = evaluate_grasp(&model, &PandaHand::default(), &PhysicsConfig::default(), &Isometry3::identity(), 1.0);
+        let out = evaluate_grasp(
+            &model,
+            &PandaHand::default(),
+            &PhysicsConfig::default(),
+            &Isometry3::identity(),
+            1.0,
+        );
         assert_eq!(out.status, GraspStatus::Inside);
         assert_eq!(out.steps, 0);
     }
@@ -250,8 +277,10 @@ mod tests {
         // A heavy-ish 40 mm box held across its width from the side: gravity pulls along the
         // pads, only friction holds it.
         let object = object_from_mesh("box", box_mesh(0.02, 0.03, 0.05), 3000);
-        let mut physics = PhysicsConfig::default();
-        physics.density = 2500.0;
+        let physics = PhysicsConfig {
+            density: 2500.0,
+            ..PhysicsConfig::default()
+        };
         let model = ObjectModel::new(&object, physics.density).unwrap();
         let hand = PandaHand::default();
         let pose = top_down(0.035, true);

@@ -84,7 +84,9 @@ impl ObjectModel {
             Some(mesh) if !mesh.triangles.is_empty() => {
                 let (vertices, triangles) = weld(&mesh.vertices, &mesh.triangles);
                 if triangles.is_empty() {
-                    return Err(QdError::BadObject("the mesh has no usable triangles".to_owned()));
+                    return Err(QdError::BadObject(
+                        "the mesh has no usable triangles".to_owned(),
+                    ));
                 }
                 let closed = is_closed(&triangles);
                 let verts: Vec<Vector> = vertices.iter().map(vec_from_point).collect();
@@ -92,15 +94,20 @@ impl ObjectModel {
                     | TriMeshFlags::FIX_INTERNAL_EDGES
                     | TriMeshFlags::DELETE_DEGENERATE_TRIANGLES;
                 let (shape, oriented_ok) = if closed {
-                    match SharedShape::trimesh_with_flags(verts.clone(), triangles.clone(), oriented)
-                    {
+                    match SharedShape::trimesh_with_flags(
+                        verts.clone(),
+                        triangles.clone(),
+                        oriented,
+                    ) {
                         Ok(s) => (s, true),
                         Err(_) => (plain_trimesh(verts, triangles.clone())?, false),
                     }
                 } else {
                     (plain_trimesh(verts, triangles.clone())?, false)
                 };
-                let solid_props = closed.then(|| solid_mass(&vertices, &triangles, density)).flatten();
+                let solid_props = closed
+                    .then(|| solid_mass(&vertices, &triangles, density))
+                    .flatten();
                 match solid_props {
                     Some(mp) => (shape, mp, MassModel::SolidMesh, oriented_ok),
                     None => (
@@ -122,12 +129,20 @@ impl ObjectModel {
         };
         let mass = mass_properties.mass();
         if !(mass.is_finite() && mass > 0.0) {
-            return Err(QdError::BadObject(format!("mass {mass} kg is not positive")));
+            return Err(QdError::BadObject(format!(
+                "mass {mass} kg is not positive"
+            )));
         }
         let (collision, pieces) = match &object.mesh {
             Some(mesh) if mass_model != MassModel::PointHull => {
                 let (vertices, triangles) = weld(&mesh.vertices, &mesh.triangles);
-                surface_patches(&vertices, &triangles, PATCH_SIZE, PATCH_THICKNESS, Some(&shape))?
+                surface_patches(
+                    &vertices,
+                    &triangles,
+                    PATCH_SIZE,
+                    PATCH_THICKNESS,
+                    Some(&shape),
+                )?
             }
             _ => (shape.clone(), 1),
         };
@@ -152,7 +167,9 @@ impl ObjectModel {
 
     /// Index of the surface point nearest to `p`.
     pub fn nearest_point(&self, p: &Point3<f32>) -> usize {
-        self.tree.nearest_one::<SquaredEuclidean>(&[p.x, p.y, p.z]).item as usize
+        self.tree
+            .nearest_one::<SquaredEuclidean>(&[p.x, p.y, p.z])
+            .item as usize
     }
 
     /// Centre of mass in the object frame.
@@ -197,7 +214,10 @@ pub fn surface_patches(
         let key = centroid.map(|v| (v / cell).floor() as i32);
         let axis = n.iamax();
         let dir = (axis as u8) * 2 + u8::from(n[axis] < 0.0);
-        groups.entry(([key.x, key.y, key.z], dir)).or_default().push(i);
+        groups
+            .entry(([key.x, key.y, key.z], dir))
+            .or_default()
+            .push(i);
     }
     let mut parts = Vec::with_capacity(groups.len());
     for members in groups.values() {
@@ -244,7 +264,9 @@ pub fn surface_patches(
         }
     }
     if parts.is_empty() {
-        return Err(QdError::BadObject("no surface patch could be built".to_owned()));
+        return Err(QdError::BadObject(
+            "no surface patch could be built".to_owned(),
+        ));
     }
     let n = parts.len();
     Ok((SharedShape::compound(parts), n))
@@ -312,7 +334,7 @@ fn solid_mass(
         second += (a * a.transpose() + b * b.transpose() + c * c.transpose() + s * s.transpose())
             * (v / 20.0);
     }
-    if !(volume > 1e-12) {
+    if volume.is_nan() || volume <= 1e-12 {
         return None;
     }
     let rho = f64::from(density);
@@ -343,7 +365,7 @@ fn shell_mass(
         first += centroid * m;
         lumps.push((m, centroid));
     }
-    if !(mass > 0.0) {
+    if mass.is_nan() || mass <= 0.0 {
         return Err(QdError::BadObject("the mesh has no area".to_owned()));
     }
     let com = first / mass;
@@ -392,7 +414,11 @@ mod tests {
         assert!(mp.local_com.length() < 1e-6);
         let inertia = mp.reconstruct_inertia_matrix();
         let ixx = mass * (b * b + c * c) / 12.0;
-        assert!((inertia.x_axis.x - ixx).abs() < 1e-7, "{} vs {ixx}", inertia.x_axis.x);
+        assert!(
+            (inertia.x_axis.x - ixx).abs() < 1e-7,
+            "{} vs {ixx}",
+            inertia.x_axis.x
+        );
         assert!(is_closed(&mesh.triangles));
         assert!(!is_closed(&mesh.triangles[1..]));
     }

@@ -187,7 +187,11 @@ struct Elite {
 
 /// A frame whose z is `z` (unit), with a deterministic x.
 fn frame_with_z(z: &Vector3<f32>) -> Rotation3<f32> {
-    let helper = if z.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let helper = if z.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
     let x = helper.cross(z).normalize();
     let y = z.cross(&x);
     Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, *z]))
@@ -208,11 +212,15 @@ pub fn decode_genome(model: &ObjectModel, cfg: &QdConfig, g: &Genome) -> Isometr
     let base = frame_with_z(&(-normal));
     let about_normal = Rotation3::from_axis_angle(&Vector3::z_axis(), g[3] * std::f32::consts::PI);
     let approach = Rotation3::from_axis_angle(&Vector3::x_axis(), g[4] * cfg.max_approach_angle);
-    let closing = Rotation3::from_axis_angle(&Vector3::y_axis(), g[5] * cfg.max_closing_axis_rotation);
+    let closing =
+        Rotation3::from_axis_angle(&Vector3::y_axis(), g[5] * cfg.max_closing_axis_rotation);
     let rot = base * about_normal * approach * closing;
     let depth = cfg.standoff[0] + u(g[6]) * (cfg.standoff[1] - cfg.standoff[0]);
     let tcp = surface + rot * Vector3::z() * depth;
-    Isometry3::from_parts(Translation3::from(tcp.coords), UnitQuaternion::from_rotation_matrix(&rot))
+    Isometry3::from_parts(
+        Translation3::from(tcp.coords),
+        UnitQuaternion::from_rotation_matrix(&rot),
+    )
 }
 
 /// The archive cell of a grasp position.
@@ -279,7 +287,11 @@ fn replay(
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ replay.wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let n = cfg.noise.position / 3f32.sqrt();
     let normal = Normal::new(0.0f32, n.max(1e-9)).expect("finite");
-    let d = Vector3::new(normal.sample(&mut rng), normal.sample(&mut rng), normal.sample(&mut rng));
+    let d = Vector3::new(
+        normal.sample(&mut rng),
+        normal.sample(&mut rng),
+        normal.sample(&mut rng),
+    );
     let axis = Vector3::new(
         rng.random_range(-1.0f32..1.0),
         rng.random_range(-1.0f32..1.0),
@@ -294,10 +306,21 @@ fn replay(
         UnitQuaternion::identity()
     };
     let [f0, f1] = cfg.noise.friction;
-    let friction = if f1 > f0 { rng.random_range(f0..f1) } else { f0 };
+    let friction = if f1 > f0 {
+        rng.random_range(f0..f1)
+    } else {
+        f0
+    };
     let com = model.center_of_mass().coords;
     let world_from_object = Translation3::from(com + d) * rot * Translation3::from(-com);
-    simulate(model, &cfg.hand, &cfg.physics, object_from_hand, &world_from_object, friction)
+    simulate(
+        model,
+        &cfg.hand,
+        &cfg.physics,
+        object_from_hand,
+        &world_from_object,
+        friction,
+    )
 }
 
 /// Runs the search and the robustness replays, reporting progress after every batch; when
@@ -345,7 +368,11 @@ pub fn run_search(
                 let parents = if successful.len() >= cfg.min_successful_parents {
                     &successful
                 } else if !successful.is_empty() || !fallback.is_empty() {
-                    if successful.is_empty() { &fallback } else { &successful }
+                    if successful.is_empty() {
+                        &fallback
+                    } else {
+                        &successful
+                    }
                 } else {
                     return random_genome(&mut rng);
                 };
@@ -390,7 +417,14 @@ pub fn run_search(
                 .get(&cell)
                 .is_none_or(|e| outcome.slip < e.outcome.slip);
             if better {
-                target.insert(cell, Elite { genome, pose, outcome });
+                target.insert(
+                    cell,
+                    Elite {
+                        genome,
+                        pose,
+                        outcome,
+                    },
+                );
             }
         }
         stats.evaluations += n as u64;
@@ -417,7 +451,9 @@ pub fn run_search(
         elites
             .par_iter()
             .enumerate()
-            .map(|(i, (_, e))| robustness(&model, cfg, &e.pose, cfg.seed.wrapping_add(1 + i as u64)))
+            .map(|(i, (_, e))| {
+                robustness(&model, cfg, &e.pose, cfg.seed.wrapping_add(1 + i as u64))
+            })
             .collect()
     });
     stats.robustness_s = robust_started.elapsed().as_secs_f64();

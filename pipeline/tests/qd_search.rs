@@ -1,0 +1,82 @@
+//! The search is deterministic, reports progress and stops when cancelled.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use tagrasp_pipeline::catalogue::resolve_object;
+use tagrasp_pipeline::input::LoadOptions;
+use tagrasp_pipeline::qd::{QdConfig, QdMethod, run_search};
+
+fn cfg(threads: usize, method: QdMethod) -> QdConfig {
+    QdConfig {
+        evaluations: 192,
+        seed: 5,
+        threads: Some(threads),
+        method,
+        initial_random: 64,
+        replays: 2,
+        ..QdConfig::default()
+    }
+}
+
+#[test]
+fn same_seed_same_archive_for_any_thread_count() {
+    let object = resolve_object("knife", None, &LoadOptions::default()).unwrap();
+    let a = run_search(
+        &object,
+        &cfg(2, QdMethod::MeScs),
+        &|_| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    let b = run_search(
+        &object,
+        &cfg(1, QdMethod::MeScs),
+        &|_| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    assert_eq!(a.archive.grasps, b.archive.grasps);
+    assert_eq!(a.stats.by_status, b.stats.by_status);
+    assert_eq!(a.stats.evaluations, 192);
+    let c = run_search(
+        &object,
+        &QdConfig {
+            seed: 6,
+            ..cfg(2, QdMethod::MeScs)
+        },
+        &|_| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    assert_ne!(
+        a.stats.by_status, c.stats.by_status,
+        "a different seed explores differently"
+    );
+}
+
+#[test]
+fn progress_and_cancel() {
+    let object = resolve_object("knife", None, &LoadOptions::default()).unwrap();
+    let cancel = AtomicBool::new(false);
+    let seen = AtomicU64::new(0);
+    let run = run_search(
+        &object,
+        &cfg(2, QdMethod::Random),
+        &|p| {
+            seen.store(p.evaluations, Ordering::Relaxed);
+            if p.evaluations >= 64 {
+                cancel.store(true, Ordering::Relaxed);
+            }
+        },
+        &cancel,
+    )
+    .unwrap();
+    assert!(run.stats.cancelled);
+    assert_eq!(run.archive.evaluations, 64);
+    assert_eq!(seen.load(Ordering::Relaxed), 64);
+    assert!(
+        run.archive
+            .grasps
+            .iter()
+            .all(|g| g.success && (0.0..=1.0).contains(&g.robustness))
+    );
+}
