@@ -1,0 +1,655 @@
+//! The default segmenter: a general geometric method that needs no weights and no network.
+//!
+//! It works on the object's points and normals in its PCA frame, in two stages:
+//!
+//! 1. **Body of revolution.** For each principal axis (refined from the normals of the
+//!    cylinder-like points), the axis of symmetry is fitted as the line that the normal lines of
+//!    the surface meet (every normal line of a surface of revolution crosses its axis). If most
+//!    normals agree (the body is round), the radial profile `R(h)` of the outward-facing wall is
+//!    measured along the axis, and
+//!    - points well outside `R(h)` that form a connected group of some size are **appendages**
+//!      (a mug's or a pitcher's handle, a pan's handle),
+//!    - if the body is hollow (inward-facing walls inside `R(h)`), an end of the axis with no cap
+//!      (no points near the axis there) is an **open end**: a band of points along that end (a
+//!      rim).
+//! 2. **Profile along the main axis.** Otherwise, for an elongated object, the cross-section
+//!    width and thickness (robust extents along the second and third PCA axes, in log scale) are
+//!    measured in bins along the first axis, and the object is split where this profile steps
+//!    (least-squares change points: handle vs blade, head, bowl, tines, shaft), recursively, with
+//!    a minimum length per piece so that tiny pieces are never made.
+//!
+//! Anything else is one body. The output is groups of points with a [`SegmentHint`] each.
+
+use super::{Segment, SegmentError, SegmentHint, SegmentRegion, Segmentation, Segmenter};
+use crate::{Object, PcaFrame, ViewImage};
+use nalgebra::{Matrix2, Matrix3, Point3, Vector2, Vector3};
+use std::collections::HashMap;
+
+/// Tuning of the geometric segmenter. The defaults are scale-free proportions, not per-object.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GeometricOptions {
+    /// Bins of the profile along the main axis.
+    pub profile_bins: usize,
+    /// Smallest piece of the main-axis profile, as a fraction of the object's length.
+    pub min_piece_fraction: f32,
+    /// Smallest step of the profile (natural log of the ratio of cross-section sizes) to split at.
+    pub min_step_log: f32,
+    /// Share of the profile's variance a split must explain.
+    pub min_explained: f32,
+    /// At most this many pieces along the main axis.
+    pub max_pieces: usize,
+    /// Elongation (ratio of the first two PCA standard deviations) above which the main-axis
+    /// profile is split.
+    pub min_elongation: f32,
+    /// Share of the normal lines that must meet a fitted axis for the body to count as round.
+    pub min_roundness: f32,
+    /// Points farther than `R(h) * (1 + appendage_margin)` from the axis are appendage candidates.
+    pub appendage_margin: f32,
+    /// Smallest appendage as a fraction of the points.
+    pub min_appendage_fraction: f32,
+    /// Depth of an open-end band (a rim) as a fraction of the body's length along its axis.
+    pub open_end_band: f32,
+}
+
+impl Default for GeometricOptions {
+    fn default() -> Self {
+        Self {
+            profile_bins: 40,
+            min_piece_fraction: 0.12,
+            min_step_log: 0.5,
+            min_explained: 0.4,
+            max_pieces: 3,
+            min_elongation: 1.5,
+            min_roundness: 0.7,
+            appendage_margin: 0.08,
+            min_appendage_fraction: 0.02,
+            open_end_band: 0.12,
+        }
+    }
+}
+
+/// The default segmenter (see the module documentation).
+#[derive(Clone, Debug, Default)]
+pub struct GeometricSegmenter {
+    /// Its tuning.
+    pub options: GeometricOptions,
+}
+
+/// Fewest points the segmenter accepts.
+const MIN_POINTS: usize = 50;
+
+impl Segmenter for GeometricSegmenter {
+    fn name(&self) -> &'static str {
+        "geometric"
+    }
+
+    fn segment(
+        &self,
+        object: &Object,
+        frame: &PcaFrame,
+        _views: &[ViewImage],
+    ) -> Result<Segmentation, SegmentError> {
+        let n = object.points.len();
+        if n < MIN_POINTS || object.normals.len() != n {
+            return Err(SegmentError::TooFewPoints {
+                object: object.name.clone(),
+                points: n.min(object.normals.len()),
+                min: MIN_POINTS,
+            });
+        }
+        let pca_from_object = frame.object_from_pca.inverse();
+        let points: Vec<Point3<f32>> = object.points.iter().map(|p| pca_from_object * p).collect();
+        let normals: Vec<Vector3<f32>> = object
+            .normals
+            .iter()
+            .map(|v| {
+                (pca_from_object.rotation * v)
+                    .try_normalize(1e-9)
+                    .unwrap_or_else(Vector3::z)
+            })
+            .collect();
+        let groups = self.groups(&points, &normals, frame);
+        let segments = groups
+            .into_iter()
+            .map(|(hint, ids)| Segment {
+                region: SegmentRegion::Points(ids),
+                hint: Some(hint),
+            })
+            .collect();
+        Ok(Segmentation { segments })
+    }
+}
+
+/// A fitted axis of symmetry (in the PCA frame).
+#[derive(Clone, Copy, Debug)]
+struct RoundAxis {
+    axis: Vector3<f32>,
+    /// A point of the axis line.
+    centre: Point3<f32>,
+    /// Share of the normal lines that meet the axis.
+    roundness: f32,
+}
+
+impl GeometricSegmenter {
+    /// Point groups with hints, in a deterministic order, covering all points.
+    fn groups(
+        &self,
+        points: &[Point3<f32>],
+        normals: &[Vector3<f32>],
+        frame: &PcaFrame,
+    ) -> Vec<(SegmentHint, Vec<u32>)> {
+        let o = &self.options;
+        let diag = diagonal(points);
+        let mut best: Option<RoundAxis> = None;
+        for k in 0..3 {
+            if let Some(r) = fit_round_axis(points, normals, Vector3::ith(k, 1.0), diag)
+                && best.is_none_or(|b| r.roundness > b.roundness)
+            {
+                best = Some(r);
+            }
+        }
+        let elongation = (frame.variances[0] / frame.variances[1].max(1e-12)).sqrt();
+        if let Some(round) = best {
+            tracing::debug!(roundness = round.roundness, axis = ?round.axis, "best axis of symmetry");
+            // A long body of revolution about its main axis (a screwdriver, a marker) is split by
+            // its profile; appendages and open ends are for bodies whose axis is not the long one
+            // or that are not long.
+            let long_about_main_axis =
+                elongation >= 2.0 * o.min_elongation && round.axis.x.abs() > 0.8;
+            if round.roundness >= o.min_roundness
+                && !long_about_main_axis
+                && let Some(groups) = self.compact_parts(points, normals, &round, diag)
+            {
+                return groups;
+            }
+        }
+        if elongation >= o.min_elongation {
+            let pieces = self.axial_pieces(points, diag);
+            if pieces.len() > 1 {
+                return pieces;
+            }
+        }
+        vec![(SegmentHint::Body, (0..points.len() as u32).collect())]
+    }
+
+    /// Body, appendages and open ends of a round body; `None` when it has neither.
+    fn compact_parts(
+        &self,
+        points: &[Point3<f32>],
+        normals: &[Vector3<f32>],
+        round: &RoundAxis,
+        diag: f32,
+    ) -> Option<Vec<(SegmentHint, Vec<u32>)>> {
+        let o = &self.options;
+        let n = points.len();
+        let a = round.axis;
+        let h: Vec<f32> = points.iter().map(|p| (p - round.centre).dot(&a)).collect();
+        let radial: Vec<Vector3<f32>> = points
+            .iter()
+            .map(|p| {
+                let v = p - round.centre;
+                v - a * v.dot(&a)
+            })
+            .collect();
+        let r: Vec<f32> = radial.iter().map(|v| v.norm()).collect();
+        let (h_lo, h_hi) = (percentile(&h, 0.005), percentile(&h, 0.995));
+        let length = (h_hi - h_lo).max(1e-6);
+        const BINS: usize = 20;
+        let bin_of = |hv: f32| {
+            (((hv - h_lo) / length * BINS as f32) as isize).clamp(0, BINS as isize - 1) as usize
+        };
+        // Outward-facing wall radius per bin (median), filled from the nearest measured bin.
+        let mut wall: Vec<Vec<f32>> = vec![Vec::new(); BINS];
+        let mut facing = vec![0.0f32; n];
+        for i in 0..n {
+            if r[i] > 1e-6 {
+                facing[i] = normals[i].dot(&(radial[i] / r[i]));
+            }
+            if facing[i] > 0.5 {
+                wall[bin_of(h[i])].push(r[i]);
+            }
+        }
+        let measured: Vec<Option<f32>> = wall
+            .iter_mut()
+            .map(|w| (w.len() >= 5).then(|| median(w)))
+            .collect();
+        if measured.iter().all(Option::is_none) {
+            return None;
+        }
+        let radius: Vec<f32> = (0..BINS)
+            .map(|b| {
+                (0..BINS)
+                    .filter_map(|c| measured[c].map(|m| (b.abs_diff(c), m)))
+                    .min_by_key(|&(d, _)| d)
+                    .map(|(_, m)| m)
+                    .unwrap_or(0.0)
+            })
+            .collect();
+        // The wall radius a point is compared with: the largest of its bin and the two next to it,
+        // so that the steps of the profile do not count as sticking out.
+        let radius: Vec<f32> = (0..BINS)
+            .map(|b| {
+                radius[b.saturating_sub(1)..(b + 2).min(BINS)]
+                    .iter()
+                    .copied()
+                    .fold(0.0, f32::max)
+            })
+            .collect();
+        // Appendages: connected groups well outside the wall.
+        let outside: Vec<u32> = (0..n)
+            .filter(|&i| r[i] > radius[bin_of(h[i])] * (1.0 + o.appendage_margin))
+            .map(|i| i as u32)
+            .collect();
+        let min_size = (o.min_appendage_fraction * n as f32).ceil() as usize;
+        let mut appendages: Vec<Vec<u32>> = connected_groups(points, &outside, 0.03 * diag)
+            .into_iter()
+            .filter(|g| {
+                g.len() >= min_size
+                    && sideways(g, &radial, &r) >= 0.5
+                    && reach(g, &r, |i| radius[bin_of(h[i])]) >= 1.0 + 3.0 * o.appendage_margin
+            })
+            .collect();
+        let appendage_total: usize = appendages.iter().map(Vec::len).sum();
+        if appendage_total as f32 > 0.45 * n as f32 {
+            return None;
+        }
+        let mut in_appendage = vec![false; n];
+        for g in &appendages {
+            for &i in g {
+                in_appendage[i as usize] = true;
+            }
+        }
+        // Hollow: inward-facing walls inside the outer wall.
+        let inner = (0..n)
+            .filter(|&i| !in_appendage[i] && facing[i] < -0.5 && r[i] < 0.97 * radius[bin_of(h[i])])
+            .count();
+        let walls = (0..n)
+            .filter(|&i| !in_appendage[i] && facing[i].abs() > 0.5)
+            .count();
+        let hollow = walls > 0 && inner as f32 >= 0.15 * walls as f32;
+        // Open ends: the end slab has no points near the axis (no cap).
+        let slab = 0.04 * length;
+        let end_is_open = |top: bool| {
+            let end_r = if top { radius[BINS - 1] } else { radius[0] };
+            let in_slab: Vec<usize> = (0..n)
+                .filter(|&i| {
+                    !in_appendage[i]
+                        && if top {
+                            h[i] >= h_hi - slab
+                        } else {
+                            h[i] <= h_lo + slab
+                        }
+                })
+                .collect();
+            let near_axis = in_slab.iter().filter(|&&i| r[i] < 0.5 * end_r).count();
+            !in_slab.is_empty() && (near_axis as f32) < 0.05 * in_slab.len() as f32
+        };
+        let mut open_ends = Vec::new();
+        if hollow {
+            for top in [false, true] {
+                if end_is_open(top) {
+                    open_ends.push(top);
+                }
+            }
+        }
+        tracing::debug!(
+            appendages = appendages.len(),
+            hollow,
+            ?open_ends,
+            "round body"
+        );
+        if appendages.is_empty() && open_ends.is_empty() {
+            return None;
+        }
+        let band = o.open_end_band * length;
+        let mut open_end: Vec<Vec<u32>> = vec![Vec::new(); open_ends.len()];
+        let mut body = Vec::new();
+        for i in 0..n {
+            if in_appendage[i] {
+                continue;
+            }
+            let end = open_ends.iter().position(|&top| {
+                if top {
+                    h[i] >= h_hi - band
+                } else {
+                    h[i] <= h_lo + band
+                }
+            });
+            match end {
+                Some(e) => open_end[e].push(i as u32),
+                None => body.push(i as u32),
+            }
+        }
+        let mut groups = vec![(SegmentHint::Body, body)];
+        groups.extend(open_end.into_iter().map(|g| (SegmentHint::OpenEnd, g)));
+        appendages.sort_by(|a, b| b.len().cmp(&a.len()).then(a[0].cmp(&b[0])));
+        groups.extend(appendages.into_iter().map(|g| (SegmentHint::Appendage, g)));
+        groups.retain(|(_, g)| !g.is_empty());
+        for (_, g) in &mut groups {
+            g.sort_unstable();
+        }
+        Some(groups)
+    }
+
+    /// Pieces along the first PCA axis, split where the cross-section profile steps.
+    fn axial_pieces(&self, points: &[Point3<f32>], diag: f32) -> Vec<(SegmentHint, Vec<u32>)> {
+        let o = &self.options;
+        let bins = o.profile_bins.max(4);
+        let x: Vec<f32> = points.iter().map(|p| p.x).collect();
+        let (x_lo, x_hi) = (percentile(&x, 0.01), percentile(&x, 0.99));
+        let length = (x_hi - x_lo).max(1e-6);
+        let bin_of = |xv: f32| {
+            (((xv - x_lo) / length * bins as f32) as isize).clamp(0, bins as isize - 1) as usize
+        };
+        let mut ys: Vec<Vec<f32>> = vec![Vec::new(); bins];
+        let mut zs: Vec<Vec<f32>> = vec![Vec::new(); bins];
+        for p in points {
+            let b = bin_of(p.x);
+            ys[b].push(p.y);
+            zs[b].push(p.z);
+        }
+        let floor = 1e-3 * diag.max(1e-6);
+        let extent = |v: &[f32]| (percentile(v, 0.95) - percentile(v, 0.05)).max(floor).ln();
+        // Log of the cross-section's size: width times thickness.
+        let measured: Vec<Option<f32>> = (0..bins)
+            .map(|b| (ys[b].len() >= 8).then(|| extent(&ys[b]) + extent(&zs[b])))
+            .collect();
+        if measured.iter().all(Option::is_none) {
+            return Vec::new();
+        }
+        let profile: Vec<f32> = (0..bins)
+            .map(|b| {
+                (0..bins)
+                    .filter_map(|c| measured[c].map(|m| (b.abs_diff(c), m)))
+                    .min_by_key(|&(d, _)| d)
+                    .map(|(_, m)| m)
+                    .unwrap_or(0.0)
+            })
+            .collect();
+        let min_bins = ((o.min_piece_fraction * bins as f32).ceil() as usize).max(1);
+        let mut cuts = best_cuts(
+            &profile,
+            min_bins,
+            o.min_step_log,
+            o.min_explained,
+            o.max_pieces,
+        );
+        cuts.sort_unstable();
+        let count = cuts.len() + 1;
+        tracing::debug!(?cuts, ?profile, "main-axis profile");
+        let mut pieces: Vec<Vec<u32>> = vec![Vec::new(); count];
+        for (i, p) in points.iter().enumerate() {
+            let b = bin_of(p.x);
+            pieces[cuts.partition_point(|&c| c <= b)].push(i as u32);
+        }
+        pieces
+            .into_iter()
+            .enumerate()
+            .map(|(index, g)| {
+                (
+                    SegmentHint::Axial {
+                        index: index as u16,
+                        count: count as u16,
+                    },
+                    g,
+                )
+            })
+            .filter(|(_, g)| !g.is_empty())
+            .collect()
+    }
+}
+
+/// Change points of the best piecewise-constant fit of `profile` with 1, 2 or 3 pieces (at most
+/// `max_pieces`): two pieces when they explain at least `min_explained` of the variance, three
+/// when they explain clearly more than two (a middle stretch such as a neck); every piece at
+/// least `min_bins` long and every step at least `min_step`.
+fn best_cuts(
+    profile: &[f32],
+    min_bins: usize,
+    min_step: f32,
+    min_explained: f32,
+    max_pieces: usize,
+) -> Vec<usize> {
+    let n = profile.len();
+    // Prefix sums for O(1) piece costs.
+    let mut s1 = vec![0.0f64; n + 1];
+    let mut s2 = vec![0.0f64; n + 1];
+    for (i, &v) in profile.iter().enumerate() {
+        s1[i + 1] = s1[i] + f64::from(v);
+        s2[i + 1] = s2[i] + f64::from(v) * f64::from(v);
+    }
+    let sse = |a: usize, b: usize| {
+        let len = (b - a) as f64;
+        let sum = s1[b] - s1[a];
+        (s2[b] - s2[a]) - sum * sum / len
+    };
+    let mean = |a: usize, b: usize| ((s1[b] - s1[a]) / (b - a) as f64) as f32;
+    let total = sse(0, n);
+    if total <= 1e-12 || n < 2 * min_bins || max_pieces < 2 {
+        return Vec::new();
+    }
+    let steps_ok = |cuts: &[usize]| {
+        let mut bounds = vec![0];
+        bounds.extend_from_slice(cuts);
+        bounds.push(n);
+        bounds
+            .windows(3)
+            .all(|w| (mean(w[0], w[1]) - mean(w[1], w[2])).abs() >= min_step)
+    };
+    let two = (min_bins..=n - min_bins)
+        .map(|k| (k, sse(0, k) + sse(k, n)))
+        .min_by(|a, b| a.1.total_cmp(&b.1));
+    let mut best: Vec<usize> = Vec::new();
+    let mut explained_best = 0.0;
+    if let Some((k, e)) = two {
+        let explained = 1.0 - e / total;
+        if explained >= f64::from(min_explained) && steps_ok(&[k]) {
+            best = vec![k];
+            explained_best = explained;
+        }
+    }
+    if max_pieces >= 3 && n >= 3 * min_bins {
+        let mut three: Option<([usize; 2], f64)> = None;
+        for k1 in min_bins..=n - 2 * min_bins {
+            for k2 in k1 + min_bins..=n - min_bins {
+                let e = sse(0, k1) + sse(k1, k2) + sse(k2, n);
+                if three.is_none_or(|(_, b)| e < b) {
+                    three = Some(([k1, k2], e));
+                }
+            }
+        }
+        if let Some((cuts, e)) = three {
+            let explained = 1.0 - e / total;
+            let needed = f64::from(min_explained).max(explained_best) + THIRD_PIECE_GAIN;
+            if explained >= needed && steps_ok(&cuts) {
+                best = cuts.to_vec();
+            }
+        }
+    }
+    best
+}
+
+/// A third piece must explain this much more of the variance than two pieces.
+const THIRD_PIECE_GAIN: f64 = 0.2;
+
+/// Fits an axis of symmetry starting from direction `start`: refines the direction from the
+/// normals of the cylinder-like points, then finds the line the normal lines meet (robust
+/// least squares) and the share of normal lines that meet it.
+fn fit_round_axis(
+    points: &[Point3<f32>],
+    normals: &[Vector3<f32>],
+    start: Vector3<f32>,
+    diag: f32,
+) -> Option<RoundAxis> {
+    let n = points.len();
+    let mut axis = start;
+    for _ in 0..4 {
+        let mut m = Matrix3::<f32>::zeros();
+        let mut count = 0usize;
+        for nv in normals {
+            if nv.dot(&axis).abs() < 0.2 {
+                m += nv * nv.transpose();
+                count += 1;
+            }
+        }
+        if count < n / 4 {
+            break;
+        }
+        let eig = m.symmetric_eigen();
+        let k = eig.eigenvalues.imin();
+        let mut next: Vector3<f32> = eig.eigenvectors.column(k).into_owned().normalize();
+        if next.dot(&axis) < 0.0 {
+            next = -next;
+        }
+        let change = 1.0 - next.dot(&axis);
+        axis = next;
+        if change < 1e-6 {
+            break;
+        }
+    }
+    // A basis of the plane across the axis.
+    let helper = if axis.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let u = axis.cross(&helper).normalize();
+    let v = axis.cross(&u);
+    // For each usable point: its position across the axis and the direction across its normal line.
+    let lines: Vec<(Vector2<f32>, Vector2<f32>)> = points
+        .iter()
+        .zip(normals)
+        .filter_map(|(p, nv)| {
+            let m = nv.cross(&axis);
+            let len = m.norm();
+            (len > 0.3).then(|| {
+                let m = m / len;
+                (
+                    Vector2::new(p.coords.dot(&u), p.coords.dot(&v)),
+                    Vector2::new(m.dot(&u), m.dot(&v)),
+                )
+            })
+        })
+        .collect();
+    if lines.len() < n / 5 {
+        return None;
+    }
+    let mut centre = Vector2::zeros();
+    let mut inliers = vec![true; lines.len()];
+    for _ in 0..4 {
+        let mut a = Matrix2::<f32>::zeros();
+        let mut b = Vector2::<f32>::zeros();
+        for ((q, e), _) in lines.iter().zip(&inliers).filter(|(_, ok)| **ok) {
+            let ee = e * e.transpose();
+            a += ee;
+            b += ee * q;
+        }
+        centre = a.try_inverse()? * b;
+        let tolerance = |q: &Vector2<f32>| (0.15 * (q - centre).norm()).max(0.002 * diag);
+        for (ok, (q, e)) in inliers.iter_mut().zip(&lines) {
+            *ok = (q - centre).dot(e).abs() < tolerance(q);
+        }
+    }
+    let roundness = inliers.iter().filter(|&&ok| ok).count() as f32 / lines.len() as f32;
+    Some(RoundAxis {
+        axis,
+        centre: Point3::from(u * centre.x + v * centre.y),
+        roundness,
+    })
+}
+
+/// How much a group sticks out to one side of the axis: the length of the mean of its points'
+/// radial directions (1 = all on one side, 0 = a ring all around).
+fn sideways(group: &[u32], radial: &[Vector3<f32>], r: &[f32]) -> f32 {
+    let sum = group.iter().fold(Vector3::zeros(), |acc, &i| {
+        let i = i as usize;
+        if r[i] > 1e-9 {
+            acc + radial[i] / r[i]
+        } else {
+            acc
+        }
+    });
+    sum.norm() / group.len().max(1) as f32
+}
+
+/// How far a group reaches out: the 95th percentile of its points' distance to the axis over the
+/// wall radius at their height.
+fn reach(group: &[u32], r: &[f32], wall: impl Fn(usize) -> f32) -> f32 {
+    let ratios: Vec<f32> = group
+        .iter()
+        .map(|&i| r[i as usize] / wall(i as usize).max(1e-9))
+        .collect();
+    percentile(&ratios, 0.95)
+}
+
+/// Groups of `ids` connected through a voxel grid of cell size `cell` (26-neighbourhood),
+/// each sorted, in order of their smallest id.
+fn connected_groups(points: &[Point3<f32>], ids: &[u32], cell: f32) -> Vec<Vec<u32>> {
+    let cell = cell.max(1e-6);
+    let key = |p: &Point3<f32>| {
+        [
+            (p.x / cell).floor() as i64,
+            (p.y / cell).floor() as i64,
+            (p.z / cell).floor() as i64,
+        ]
+    };
+    let mut voxels: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    for &i in ids {
+        voxels.entry(key(&points[i as usize])).or_default().push(i);
+    }
+    let mut keys: Vec<[i64; 3]> = voxels.keys().copied().collect();
+    keys.sort_unstable();
+    let mut group_of: HashMap<[i64; 3], usize> = HashMap::new();
+    let mut groups: Vec<Vec<u32>> = Vec::new();
+    for start in keys {
+        if group_of.contains_key(&start) {
+            continue;
+        }
+        let g = groups.len();
+        groups.push(Vec::new());
+        group_of.insert(start, g);
+        let mut stack = vec![start];
+        while let Some(k) = stack.pop() {
+            groups[g].extend_from_slice(&voxels[&k]);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let nk = [k[0] + dx, k[1] + dy, k[2] + dz];
+                        if voxels.contains_key(&nk) && !group_of.contains_key(&nk) {
+                            group_of.insert(nk, g);
+                            stack.push(nk);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for g in &mut groups {
+        g.sort_unstable();
+    }
+    groups.sort_by_key(|g| g[0]);
+    groups
+}
+
+/// Bounding-box diagonal of points.
+fn diagonal(points: &[Point3<f32>]) -> f32 {
+    crate::object::bounds_of(points)
+        .map(|(lo, hi)| (hi - lo).norm())
+        .unwrap_or(0.0)
+}
+
+/// The `q` quantile (0..1) of `values` (nearest rank); 0 for an empty slice.
+fn percentile(values: &[f32], q: f32) -> f32 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let mut v = values.to_vec();
+    let k = ((v.len() - 1) as f32 * q.clamp(0.0, 1.0)).round() as usize;
+    let (_, x, _) = v.select_nth_unstable_by(k, f32::total_cmp);
+    *x
+}
+
+/// The median of `values` (reorders them); 0 for an empty slice.
+fn median(values: &mut [f32]) -> f32 {
+    percentile(values, 0.5)
+}

@@ -1,0 +1,101 @@
+//! The default segmenter + offline labeler + projection on the bundled objects, against the
+//! development set's ground-truth parts.
+
+mod segment_support;
+
+use segment_support::*;
+use tagrasp_pipeline::label::lexicon::same_part;
+use tagrasp_pipeline::label::offline::OfflineLabeler;
+use tagrasp_pipeline::label::{LabelInput, Labeler};
+use tagrasp_pipeline::project::project;
+use tagrasp_pipeline::segment::gt_parts::{GtParts, part_scores};
+use tagrasp_pipeline::segment::{GeometricSegmenter, Segmenter, segment_masks};
+use tagrasp_pipeline::{Object, PcaFrame, Vocabulary};
+
+fn vocabulary_of(object: &Object) -> Vocabulary {
+    let frame = PcaFrame::from_points(&object.points).unwrap();
+    let views = point_views(object, &frame, 160);
+    let segmentation = GeometricSegmenter::default()
+        .segment(object, &frame, &views)
+        .unwrap();
+    let masks = segment_masks(object.points.len(), &views, &segmentation);
+    let labeler = OfflineLabeler;
+    let candidates = labeler.candidate_labels(&object.name, &views[0]).unwrap();
+    let input = LabelInput {
+        object_name: &object.name,
+        candidates: &candidates,
+        object,
+        frame: &frame,
+        views: &views,
+        segmentation: &segmentation,
+        masks: &masks,
+    };
+    let labels = labeler.label_segments(&input).unwrap();
+    assert_eq!(labels.len(), segmentation.segments.len());
+    assert!(
+        labels.iter().all(|l| candidates.contains(l)),
+        "{labels:?} not in {candidates:?}"
+    );
+    project(object, &views, &segmentation, &labels).unwrap()
+}
+
+#[test]
+fn dev_set_part_iou_and_names() {
+    let gt = GtParts::read(&repo_root().join("../shared/gt/parts.json"))
+        .or_else(|_| GtParts::read(std::path::Path::new("/work/shared/gt/parts.json")))
+        .expect("gt/parts.json");
+    let mut ious = Vec::new();
+    let mut named = 0usize;
+    for (name, gt_object) in &gt.objects {
+        let object = load_object(name, 20_000);
+        let vocabulary = vocabulary_of(&object);
+        vocabulary.validate(object.points.len()).unwrap();
+        let gt_part = gt_object.label_points(&object.points);
+        for s in part_scores(
+            gt_object,
+            &gt_part,
+            &vocabulary.labels,
+            &vocabulary.point_label,
+        ) {
+            let label = s.best_label.clone().unwrap_or_default();
+            println!("{name}: gt {} -> {label} IoU {:.3}", s.gt_name, s.iou);
+            ious.push(s.iou);
+            named += usize::from(same_part(&label, &s.gt_name));
+        }
+    }
+    let mean = ious.iter().sum::<f64>() / ious.len() as f64;
+    let named_share = named as f64 / ious.len() as f64;
+    println!(
+        "mean part IoU {mean:.3}, named {named_share:.2} of {} parts",
+        ious.len()
+    );
+    assert!(ious.len() >= 9, "dev set has parts");
+    assert!(mean >= 0.80, "mean part IoU {mean:.3} < 0.80");
+    assert!(
+        named_share >= 0.80,
+        "only {named_share:.2} of the parts named as the ground truth"
+    );
+}
+
+#[test]
+fn every_bundled_object_is_a_partition() {
+    for (name, _) in bundled_objects() {
+        let object = load_object(&name, 5_000);
+        let vocabulary = vocabulary_of(&object);
+        vocabulary
+            .validate(object.points.len())
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(!vocabulary.labels.is_empty());
+        println!(
+            "{name}: {:?} {:?}",
+            vocabulary.labels,
+            vocabulary.points_per_label()
+        );
+    }
+}
+
+#[test]
+fn segmentation_is_deterministic() {
+    let object = load_object("mug", 5_000);
+    assert_eq!(vocabulary_of(&object), vocabulary_of(&object));
+}
