@@ -2,11 +2,12 @@
 //!
 //! Backends: [`offline::OfflineLabeler`] (default, deterministic, a documented heuristic over a
 //! lexicon) and [`openai::OpenAiLabeler`] (any OpenAI-compatible chat-completions server with image
-//! input, added with the LLM client). Object names and labels are data: they are checked with [`check_text`] and quoted in
+//! input). Object names and labels are data: they are checked with [`check_text`] and quoted in
 //! prompts, never followed as instructions.
 
 pub mod lexicon;
 pub mod offline;
+pub mod openai;
 
 use crate::segment::{SegmentMasks, Segmentation};
 use crate::{Object, PcaFrame, ViewImage};
@@ -30,7 +31,9 @@ pub enum LabelError {
     /// There is nothing to label.
     #[error("no segments to label")]
     NoSegments,
-    //TMPLLM
+    /// The language-model backend failed.
+    #[error(transparent)]
+    Llm(#[from] crate::llm::LlmError),
     /// An image could not be encoded.
     #[error("cannot encode the image sent to the labeler: {0}")]
     Image(String),

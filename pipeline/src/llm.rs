@@ -1,1 +1,0 @@
-//! An OpenAI-compatible chat-completions client: JSON answers, retries, a disk cache.
