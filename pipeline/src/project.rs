@@ -140,3 +140,74 @@ pub fn project(
     debug_assert!(vocabulary.validate(n).is_ok());
     Ok(vocabulary)
 }
+
+/// The outcome of segmenting and labelling an object.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SegmentedObject {
+    /// The segments.
+    pub segmentation: Segmentation,
+    /// The candidate labels the labeler offered.
+    pub candidates: Vec<String>,
+    /// The label of each segment.
+    pub segment_labels: Vec<String>,
+    /// The labelled subparts: a partition of the points.
+    pub vocabulary: Vocabulary,
+}
+
+/// Why the segment stage failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SegmentStageError {
+    /// The segmenter failed.
+    #[error("segmentation failed: {0}")]
+    Segment(#[from] crate::segment::SegmentError),
+    /// The labeler failed.
+    #[error("labelling failed: {0}")]
+    Label(#[from] crate::label::LabelError),
+    /// The projection failed.
+    #[error("projection to 3D failed: {0}")]
+    Project(#[from] ProjectError),
+}
+
+/// The whole segment stage: segment, offer candidates (from the first view), label every segment,
+/// project to a vocabulary.
+pub fn segment_and_label(
+    object: &Object,
+    frame: &crate::PcaFrame,
+    views: &[ViewImage],
+    segmenter: &dyn crate::segment::Segmenter,
+    labeler: &dyn crate::label::Labeler,
+) -> Result<SegmentedObject, SegmentStageError> {
+    let segmentation = segmenter.segment(object, frame, views)?;
+    let candidates = match views.first() {
+        Some(view) => labeler.candidate_labels(&object.name, view)?,
+        None => {
+            crate::label::check_text("object name", &object.name)?;
+            crate::label::lexicon::parts_for(&object.name)
+        }
+    };
+    let masks = crate::segment::segment_masks(object.points.len(), views, &segmentation);
+    let input = crate::label::LabelInput {
+        object_name: &object.name,
+        candidates: &candidates,
+        object,
+        frame,
+        views,
+        segmentation: &segmentation,
+        masks: &masks,
+    };
+    let segment_labels = labeler.label_segments(&input)?;
+    let vocabulary = project(object, views, &segmentation, &segment_labels)?;
+    tracing::info!(
+        segmenter = segmenter.name(),
+        labeler = labeler.name(),
+        labels = ?vocabulary.labels,
+        points = ?vocabulary.points_per_label(),
+        "segmented"
+    );
+    Ok(SegmentedObject {
+        segmentation,
+        candidates,
+        segment_labels,
+        vocabulary,
+    })
+}

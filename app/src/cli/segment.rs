@@ -1,10 +1,121 @@
-//! `tagrasp segment`.
+//! `tagrasp segment`: segment an object into labelled subparts and export the annotated
+//! segmentation (`segmentation.ply`, `vocabulary.json`, `views/<view>_segments.png`).
+
+use super::common::ObjectArgs;
+use anyhow::Context as _;
+use std::path::PathBuf;
+use tagrasp_pipeline::PcaFrame;
+use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
+use tagrasp_pipeline::label::Labeler;
+use tagrasp_pipeline::label::offline::OfflineLabeler;
+use tagrasp_pipeline::label::openai::OpenAiLabeler;
+use tagrasp_pipeline::project::segment_and_label;
+use tagrasp_pipeline::segment::{GeometricSegmenter, Segmenter};
+
+/// Which segmenter to use.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SegmenterKind {
+    /// The geometric default: no weights, no network.
+    #[default]
+    Default,
+    /// SAM / MobileSAM on the views (needs the `sam` feature and --sam-weights).
+    Sam,
+}
+
+/// Which labeler to use.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LabelerKind {
+    /// Deterministic lexicon heuristic, no network.
+    #[default]
+    Offline,
+    /// An OpenAI-compatible chat-completions server (TAGRASP_LLM_BASE_URL, TAGRASP_LLM_MODEL,
+    /// OPENAI_API_KEY).
+    Openai,
+}
 
 /// Arguments of `tagrasp segment`.
-#[derive(clap::Args, Debug, Default)]
-pub struct Args {}
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The object.
+    #[command(flatten)]
+    pub object: ObjectArgs,
+    /// Output folder.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// The segmenter.
+    #[arg(long, value_enum, default_value_t = SegmenterKind::Default)]
+    pub segmenter: SegmenterKind,
+    /// SAM or MobileSAM weights (.safetensors) for --segmenter sam.
+    #[arg(long, value_name = "PATH")]
+    pub sam_weights: Option<PathBuf>,
+    /// The labeler.
+    #[arg(long, value_enum, default_value_t = LabelerKind::Offline)]
+    pub labeler: LabelerKind,
+    /// Write segmentation.ply as ascii instead of binary little endian.
+    #[arg(long)]
+    pub ascii: bool,
+    /// Size of the views in pixels.
+    #[arg(long, value_name = "PX", default_value_t = 512)]
+    pub view_size: u32,
+}
+
+/// The segmenter the arguments ask for.
+fn segmenter(args: &Args) -> anyhow::Result<Box<dyn Segmenter>> {
+    match args.segmenter {
+        SegmenterKind::Default => Ok(Box::new(GeometricSegmenter::default())),
+        SegmenterKind::Sam => {
+            let weights = args
+                .sam_weights
+                .as_ref()
+                .context("--segmenter sam needs --sam-weights PATH (a SAM ViT-B or MobileSAM .safetensors file)")?;
+            anyhow::bail!(
+                "--segmenter sam with {}: this build has no SAM backend (rebuild with `--features sam`)",
+                weights.display()
+            )
+        }
+    }
+}
 
 /// Runs `tagrasp segment`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`tagrasp segment` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let segmenter = segmenter(&args)?;
+    let labeler: Box<dyn Labeler> = match args.labeler {
+        LabelerKind::Offline => Box::new(OfflineLabeler),
+        LabelerKind::Openai => Box::new(OpenAiLabeler::from_env().context("the openai labeler")?),
+    };
+    let object = args.object.load()?;
+    let frame = PcaFrame::from_points(&object.points).with_context(|| {
+        format!(
+            "object {:?}: its points have no principal axes",
+            object.name
+        )
+    })?;
+    // CPU point-splat views along the principal axes (exact point ids for back-projection).
+    let views = tagrasp_pipeline::segment::splat::splat_views(&object, &frame, args.view_size);
+    let outcome = segment_and_label(
+        &object,
+        &frame,
+        &views,
+        segmenter.as_ref(),
+        labeler.as_ref(),
+    )
+    .with_context(|| format!("cannot segment {:?}", object.name))?;
+    let encoding = if args.ascii {
+        PlyEncoding::Ascii
+    } else {
+        PlyEncoding::BinaryLittleEndian
+    };
+    let written =
+        write_annotated_segmentation(&args.out, &object, &outcome.vocabulary, &views, encoding)
+            .with_context(|| {
+                format!("cannot write the segmentation into {}", args.out.display())
+            })?;
+    let counts = outcome.vocabulary.points_per_label();
+    for (label, count) in outcome.vocabulary.labels.iter().zip(&counts) {
+        println!("{label}: {count} points");
+    }
+    for path in written {
+        println!("wrote {}", path.display());
+    }
+    Ok(())
 }

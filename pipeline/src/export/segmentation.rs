@@ -286,3 +286,22 @@ pub fn read_vocabulary(path: &Path) -> Result<(String, Vec<String>, Vec<usize>),
     }
     Ok((object, labels, counts))
 }
+
+/// Writes the annotated segmentation into `dir`: `segmentation.ply`, `vocabulary.json` and
+/// `views/<view>_segments.png`; returns the paths written.
+pub fn write_annotated_segmentation(
+    dir: &Path,
+    object: &Object,
+    vocabulary: &Vocabulary,
+    views: &[crate::ViewImage],
+    encoding: PlyEncoding,
+) -> Result<Vec<std::path::PathBuf>, ExportError> {
+    let cloud = SegmentationCloud::new(object, vocabulary)?;
+    let ply = dir.join("segmentation.ply");
+    cloud.write(&ply, encoding)?;
+    let json = dir.join("vocabulary.json");
+    write_vocabulary(&json, &object.name, vocabulary)?;
+    let mut written = vec![ply, json];
+    written.extend(super::draw::write_view_segments(dir, views, vocabulary)?);
+    Ok(written)
+}

@@ -6,6 +6,7 @@
 
 pub mod geometric;
 pub mod gt_parts;
+pub mod splat;
 
 use crate::{Object, PcaFrame, ViewImage};
 
