@@ -1,0 +1,101 @@
+//! Segmentation time per object (default geometric segmenter, 20k points, one core) against a
+//! baseline measured in the same run (the PCA frame of the same points), and the dev set's mean
+//! part IoU (printed once).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::path::PathBuf;
+use tagrasp_pipeline::input::{LoadOptions, load_object};
+use tagrasp_pipeline::label::offline::OfflineLabeler;
+use tagrasp_pipeline::project::segment_and_label;
+use tagrasp_pipeline::segment::gt_parts::{GtParts, part_scores};
+use tagrasp_pipeline::segment::splat::splat_views;
+use tagrasp_pipeline::segment::{GeometricSegmenter, Segmenter};
+use tagrasp_pipeline::{Object, PcaFrame};
+
+const DEV: [(&str, &str); 4] = [
+    ("mug", "025_mug.stl"),
+    ("knife", "032_knife.stl"),
+    ("hammer", "048_hammer.stl"),
+    ("spoon", "031_spoon.stl"),
+];
+
+fn object(name: &str, mesh: &str) -> Object {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../assets/ycb")
+        .join(mesh);
+    let opts = LoadOptions {
+        num_points: 20_000,
+        seed: 0,
+        ..LoadOptions::default()
+    };
+    load_object(&path, name, &opts).expect("bundled mesh")
+}
+
+fn print_dev_iou(objects: &[Object]) {
+    let gt_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/gt/parts.json");
+    let Ok(gt) = GtParts::read(&gt_path)
+        .or_else(|_| GtParts::read(std::path::Path::new("/work/shared/gt/parts.json")))
+    else {
+        eprintln!("gt/parts.json not found: no part IoU");
+        return;
+    };
+    let mut ious = Vec::new();
+    for o in objects {
+        let Some(g) = gt.objects.get(&o.name) else {
+            continue;
+        };
+        let frame = PcaFrame::from_points(&o.points).expect("frame");
+        let views = splat_views(o, &frame, 256);
+        let out = segment_and_label(
+            o,
+            &frame,
+            &views,
+            &GeometricSegmenter::default(),
+            &OfflineLabeler,
+        )
+        .expect("segment");
+        let gt_part = g.label_points(&o.points);
+        for s in part_scores(
+            g,
+            &gt_part,
+            &out.vocabulary.labels,
+            &out.vocabulary.point_label,
+        ) {
+            eprintln!(
+                "part IoU {} {} -> {:?} {:.3}",
+                o.name, s.gt_name, s.best_label, s.iou
+            );
+            ious.push(s.iou);
+        }
+    }
+    eprintln!(
+        "dev set mean part IoU {:.3} over {} parts",
+        ious.iter().sum::<f64>() / ious.len().max(1) as f64,
+        ious.len()
+    );
+}
+
+fn bench(c: &mut Criterion) {
+    let objects: Vec<Object> = DEV.iter().map(|(n, m)| object(n, m)).collect();
+    print_dev_iou(&objects);
+    let segmenter = GeometricSegmenter::default();
+    let mut group = c.benchmark_group("segment");
+    group.sample_size(20);
+    for o in &objects {
+        let frame = PcaFrame::from_points(&o.points).expect("frame");
+        group.bench_function(format!("baseline_pca_frame/{}", o.name), |b| {
+            b.iter(|| PcaFrame::from_points(std::hint::black_box(&o.points)))
+        });
+        group.bench_function(format!("geometric/{}", o.name), |b| {
+            b.iter(|| {
+                segmenter
+                    .segment(std::hint::black_box(o), &frame, &[])
+                    .expect("segment")
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
