@@ -1,1 +1,468 @@
 //! The paper's task score C(g, T) and the ranking of an archive.
+//!
+//! For a grasp g with contact point p_g and contact force F:
+//! - L_g = the label of the object point nearest to p_g (a kd-tree over all points);
+//! - d_task = the distance from p_g to the nearest point of the L_task part (a kd-tree over it);
+//! - C(g, T) = K_force F + K_dist d_task if L_g = L_grasp, else 0.
+//!
+//! Defaults K_force = 10, K_dist = 1 (the paper's). With F in N and d_task in m the distance term
+//! is small; [`ScoreConfig::normalized`] uses F / max F (max over the archive's successful grasps)
+//! and d_task / (the object's bounding-box diagonal) instead, so both terms are in [0, 1] and the
+//! gains weigh them directly. Only successful grasps (`success`) can score; a failed grasp has
+//! C = 0 and is never in the control group. g* = argmax C, ties to the earlier archive index.
+
+use crate::{Archive, Object, Vocabulary};
+use kiddo::SquaredEuclidean;
+use kiddo::immutable::float::kdtree::ImmutableKdTree;
+use nalgebra::Point3;
+use rand::SeedableRng as _;
+use rayon::prelude::*;
+
+/// Gains of the score and whether it is normalised.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ScoreConfig {
+    /// K_force (per N, or per unit of F / max F when normalised).
+    pub k_force: f32,
+    /// K_dist (per m, or per unit of d_task / diagonal when normalised).
+    pub k_dist: f32,
+    /// Use F / max F and d_task / object diagonal.
+    pub normalized: bool,
+}
+
+impl Default for ScoreConfig {
+    fn default() -> Self {
+        Self {
+            k_force: 10.0,
+            k_dist: 1.0,
+            normalized: false,
+        }
+    }
+}
+
+/// Why an archive could not be scored.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ScoreError {
+    /// The object has no points.
+    #[error("the object has no points to score against")]
+    NoPoints,
+    /// The vocabulary is not a partition of the object's points.
+    #[error("the vocabulary does not fit the object: {0}")]
+    Vocabulary(#[from] crate::vocabulary::VocabularyError),
+    /// A label of the reasoner's answer is not in the vocabulary.
+    #[error("{which} {label:?} is not a label of the vocabulary {labels:?}")]
+    UnknownLabel {
+        /// `"L_grasp"` or `"L_task"`.
+        which: &'static str,
+        /// The label.
+        label: String,
+        /// The vocabulary's labels.
+        labels: Vec<String>,
+    },
+    /// A gain is not finite.
+    #[error("the gains must be finite (k_force {k_force}, k_dist {k_dist})")]
+    BadGains {
+        /// K_force.
+        k_force: f32,
+        /// K_dist.
+        k_dist: f32,
+    },
+}
+
+/// One grasp's score.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ScoredGrasp {
+    /// Index of the grasp in the archive.
+    pub archive_index: usize,
+    /// C(g, T).
+    pub score: f32,
+    /// L_g: label index of the point nearest to p_g.
+    pub grasped_label: u32,
+    /// Distance from p_g to the nearest point of L_task (m), never normalised.
+    pub d_task: f32,
+}
+
+/// The ranked archive for one task.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ranking {
+    /// The configuration used.
+    pub config: ScoreConfig,
+    /// L_grasp.
+    pub grasp_label: String,
+    /// L_task.
+    pub task_label: String,
+    /// Every grasp, best first; equal scores keep archive order.
+    pub entries: Vec<ScoredGrasp>,
+    /// max F over the successful grasps (the normaliser; 0 if there are none).
+    pub max_force: f32,
+    /// The object's bounding-box diagonal (m), the distance normaliser.
+    pub diagonal: f32,
+}
+
+impl Ranking {
+    /// g*: the best grasp, if any grasp scores above 0 (none when no successful grasp is on
+    /// L_grasp).
+    pub fn best(&self) -> Option<&ScoredGrasp> {
+        self.entries.first().filter(|e| e.score > 0.0)
+    }
+
+    /// Grasps that scored above 0.
+    pub fn num_on_grasp_part(&self) -> usize {
+        self.entries.iter().filter(|e| e.score > 0.0).count()
+    }
+
+    /// A control group as in the paper's end-to-end study: `n` distinct successful grasps with
+    /// C = 0, drawn with a seeded ChaCha8 generator (fewer when fewer exist). Returned as archive
+    /// indices in the order drawn.
+    pub fn control_group(&self, archive: &Archive, n: usize, seed: u64) -> Vec<usize> {
+        let pool: Vec<usize> = self
+            .entries
+            .iter()
+            .filter(|e| {
+                e.score == 0.0
+                    && archive
+                        .grasps
+                        .get(e.archive_index)
+                        .is_some_and(|g| g.success)
+            })
+            .map(|e| e.archive_index)
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        rand::seq::index::sample(&mut rng, pool.len(), n.min(pool.len()))
+            .into_iter()
+            .map(|i| pool[i])
+            .collect()
+    }
+}
+
+/// A kd-tree over a set of points, answering "nearest point" queries.
+pub struct PointIndex {
+    tree: ImmutableKdTree<f32, u32, 3, 32>,
+    len: usize,
+}
+
+impl PointIndex {
+    /// Builds the index; `None` for an empty set.
+    pub fn new(points: &[Point3<f32>]) -> Option<Self> {
+        if points.is_empty() {
+            return None;
+        }
+        let coords: Vec<[f32; 3]> = points.iter().map(|p| [p.x, p.y, p.z]).collect();
+        Some(Self {
+            tree: ImmutableKdTree::new_from_slice(&coords),
+            len: points.len(),
+        })
+    }
+
+    /// Index (into the slice it was built from) and distance (m) of the nearest point.
+    pub fn nearest(&self, p: &Point3<f32>) -> (usize, f32) {
+        let n = self.tree.nearest_one::<SquaredEuclidean>(&[p.x, p.y, p.z]);
+        (
+            (n.item as usize).min(self.len - 1),
+            n.distance.max(0.0).sqrt(),
+        )
+    }
+}
+
+/// Scores every grasp of `archive` for L_grasp / L_task and ranks them (see the module docs).
+pub fn score_archive(
+    object: &Object,
+    vocabulary: &Vocabulary,
+    archive: &Archive,
+    grasp_label: &str,
+    task_label: &str,
+    config: &ScoreConfig,
+) -> Result<Ranking, ScoreError> {
+    if !(config.k_force.is_finite() && config.k_dist.is_finite()) {
+        return Err(ScoreError::BadGains {
+            k_force: config.k_force,
+            k_dist: config.k_dist,
+        });
+    }
+    let all = PointIndex::new(&object.points).ok_or(ScoreError::NoPoints)?;
+    vocabulary.validate(object.points.len())?;
+    let label_index = |which, label: &str| {
+        vocabulary
+            .index_of(label)
+            .ok_or_else(|| ScoreError::UnknownLabel {
+                which,
+                label: label.to_owned(),
+                labels: vocabulary.labels.clone(),
+            })
+    };
+    let grasp_li = label_index("L_grasp", grasp_label)?;
+    let task_li = label_index("L_task", task_label)?;
+    let task_points: Vec<Point3<f32>> = object
+        .points
+        .iter()
+        .zip(&vocabulary.point_label)
+        .filter(|&(_, &l)| l == task_li)
+        .map(|(p, _)| *p)
+        .collect();
+    // The partition invariant guarantees the task part has points.
+    let task_index = PointIndex::new(&task_points).ok_or(ScoreError::NoPoints)?;
+    let max_force = archive
+        .grasps
+        .iter()
+        .filter(|g| g.success && g.force.is_finite())
+        .map(|g| g.force)
+        .fold(0.0f32, f32::max);
+    let diagonal = object.diagonal();
+    let mut entries: Vec<ScoredGrasp> = archive
+        .grasps
+        .par_iter()
+        .enumerate()
+        .map(|(archive_index, g)| {
+            let (nearest, _) = all.nearest(&g.contact);
+            let grasped_label = vocabulary.point_label[nearest];
+            let (_, d_task) = task_index.nearest(&g.contact);
+            let (force_term, dist_term) = if config.normalized {
+                (
+                    if max_force > 0.0 {
+                        g.force / max_force
+                    } else {
+                        0.0
+                    },
+                    if diagonal > 0.0 {
+                        d_task / diagonal
+                    } else {
+                        0.0
+                    },
+                )
+            } else {
+                (g.force, d_task)
+            };
+            let score = if g.success && grasped_label == grasp_li {
+                let c = config.k_force * force_term + config.k_dist * dist_term;
+                if c.is_finite() { c } else { 0.0 }
+            } else {
+                0.0
+            };
+            ScoredGrasp {
+                archive_index,
+                score,
+                grasped_label,
+                d_task,
+            }
+        })
+        .collect();
+    // Stable sort: equal scores keep archive order.
+    entries.sort_by(|a, b| b.score.total_cmp(&a.score));
+    Ok(Ranking {
+        config: *config,
+        grasp_label: grasp_label.to_owned(),
+        task_label: task_label.to_owned(),
+        entries,
+        max_force,
+        diagonal,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Grasp, GripperSpec};
+    use nalgebra::{Isometry3, Vector3};
+
+    /// A rod along x from 0 to 0.2 m: x < 0.1 is "handle", the rest "head".
+    fn rod() -> (Object, Vocabulary) {
+        let points: Vec<Point3<f32>> = (0..=200)
+            .flat_map(|i| {
+                let x = i as f32 * 0.001;
+                [Point3::new(x, 0.01, 0.0), Point3::new(x, -0.01, 0.0)]
+            })
+            .collect();
+        let point_label = points.iter().map(|p| u32::from(p.x >= 0.1)).collect();
+        let object = Object {
+            name: "rod".into(),
+            normals: vec![Vector3::z(); points.len()],
+            points,
+            ..Default::default()
+        };
+        let vocabulary = Vocabulary {
+            labels: vec!["handle".into(), "head".into()],
+            point_label,
+        };
+        (object, vocabulary)
+    }
+
+    fn grasp(x: f32, force: f32) -> Grasp {
+        Grasp {
+            object_from_hand: Isometry3::translation(x, 0.0, 0.05),
+            width: 0.02,
+            contact: Point3::new(x, 0.01, 0.0),
+            force,
+            success: true,
+            robustness: 1.0,
+            cell: [0, 0, 0],
+        }
+    }
+
+    fn archive(grasps: Vec<Grasp>) -> Archive {
+        Archive {
+            object: "rod".into(),
+            seed: 0,
+            evaluations: grasps.len() as u64,
+            elapsed_s: 0.0,
+            gripper: GripperSpec {
+                name: "franka_panda_hand".into(),
+                max_width: 0.08,
+                flange_to_tcp: 0.1034,
+                max_force: 70.0,
+            },
+            grasps,
+        }
+    }
+
+    #[test]
+    fn off_grasp_part_scores_zero_and_force_and_distance_win() {
+        let (object, vocabulary) = rod();
+        let a = archive(vec![
+            grasp(0.15, 60.0), // on the head: 0
+            grasp(0.05, 30.0), // handle, d_task 0.05
+            grasp(0.02, 30.0), // handle, farther from the head: wins over the previous
+            grasp(0.09, 40.0), // handle, more force: best
+        ]);
+        let r = score_archive(
+            &object,
+            &vocabulary,
+            &a,
+            "handle",
+            "head",
+            &ScoreConfig::default(),
+        )
+        .unwrap();
+        let order: Vec<usize> = r.entries.iter().map(|e| e.archive_index).collect();
+        assert_eq!(order, vec![3, 2, 1, 0]);
+        assert_eq!(r.entries[3].score, 0.0);
+        assert_eq!(r.entries[3].grasped_label, 1);
+        let best = r.best().unwrap();
+        assert_eq!(best.archive_index, 3);
+        assert!((best.d_task - 0.01).abs() < 1e-4, "{}", best.d_task);
+        assert!((best.score - (400.0 + 0.01)).abs() < 1e-3);
+        let second = &r.entries[1];
+        assert!((second.score - (300.0 + 0.08)).abs() < 1e-3);
+    }
+
+    #[test]
+    fn normalised_terms_are_in_units_of_max_force_and_diagonal() {
+        let (object, vocabulary) = rod();
+        let a = archive(vec![grasp(0.05, 35.0), grasp(0.0, 70.0)]);
+        let config = ScoreConfig {
+            k_force: 1.0,
+            k_dist: 1.0,
+            normalized: true,
+        };
+        let r = score_archive(&object, &vocabulary, &a, "handle", "head", &config).unwrap();
+        let diag = object.diagonal();
+        assert!((r.max_force - 70.0).abs() < 1e-6);
+        let e0 = r.entries.iter().find(|e| e.archive_index == 0).unwrap();
+        let e1 = r.entries.iter().find(|e| e.archive_index == 1).unwrap();
+        assert!((e0.score - (0.5 + 0.05 / diag)).abs() < 1e-3);
+        assert!((e1.score - (1.0 + 0.1 / diag)).abs() < 1e-3);
+        // With a large distance gain, the grasp far from the head wins even with less force:
+        // unnormalised, 1 N outweighs 1 m, so distance never decides at the default gains.
+        let a = archive(vec![grasp(0.09, 70.0), grasp(0.0, 60.0)]);
+        let far = ScoreConfig {
+            k_force: 1.0,
+            k_dist: 10.0,
+            normalized: true,
+        };
+        let r = score_archive(&object, &vocabulary, &a, "handle", "head", &far).unwrap();
+        assert_eq!(r.best().unwrap().archive_index, 1);
+        let r = score_archive(
+            &object,
+            &vocabulary,
+            &a,
+            "handle",
+            "head",
+            &ScoreConfig::default(),
+        )
+        .unwrap();
+        assert_eq!(r.best().unwrap().archive_index, 0);
+    }
+
+    #[test]
+    fn ties_keep_archive_order_and_failures_score_zero() {
+        let (object, vocabulary) = rod();
+        let mut failed = grasp(0.0, 70.0);
+        failed.success = false;
+        let a = archive(vec![grasp(0.05, 30.0), failed, grasp(0.05, 30.0)]);
+        let r = score_archive(
+            &object,
+            &vocabulary,
+            &a,
+            "handle",
+            "head",
+            &ScoreConfig::default(),
+        )
+        .unwrap();
+        let order: Vec<usize> = r.entries.iter().map(|e| e.archive_index).collect();
+        assert_eq!(order, vec![0, 2, 1]);
+        assert_eq!(r.entries[2].score, 0.0);
+    }
+
+    #[test]
+    fn control_group_is_seeded_and_off_part() {
+        let (object, vocabulary) = rod();
+        let mut grasps: Vec<Grasp> = (0..20)
+            .map(|i| grasp(0.1 + i as f32 * 0.005, 50.0))
+            .collect();
+        grasps.push(grasp(0.05, 50.0));
+        let a = archive(grasps);
+        let r = score_archive(
+            &object,
+            &vocabulary,
+            &a,
+            "handle",
+            "head",
+            &ScoreConfig::default(),
+        )
+        .unwrap();
+        let c1 = r.control_group(&a, 3, 7);
+        let c2 = r.control_group(&a, 3, 7);
+        assert_eq!(c1, c2);
+        assert_eq!(c1.len(), 3);
+        assert!(c1.iter().all(|&i| i < 20));
+        assert_ne!(c1, r.control_group(&a, 3, 8));
+        assert_eq!(r.control_group(&a, 100, 0).len(), 20);
+    }
+
+    #[test]
+    fn errors() {
+        let (object, vocabulary) = rod();
+        let a = archive(vec![grasp(0.05, 30.0)]);
+        let c = ScoreConfig::default();
+        assert!(matches!(
+            score_archive(&object, &vocabulary, &a, "blade", "head", &c),
+            Err(ScoreError::UnknownLabel {
+                which: "L_grasp",
+                ..
+            })
+        ));
+        assert!(matches!(
+            score_archive(&object, &vocabulary, &a, "handle", "tip", &c),
+            Err(ScoreError::UnknownLabel {
+                which: "L_task",
+                ..
+            })
+        ));
+        let empty = Object::default();
+        assert_eq!(
+            score_archive(&empty, &vocabulary, &a, "handle", "head", &c),
+            Err(ScoreError::NoPoints)
+        );
+        let mut short = vocabulary.clone();
+        short.point_label.pop();
+        assert!(matches!(
+            score_archive(&object, &short, &a, "handle", "head", &c),
+            Err(ScoreError::Vocabulary(_))
+        ));
+        let nan = ScoreConfig {
+            k_force: f32::NAN,
+            ..c
+        };
+        assert!(score_archive(&object, &vocabulary, &a, "handle", "head", &nan).is_err());
+    }
+}
