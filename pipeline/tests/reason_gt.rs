@@ -4,9 +4,7 @@
 use nalgebra::Point3;
 use rand::{Rng as _, SeedableRng as _};
 use std::path::PathBuf;
-use tagrasp_pipeline::TaskParts;
 use tagrasp_pipeline::eval::{self, PartRegions, TaskRegions};
-use tagrasp_pipeline::reason::Reasoner as _;
 use tagrasp_pipeline::reason::offline::OfflineReasoner;
 
 fn workspace() -> PathBuf {
@@ -69,34 +67,63 @@ fn offline_reasoner_on_the_dev_set_with_gt_parts() {
     let gt = gt_dir();
     let parts = PartRegions::load(&gt.join("parts.json")).unwrap();
     let tasks = TaskRegions::load(&gt.join("tasks.json")).unwrap();
-    tasks.check_against(&parts, "tasks.json").unwrap();
-    let mut objects = Vec::new();
-    let mut combos = Vec::new();
-    for (name, task_weights) in &tasks.objects {
-        let gt_object = &parts.objects[name];
-        let points = sample_stl(
-            &workspace().join("assets/ycb").join(&gt_object.mesh),
-            20_000,
-        );
-        let vocabulary = eval::gt_vocabulary(gt_object, &points);
-        let sizes = vocabulary.points_per_label();
-        let answers: Vec<TaskParts> = task_weights
-            .keys()
-            .map(|task| {
-                OfflineReasoner
-                    .reason_with_sizes(name, task, &vocabulary.labels, &sizes)
-                    .unwrap()
-            })
-            .collect();
-        let (o, c) =
-            eval::evaluate_object(name, &points, &vocabulary, gt_object, &tasks, &answers).unwrap();
-        // The ground-truth segmentation matches itself.
-        assert!(o.mean_iou > 0.999, "{o:?}");
-        objects.push(o);
-        combos.extend(c);
-    }
-    let report = eval::EvalReport::new("ground truth", "offline", objects, combos);
+    let report = eval::run_eval(
+        &parts,
+        &tasks,
+        &[],
+        "ground truth",
+        &OfflineReasoner,
+        2,
+        |_, gt_object| {
+            let points = sample_stl(
+                &workspace().join("assets/ycb").join(&gt_object.mesh),
+                20_000,
+            );
+            let vocabulary = eval::gt_vocabulary(gt_object, &points);
+            Ok((points, vocabulary))
+        },
+    )
+    .unwrap();
     println!("{}", report.table());
     assert_eq!(report.combinations.len(), 22);
+    // The ground-truth segmentation matches itself; a deterministic reasoner always agrees.
+    assert!(
+        report.objects.iter().all(|o| o.mean_iou > 0.999),
+        "{:?}",
+        report.objects
+    );
+    assert!(
+        report
+            .combinations
+            .iter()
+            .all(|c| c.agreement == 1.0 && c.runs == 2)
+    );
     assert!(report.mean.iou >= 0.85, "weighted IoU {}", report.mean.iou);
+    // One object only.
+    let knife = eval::run_eval(
+        &parts,
+        &tasks,
+        &["knife".to_owned()],
+        "gt",
+        &OfflineReasoner,
+        1,
+        |_, g| {
+            let points = sample_stl(&workspace().join("assets/ycb").join(&g.mesh), 5_000);
+            Ok((points.clone(), eval::gt_vocabulary(g, &points)))
+        },
+    )
+    .unwrap();
+    assert_eq!(knife.combinations.len(), 6);
+    assert!(
+        eval::run_eval(
+            &parts,
+            &tasks,
+            &["teapot".to_owned()],
+            "gt",
+            &OfflineReasoner,
+            1,
+            |_, _| { Err("unused".to_owned()) }
+        )
+        .is_err()
+    );
 }

@@ -12,6 +12,7 @@ pub mod metrics;
 pub use gt::{GtError, GtObject, PartRegions, TaskRegions};
 pub use metrics::{PartMatch, RegionMetrics, binomial_p_value, part_ious, weighted_region_metrics};
 
+use crate::reason::{Reasoner, reason_runs};
 use crate::{TaskParts, Vocabulary};
 use nalgebra::Point3;
 use serde::{Deserialize, Serialize};
@@ -33,6 +34,20 @@ pub struct CombinationResult {
     pub metrics: RegionMetrics,
     /// Points in the predicted region.
     pub predicted_points: usize,
+    /// Runs of the reasoner averaged into `metrics` (1 for a deterministic reasoner).
+    #[serde(default = "one")]
+    pub runs: usize,
+    /// Share of the runs that gave the majority answer (shown as the labels above).
+    #[serde(default = "full")]
+    pub agreement: f64,
+}
+
+fn one() -> usize {
+    1
+}
+
+fn full() -> f64 {
+    1.0
 }
 
 /// The segmentation quality of one object.
@@ -141,6 +156,8 @@ pub fn evaluate_object(
             task_label: answer.task_label.clone(),
             metrics: weighted_region_metrics(&weights, &predicted),
             predicted_points: predicted.iter().filter(|&&p| p).count(),
+            runs: 1,
+            agreement: 1.0,
         });
     }
     Ok((
@@ -388,4 +405,91 @@ impl EvalReport {
         }
         s
     }
+}
+
+/// Evaluates `reasoner` over every object and task of `tasks` (or only the objects in `only`,
+/// when not empty). `prepare` gives an object's points (in the mesh frame of the ground truth)
+/// and its segmentation; with `runs` > 1 the reasoner is asked that many times per combination
+/// and the metrics are averaged over the runs (the paper's 10 runs), the majority answer shown.
+pub fn run_eval(
+    parts: &PartRegions,
+    tasks: &TaskRegions,
+    only: &[String],
+    segmentation: &str,
+    reasoner: &dyn Reasoner,
+    runs: usize,
+    mut prepare: impl FnMut(&str, &GtObject) -> Result<(Vec<Point3<f32>>, Vocabulary), String>,
+) -> Result<EvalReport, EvalError> {
+    tasks.check_against(parts, "the task regions")?;
+    for name in only {
+        if !tasks.objects.contains_key(name) {
+            return Err(EvalError::Prediction {
+                object: name.clone(),
+                problem: format!(
+                    "no ground truth for this object (known: {})",
+                    tasks.objects.keys().cloned().collect::<Vec<_>>().join(", ")
+                ),
+            });
+        }
+    }
+    let runs = runs.max(1);
+    let mut objects = Vec::new();
+    let mut combinations = Vec::new();
+    for (name, task_weights) in &tasks.objects {
+        if !only.is_empty() && !only.contains(name) {
+            continue;
+        }
+        let gt_object = &parts.objects[name];
+        let (points, vocabulary) =
+            prepare(name, gt_object).map_err(|problem| EvalError::Prediction {
+                object: name.clone(),
+                problem,
+            })?;
+        let sizes = vocabulary.points_per_label();
+        let mut per_run: Vec<Vec<CombinationResult>> = Vec::new();
+        let mut summaries = Vec::new();
+        for task in task_weights.keys() {
+            let summary = reason_runs(reasoner, name, task, &vocabulary.labels, &sizes, runs)
+                .map_err(|e| EvalError::Prediction {
+                    object: name.clone(),
+                    problem: format!("task {task:?}: {e}"),
+                })?;
+            summaries.push(summary);
+        }
+        let mut object_parts = None;
+        for run in 0..runs {
+            let answers: Vec<TaskParts> =
+                summaries.iter().map(|s| s.answers[run].clone()).collect();
+            let (o, c) = evaluate_object(name, &points, &vocabulary, gt_object, tasks, &answers)?;
+            object_parts.get_or_insert(o);
+            per_run.push(c);
+        }
+        for (t, summary) in summaries.iter().enumerate() {
+            let mean = |f: fn(&RegionMetrics) -> f64| {
+                per_run.iter().map(|c| f(&c[t].metrics)).sum::<f64>() / runs as f64
+            };
+            let first = &per_run[0][t];
+            combinations.push(CombinationResult {
+                object: name.clone(),
+                task: first.task.clone(),
+                grasp_label: summary.majority.grasp_label.clone(),
+                task_label: summary.majority.task_label.clone(),
+                metrics: RegionMetrics {
+                    iou: mean(|m| m.iou),
+                    precision: mean(|m| m.precision),
+                    recall: mean(|m| m.recall),
+                },
+                predicted_points: first.predicted_points,
+                runs,
+                agreement: summary.agreement,
+            });
+        }
+        objects.extend(object_parts);
+    }
+    Ok(EvalReport::new(
+        segmentation,
+        &reasoner.name(),
+        objects,
+        combinations,
+    ))
 }

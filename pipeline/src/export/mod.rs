@@ -1,1 +1,2 @@
 //! Export of a run: segmentation.ply, vocabulary.json, task.json, grasps.json, view PNGs.
+pub mod run;
