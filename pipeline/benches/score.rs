@@ -1,6 +1,9 @@
 //! Scoring 10,000 grasps against 20,000 points (aim: under 5 ms), against a brute-force baseline
 //! (nearest points by a linear scan) measured in the same run.
 
+// criterion_group! generates an undocumented public function.
+#![allow(missing_docs)]
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Isometry3, Point3, Vector3};
 use rand::{Rng as _, SeedableRng as _};

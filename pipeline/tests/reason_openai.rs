@@ -25,15 +25,13 @@ fn serve(replies: Vec<(u16, String)>) -> Replay {
     let requests = Arc::new(Mutex::new(Vec::new()));
     let log = Arc::clone(&requests);
     std::thread::spawn(move || {
-        let mut i = 0;
-        for mut request in server.incoming_requests() {
+        for (i, mut request) in server.incoming_requests().enumerate() {
             let mut body = String::new();
             request.as_reader().read_to_string(&mut body).unwrap();
             log.lock()
                 .unwrap()
                 .push(serde_json::from_str(&body).unwrap_or_default());
             let (status, text) = replies[i.min(replies.len() - 1)].clone();
-            i += 1;
             let _ =
                 request.respond(tiny_http::Response::from_string(text).with_status_code(status));
         }
