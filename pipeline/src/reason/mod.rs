@@ -146,3 +146,114 @@ pub fn reason_runs(
         counts,
     })
 }
+
+/// Which reasoner to build, as chosen on the command line or in the GUI.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ReasonerSpec {
+    /// [`offline::OfflineReasoner`].
+    Offline,
+    /// [`openai::OpenAiReasoner`] over [`openai::HttpChatClient`].
+    OpenAi {
+        /// Base URL up to `/v1`.
+        base_url: String,
+        /// Model name.
+        model: String,
+        /// Environment variable holding the API key.
+        api_key_env: String,
+        /// Reply cache folder, if any.
+        cache_dir: Option<std::path::PathBuf>,
+    },
+}
+
+impl ReasonerSpec {
+    /// Parses `offline` or `openai` (also `openai:<model>`). The OpenAI backend reads
+    /// `TAGRASP_OPENAI_BASE_URL` (default `https://api.openai.com/v1`) and the key from
+    /// `OPENAI_API_KEY`; the default model is `gpt-4o`, the paper's.
+    pub fn parse(text: &str, cache_dir: Option<std::path::PathBuf>) -> Result<Self, ReasonError> {
+        let (kind, model) = match text.split_once(':') {
+            Some((k, m)) => (k, Some(m)),
+            None => (text, None),
+        };
+        match kind.trim().to_lowercase().as_str() {
+            "offline" if model.is_none() => Ok(Self::Offline),
+            "openai" => Ok(Self::OpenAi {
+                base_url: std::env::var("TAGRASP_OPENAI_BASE_URL")
+                    .unwrap_or_else(|_| "https://api.openai.com/v1".to_owned()),
+                model: model
+                    .map(str::to_owned)
+                    .unwrap_or_else(|| "gpt-4o".to_owned()),
+                api_key_env: "OPENAI_API_KEY".to_owned(),
+                cache_dir,
+            }),
+            _ => Err(ReasonError::BadInput(format!(
+                "unknown reasoner {text:?}: use \"offline\" or \"openai\" (\"openai:<model>\")"
+            ))),
+        }
+    }
+
+    /// Builds the reasoner.
+    pub fn build(&self) -> Box<dyn Reasoner> {
+        match self {
+            Self::Offline => Box::new(offline::OfflineReasoner),
+            Self::OpenAi {
+                base_url,
+                model,
+                api_key_env,
+                cache_dir,
+            } => {
+                let mut client = openai::HttpChatClient::new(base_url, model, api_key_env);
+                client.cache_dir = cache_dir.clone();
+                Box::new(openai::OpenAiReasoner::new(Box::new(client)))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Alternating(std::sync::atomic::AtomicUsize);
+
+    impl Reasoner for Alternating {
+        fn name(&self) -> String {
+            "alternating".into()
+        }
+        fn reason(&self, _: &str, task: &str, labels: &[String]) -> Result<TaskParts, ReasonError> {
+            let n = self.0.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+            let g = &labels[usize::from(n % 3 == 2)];
+            Ok(TaskParts {
+                task: task.into(),
+                grasp_label: g.clone(),
+                task_label: labels[1].clone(),
+                rationale: String::new(),
+                reasoner: self.name(),
+            })
+        }
+    }
+
+    #[test]
+    fn runs_report_the_spread() {
+        let labels = vec!["handle".to_owned(), "head".to_owned()];
+        let r = Alternating(0.into());
+        let s = reason_runs(&r, "hammer", "hammer", &labels, &[], 6).unwrap();
+        assert_eq!(s.answers.len(), 6);
+        assert_eq!(s.majority.grasp_label, "handle");
+        assert!((s.agreement - 4.0 / 6.0).abs() < 1e-12);
+        assert_eq!(s.counts.len(), 2);
+    }
+
+    #[test]
+    fn specs() {
+        assert_eq!(
+            ReasonerSpec::parse("offline", None).unwrap(),
+            ReasonerSpec::Offline
+        );
+        match ReasonerSpec::parse("openai:gpt-4o-mini", None).unwrap() {
+            ReasonerSpec::OpenAi { model, .. } => assert_eq!(model, "gpt-4o-mini"),
+            other => panic!("{other:?}"),
+        }
+        assert!(ReasonerSpec::parse("oracle", None).is_err());
+        assert_eq!(ReasonerSpec::Offline.build().name(), "offline");
+    }
+}
