@@ -215,6 +215,8 @@ pub const PART_LEXICON: &[(&str, PartRole)] = &[
     ("peen", PartRole::Head),
     ("poll", PartRole::Head),
     ("mallet", PartRole::Head),
+    ("bristle", PartRole::Head),
+    ("brush", PartRole::Head),
     ("bowl", PartRole::Bowl),
     ("scoop", PartRole::Bowl),
     ("ladle", PartRole::Bowl),

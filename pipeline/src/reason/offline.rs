@@ -10,8 +10,9 @@
 //!      shaft > ...), never a sharp part (blade, point, tines) when a safe one is left.
 //!    - **Give** (hand over): the receiver should get the handle, so L_task = the handle and
 //!      L_grasp = the other part best for the giver (main body, then a blunt working end, a
-//!      sharp end only if nothing else is left). Without a handle, the receiver gets the most
-//!      holdable part and the giver holds another one.
+//!      sharp end only if nothing else is left). Without a handle, the giver holds the most
+//!      holdable part (as for carrying it) and L_task is the next most holdable part, which
+//!      the receiver takes.
 //!    - **Place**: a container (it has an opening or spout) is held by its body to keep it upright
 //!      and level, and so is an object without a handle; other objects by their handle. L_task =
 //!      what it stands on (base, else body), else the held part.
@@ -147,29 +148,32 @@ fn decide<'a>(parts: &[Part<'a>], sense: &TaskSense, known: bool) -> (Part<'a>, 
             (grasp, task_part, why)
         }
         GraspPolicy::Give => {
-            let handle = first_with_roles(parts, &all, &[PartRole::Handle]);
-            let receiver_part = handle.or_else(|| best_of(parts, &all, hold, true));
-            let receiver_part = receiver_part.unwrap_or(parts[0]);
-            let others = without(&all, receiver_part.index);
-            let grasp = best_of(parts, &others, |p| p.role.giver_holdability(), false)
-                .unwrap_or(receiver_part);
-            let why = if grasp.index == receiver_part.index {
-                format!(
-                    "To hand it over, hold {:?}, the only part there is",
-                    grasp.label
-                )
-            } else {
-                format!(
-                    "To hand it over, hold {:?} so that the receiver can take {:?} ({})",
-                    grasp.label,
-                    receiver_part.label,
-                    if handle.is_some() {
-                        "the handle"
-                    } else {
-                        "the most holdable part"
-                    }
-                )
-            };
+            if let Some(handle) = first_with_roles(parts, &all, &[PartRole::Handle]) {
+                let others = without(&all, handle.index);
+                let grasp = best_of(parts, &others, |p| p.role.giver_holdability(), false)
+                    .unwrap_or(handle);
+                let why = if grasp.index == handle.index {
+                    format!(
+                        "To hand it over, hold {:?}, the only part there is",
+                        grasp.label
+                    )
+                } else {
+                    format!(
+                        "To hand it over, hold {:?} so that the receiver can take the handle {:?}",
+                        grasp.label, handle.label
+                    )
+                };
+                return (grasp, handle, why);
+            }
+            // No handle: the giver holds the most holdable part (as for carrying it) and leaves
+            // the next most holdable part to the receiver.
+            let grasp = best_of(parts, &all, hold, true).unwrap_or(parts[0]);
+            let others = without(&all, grasp.index);
+            let receiver_part = best_of(parts, &others, hold, true).unwrap_or(grasp);
+            let why = format!(
+                "To hand over an object without a handle, hold {:?}, the most holdable part, and leave {:?} to the receiver",
+                grasp.label, receiver_part.label
+            );
             (grasp, receiver_part, why)
         }
         GraspPolicy::Place => {
