@@ -1,0 +1,191 @@
+//! The reason and score stages of a run on hand-built data, and the files they write.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use tagrasp_pipeline::export::run::{RankingFile, TaskFile};
+use tagrasp_pipeline::reason::offline::OfflineReasoner;
+use tagrasp_pipeline::run::{
+    RunSummary, StageTimer, export_ranking, export_task, reason_stage, score_stage,
+};
+use tagrasp_pipeline::score::ScoreConfig;
+use tagrasp_pipeline::{Archive, Grasp, GripperSpec, Object, Vocabulary};
+
+/// A hammer-like rod: x < 0.15 "handle", the rest "head"; grasps every 5 mm along it.
+fn hammer() -> (Object, Vocabulary, Archive) {
+    let points: Vec<Point3<f32>> = (0..2000)
+        .map(|i| {
+            let x = i as f32 * 0.0001;
+            let a = i as f32 * 2.399;
+            Point3::new(x, 0.01 * a.cos(), 0.01 * a.sin())
+        })
+        .collect();
+    let point_label = points.iter().map(|p| u32::from(p.x >= 0.15)).collect();
+    let grasps = (0..40)
+        .map(|i| {
+            let x = i as f32 * 0.005;
+            Grasp {
+                object_from_hand: Isometry3::translation(x, 0.0, 0.06),
+                width: 0.02,
+                contact: Point3::new(x, 0.0, 0.01),
+                force: 20.0 + (i % 7) as f32,
+                success: i % 5 != 4,
+                robustness: 0.9,
+                cell: [i, 0, 6],
+            }
+        })
+        .collect();
+    let object = Object {
+        name: "hammer".into(),
+        normals: vec![Vector3::x(); points.len()],
+        points,
+        ..Default::default()
+    };
+    let vocabulary = Vocabulary {
+        labels: vec!["handle".into(), "head".into()],
+        point_label,
+    };
+    let archive = Archive {
+        object: "hammer".into(),
+        seed: 3,
+        evaluations: 40,
+        elapsed_s: 0.1,
+        gripper: GripperSpec {
+            name: "franka_panda_hand".into(),
+            max_width: 0.08,
+            flange_to_tcp: 0.1034,
+            max_force: 70.0,
+        },
+        grasps,
+    };
+    (object, vocabulary, archive)
+}
+
+#[test]
+fn reason_score_and_export() {
+    let (object, vocabulary, archive) = hammer();
+    let mut timer = StageTimer::default();
+    let parts = timer
+        .time(
+            "reason",
+            || reason_stage(&OfflineReasoner, &object, &vocabulary, "hammer"),
+            |p| p.grasp_label.clone(),
+        )
+        .unwrap();
+    assert_eq!(
+        (parts.grasp_label.as_str(), parts.task_label.as_str()),
+        ("handle", "head")
+    );
+    let (ranking, control) = timer
+        .time(
+            "score",
+            || {
+                score_stage(
+                    &object,
+                    &vocabulary,
+                    &archive,
+                    &parts,
+                    &ScoreConfig::default(),
+                    3,
+                    0,
+                )
+            },
+            |(r, _)| format!("{} on L_grasp", r.num_on_grasp_part()),
+        )
+        .unwrap();
+    assert_eq!(timer.timings.len(), 2);
+    let best = ranking.best().unwrap();
+    let g = &archive.grasps[best.archive_index];
+    // g* is a successful grasp on the handle with the largest force (26 N), and of those the
+    // farthest from the head.
+    assert!(g.success && g.contact.x < 0.15 && g.force == 26.0, "{g:?}");
+    assert_eq!(best.archive_index, 6);
+    assert_eq!(control.len(), 3);
+    for &c in &control {
+        assert!(archive.grasps[c].success && archive.grasps[c].contact.x >= 0.15);
+    }
+
+    let dir = tempfile::tempdir().unwrap();
+    let mut files = vec![export_task(dir.path(), &object, &parts).unwrap()];
+    files.extend(
+        export_ranking(
+            dir.path(),
+            &object,
+            &parts,
+            &archive,
+            &vocabulary,
+            &ranking,
+            &control,
+            &[],
+            10,
+        )
+        .unwrap(),
+    );
+    let task = TaskFile::read(&dir.path().join("task.json")).unwrap();
+    assert_eq!(task.format, "tagrasp-task/1");
+    assert_eq!(task.task_parts(), parts);
+    let file = RankingFile::read(&dir.path().join("grasps.json")).unwrap();
+    assert_eq!(file.best, Some(6));
+    assert_eq!(file.control_group, control);
+    assert_eq!(file.ranking.len(), 40);
+    assert_eq!(
+        (file.k_force, file.k_dist, file.normalized),
+        (10.0, 1.0, false)
+    );
+    let text = std::fs::read_to_string(dir.path().join("grasps.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["format"], "tagrasp-ranking/1");
+    assert_eq!(v["ranking"][0]["archive_index"], 6);
+    assert!(
+        v["ranking"][0]["pose"]["orientation"]
+            .as_array()
+            .unwrap()
+            .len()
+            == 4
+    );
+
+    let mut summary = RunSummary::new("hammer", "hammer");
+    summary.set_ranking(&archive, &ranking, &control);
+    summary.add_files(dir.path(), &files);
+    assert_eq!(summary.files, vec!["grasps.json", "task.json"]);
+    assert_eq!(summary.best.as_ref().unwrap().archive_index, 6);
+
+    // Same inputs and seed: byte-identical files.
+    let dir2 = tempfile::tempdir().unwrap();
+    export_task(dir2.path(), &object, &parts).unwrap();
+    export_ranking(
+        dir2.path(),
+        &object,
+        &parts,
+        &archive,
+        &vocabulary,
+        &ranking,
+        &control,
+        &[],
+        10,
+    )
+    .unwrap();
+    for f in ["task.json", "grasps.json"] {
+        assert_eq!(
+            std::fs::read(dir.path().join(f)).unwrap(),
+            std::fs::read(dir2.path().join(f)).unwrap()
+        );
+    }
+}
+
+#[test]
+fn a_label_outside_the_vocabulary_is_an_error() {
+    let (object, vocabulary, archive) = hammer();
+    let mut parts = reason_stage(&OfflineReasoner, &object, &vocabulary, "hammer").unwrap();
+    parts.grasp_label = "grip".into();
+    let err = score_stage(
+        &object,
+        &vocabulary,
+        &archive,
+        &parts,
+        &ScoreConfig::default(),
+        3,
+        0,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("\"grip\""), "{err}");
+}
