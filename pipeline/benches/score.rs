@@ -126,6 +126,19 @@ fn bench(c: &mut Criterion) {
             .unwrap()
         })
     });
+    group.bench_function("index_build_20k_points", |b| {
+        b.iter(|| tagrasp_pipeline::score::PointIndex::new(black_box(&object.points)))
+    });
+    let index = tagrasp_pipeline::score::PointIndex::new(&object.points).unwrap();
+    group.bench_function("index_10k_queries", |b| {
+        b.iter(|| {
+            archive
+                .grasps
+                .iter()
+                .map(|g| index.nearest(black_box(&g.contact)).0)
+                .sum::<usize>()
+        })
+    });
     group.sample_size(10);
     let small = Archive {
         grasps: archive.grasps[..1000].to_vec(),

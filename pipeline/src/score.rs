@@ -212,11 +212,17 @@ pub fn score_archive(
     let mut entries: Vec<ScoredGrasp> = archive
         .grasps
         .par_iter()
+        .with_min_len(1024)
         .enumerate()
         .map(|(archive_index, g)| {
-            let (nearest, _) = all.nearest(&g.contact);
+            let (nearest, d_nearest) = all.nearest(&g.contact);
             let grasped_label = vocabulary.point_label[nearest];
-            let (_, d_task) = task_index.nearest(&g.contact);
+            // When the nearest point of all is on L_task, it is also the nearest of L_task.
+            let d_task = if grasped_label == task_li {
+                d_nearest
+            } else {
+                task_index.nearest(&g.contact).1
+            };
             let (force_term, dist_term) = if config.normalized {
                 (
                     if max_force > 0.0 {
