@@ -276,3 +276,183 @@ impl RunSummary {
         self.files.sort();
     }
 }
+
+/// What a run does after reasoning, and how it scores.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunConfig {
+    /// The task, e.g. `"pour"`.
+    pub task: String,
+    /// The last stage to run.
+    pub until: Stage,
+    /// Gains of the score.
+    pub score: ScoreConfig,
+    /// Size of the control group (the paper used 3).
+    pub control_group: usize,
+    /// Seed of the control group.
+    pub seed: u64,
+    /// Grasps drawn on `views/<view>_grasps.png`.
+    pub top_n_drawn: usize,
+    /// Plan the arm's motion to g* (only with `until` = [`Stage::Plan`]).
+    pub plan: bool,
+}
+
+impl RunConfig {
+    /// The defaults for a task: every stage up to score, the paper's gains, 3 control grasps,
+    /// seed 0, the 10 best grasps drawn.
+    pub fn new(task: &str) -> Self {
+        Self {
+            task: task.to_owned(),
+            until: Stage::Score,
+            score: ScoreConfig::default(),
+            control_group: 3,
+            seed: 0,
+            top_n_drawn: 10,
+            plan: false,
+        }
+    }
+}
+
+/// The stages a run delegates: each returns its output and the files it wrote (in `out`).
+/// Errors are messages (each stage has its own error type; the run names the stage).
+pub struct StageFns<'a> {
+    /// Render the views.
+    pub render: &'a dyn Fn(&Object) -> Result<Vec<ViewImage>, String>,
+    /// Segment, label and project; may write `segmentation.ply`, `vocabulary.json`, view PNGs.
+    pub segment:
+        &'a dyn Fn(&Object, &[ViewImage], &Path) -> Result<(Vocabulary, Vec<PathBuf>), String>,
+    /// Generate or load the archive (may write `archive.json`).
+    pub archive: &'a dyn Fn(&Object, &Path) -> Result<(Archive, Vec<PathBuf>), String>,
+    /// Plan the approach to a grasp of the archive (writes `plan.json`).
+    pub plan: Option<&'a dyn Fn(&Object, &Archive, usize, &Path) -> Result<Vec<PathBuf>, String>>,
+}
+
+/// What a run produced (everything the GUI needs to show it).
+#[derive(Clone, Debug, Default)]
+pub struct RunOutputs {
+    /// The views.
+    pub views: Vec<ViewImage>,
+    /// The vocabulary.
+    pub vocabulary: Option<Vocabulary>,
+    /// L_grasp, L_task.
+    pub task_parts: Option<TaskParts>,
+    /// The archive.
+    pub archive: Option<Archive>,
+    /// The ranking.
+    pub ranking: Option<Ranking>,
+    /// The control group.
+    pub control_group: Vec<usize>,
+}
+
+/// Runs the pipeline on `object` up to `config.until`, writing each stage's files into `out`,
+/// one log line per stage with its time. Returns the outputs and the summary.
+pub fn run_pipeline(
+    object: &Object,
+    reasoner: &dyn Reasoner,
+    stages: &StageFns<'_>,
+    config: &RunConfig,
+    out: &Path,
+) -> Result<(RunOutputs, RunSummary), RunError> {
+    let mut timer = StageTimer::default();
+    let mut summary = RunSummary::new(&object.name, &config.task);
+    let mut outputs = RunOutputs::default();
+    let stage_err = |stage: &'static str| move |message: String| RunError::Stage { stage, message };
+    std::fs::create_dir_all(out).map_err(|e| RunError::Stage {
+        stage: "export",
+        message: format!("cannot create {}: {e}", out.display()),
+    })?;
+
+    outputs.views = timer.time(
+        "render",
+        || (stages.render)(object).map_err(stage_err("render")),
+        |v| format!("{} views", v.len()),
+    )?;
+    summary.until = Stage::Render;
+    if config.until > Stage::Render {
+        let (vocabulary, files) = timer.time(
+            "segment",
+            || (stages.segment)(object, &outputs.views, out).map_err(stage_err("segment")),
+            |(v, _)| format!("{} labels {:?}", v.labels.len(), v.labels),
+        )?;
+        summary.add_files(out, &files);
+        summary.labels = vocabulary.labels.clone();
+        summary.until = Stage::Segment;
+        outputs.vocabulary = Some(vocabulary);
+    }
+    if let (true, Some(vocabulary)) = (config.until >= Stage::Reason, &outputs.vocabulary) {
+        let parts = timer.time(
+            "reason",
+            || reason_stage(reasoner, object, vocabulary, &config.task),
+            |p| format!("grasp {:?}, task {:?}", p.grasp_label, p.task_label),
+        )?;
+        summary.add_files(out, &[export_task(out, object, &parts)?]);
+        summary.task_parts = Some(parts.clone());
+        summary.until = Stage::Reason;
+        outputs.task_parts = Some(parts);
+    }
+    if let (true, Some(vocabulary), Some(parts)) = (
+        config.until >= Stage::Score,
+        &outputs.vocabulary,
+        &outputs.task_parts,
+    ) {
+        let (archive, files) = timer.time(
+            "qd",
+            || (stages.archive)(object, out).map_err(stage_err("qd")),
+            |(a, _)| format!("{} grasps", a.grasps.len()),
+        )?;
+        summary.add_files(out, &files);
+        let (ranking, control) = timer.time(
+            "score",
+            || {
+                score_stage(
+                    object,
+                    vocabulary,
+                    &archive,
+                    parts,
+                    &config.score,
+                    config.control_group,
+                    config.seed,
+                )
+            },
+            |(r, _)| {
+                format!(
+                    "{} of {} grasps on {:?}, g* = {:?}",
+                    r.num_on_grasp_part(),
+                    r.entries.len(),
+                    r.grasp_label,
+                    r.best().map(|b| b.archive_index)
+                )
+            },
+        )?;
+        let files = export_ranking(
+            out,
+            object,
+            parts,
+            &archive,
+            vocabulary,
+            &ranking,
+            &control,
+            &outputs.views,
+            config.top_n_drawn,
+        )?;
+        summary.add_files(out, &files);
+        summary.set_ranking(&archive, &ranking, &control);
+        summary.until = Stage::Score;
+        if config.plan
+            && config.until >= Stage::Plan
+            && let (Some(plan), Some(best)) = (stages.plan, ranking.best())
+        {
+            let files = timer.time(
+                "plan",
+                || plan(object, &archive, best.archive_index, out).map_err(stage_err("plan")),
+                |f| format!("{} files", f.len()),
+            )?;
+            summary.add_files(out, &files);
+            summary.until = Stage::Plan;
+        }
+        outputs.archive = Some(archive);
+        outputs.ranking = Some(ranking);
+        outputs.control_group = control;
+    }
+    summary.timings = timer.timings;
+    Ok((outputs, summary))
+}
