@@ -312,18 +312,27 @@ impl RunConfig {
     }
 }
 
+/// The render stage's function: the views of an object.
+pub type RenderFn<'a> = &'a dyn Fn(&Object) -> Result<Vec<ViewImage>, String>;
+/// The segment stage's function: the vocabulary and the files written into the folder.
+pub type SegmentFn<'a> =
+    &'a dyn Fn(&Object, &[ViewImage], &Path) -> Result<(Vocabulary, Vec<PathBuf>), String>;
+/// The QD stage's function: the archive (generated or loaded) and the files written.
+pub type ArchiveFn<'a> = &'a dyn Fn(&Object, &Path) -> Result<(Archive, Vec<PathBuf>), String>;
+/// The plan stage's function: plans to the grasp of the given archive index, returns its files.
+pub type PlanFn<'a> = &'a dyn Fn(&Object, &Archive, usize, &Path) -> Result<Vec<PathBuf>, String>;
+
 /// The stages a run delegates: each returns its output and the files it wrote (in `out`).
 /// Errors are messages (each stage has its own error type; the run names the stage).
 pub struct StageFns<'a> {
     /// Render the views.
-    pub render: &'a dyn Fn(&Object) -> Result<Vec<ViewImage>, String>,
+    pub render: RenderFn<'a>,
     /// Segment, label and project; may write `segmentation.ply`, `vocabulary.json`, view PNGs.
-    pub segment:
-        &'a dyn Fn(&Object, &[ViewImage], &Path) -> Result<(Vocabulary, Vec<PathBuf>), String>,
+    pub segment: SegmentFn<'a>,
     /// Generate or load the archive (may write `archive.json`).
-    pub archive: &'a dyn Fn(&Object, &Path) -> Result<(Archive, Vec<PathBuf>), String>,
+    pub archive: ArchiveFn<'a>,
     /// Plan the approach to a grasp of the archive (writes `plan.json`).
-    pub plan: Option<&'a dyn Fn(&Object, &Archive, usize, &Path) -> Result<Vec<PathBuf>, String>>,
+    pub plan: Option<PlanFn<'a>>,
 }
 
 /// What a run produced (everything the GUI needs to show it).
