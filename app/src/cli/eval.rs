@@ -1,10 +1,132 @@
-//! `tagrasp eval`.
+//! `tagrasp eval`: the paper's evaluation against ground truth in the formats of `gt/README.md`.
+
+use anyhow::{Context as _, bail};
+use std::path::{Path, PathBuf};
+use tagrasp_pipeline::catalogue::Catalogue;
+use tagrasp_pipeline::eval::{self, PartRegions, Preferences, TaskRegions};
+use tagrasp_pipeline::input::{LoadOptions, load_object};
+use tagrasp_pipeline::reason::ReasonerSpec;
+
+/// Which segmentation the predicted grasp regions come from.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SegmentationSource {
+    /// The ground-truth parts themselves: measures the reasoner alone.
+    #[default]
+    Gt,
+}
 
 /// Arguments of `tagrasp eval`.
 #[derive(clap::Args, Debug, Default)]
-pub struct Args {}
+pub struct Args {
+    /// Folder with `parts.json` and `tasks.json` (default: `$TAGRASP_GT_DIR`, else `assets/gt`,
+    /// else `../shared/gt`).
+    #[arg(long)]
+    pub gt: Option<PathBuf>,
+    /// Folder of the ground truth's meshes (the YCB files named in `parts.json`); default the
+    /// bundled `assets/ycb`.
+    #[arg(long)]
+    pub meshes: Option<PathBuf>,
+    /// Only these objects (comma-separated); all of the ground truth by default.
+    #[arg(long, value_delimiter = ',')]
+    pub objects: Vec<String>,
+    /// Where the segmentation comes from.
+    #[arg(long, value_enum, default_value_t = SegmentationSource::Gt)]
+    pub segmentation: SegmentationSource,
+    /// The reasoner: `offline` or `openai[:model]`.
+    #[arg(long, default_value = "offline")]
+    pub reasoner: String,
+    /// Ask the reasoner this many times per combination and average (the paper used 10).
+    #[arg(long, default_value_t = 1)]
+    pub runs: usize,
+    /// Cache folder for the openai reasoner's replies.
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+    /// Points sampled per mesh.
+    #[arg(long, default_value_t = 20_000)]
+    pub points: usize,
+    /// Seed of the sampling.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// A `tagrasp-preferences/1` file: adds the one-sided binomial test of each study.
+    #[arg(long)]
+    pub preferences: Option<PathBuf>,
+    /// Print the report as JSON (`tagrasp-eval/1`) instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The ground-truth folder to use.
+pub fn gt_dir(given: Option<&Path>) -> anyhow::Result<PathBuf> {
+    if let Some(d) = given {
+        return Ok(d.to_path_buf());
+    }
+    let mut candidates = Vec::new();
+    if let Ok(d) = std::env::var("TAGRASP_GT_DIR") {
+        candidates.push(PathBuf::from(d));
+    }
+    if let Ok(assets) = Catalogue::assets_dir() {
+        candidates.push(assets.join("gt"));
+        candidates.push(assets.join("../../shared/gt"));
+    }
+    candidates.push(PathBuf::from("assets/gt"));
+    candidates.push(PathBuf::from("../shared/gt"));
+    candidates
+        .iter()
+        .find(|d| d.join("tasks.json").is_file())
+        .cloned()
+        .with_context(|| format!("no ground truth found (looked in {candidates:?}); give --gt DIR"))
+}
 
 /// Runs `tagrasp eval`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`tagrasp eval` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let gt = gt_dir(args.gt.as_deref())?;
+    let parts = PartRegions::load(&gt.join("parts.json"))?;
+    let tasks = TaskRegions::load(&gt.join("tasks.json"))?;
+    let spec = ReasonerSpec::parse(&args.reasoner, args.cache.clone())?;
+    let reasoner = spec.build();
+    let load = LoadOptions {
+        num_points: args.points,
+        seed: args.seed,
+        ..LoadOptions::default()
+    };
+    let meshes = match &args.meshes {
+        Some(d) => d.clone(),
+        None => Catalogue::assets_dir()?.join("ycb"),
+    };
+    let segmentation = match args.segmentation {
+        SegmentationSource::Gt => "ground truth",
+    };
+    let mut report = eval::run_eval(
+        &parts,
+        &tasks,
+        &args.objects,
+        segmentation,
+        reasoner.as_ref(),
+        args.runs,
+        |name, gt_object| {
+            let mesh = meshes.join(&gt_object.mesh);
+            let object = load_object(&mesh, name, &load).map_err(|e| e.to_string())?;
+            let vocabulary = match args.segmentation {
+                SegmentationSource::Gt => eval::gt_vocabulary(gt_object, &object.points),
+            };
+            tracing::info!(
+                "{name}: {} labels {:?}",
+                vocabulary.labels.len(),
+                vocabulary.labels
+            );
+            Ok((object.points, vocabulary))
+        },
+    )?;
+    if let Some(path) = &args.preferences {
+        report.preferences = Preferences::load(path)?.test();
+    }
+    if report.combinations.is_empty() {
+        bail!("no object-task combination to evaluate in {}", gt.display());
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{}", report.table());
+    }
+    Ok(())
 }

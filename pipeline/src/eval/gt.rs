@@ -10,22 +10,22 @@ use std::path::Path;
 #[derive(Debug, thiserror::Error)]
 pub enum GtError {
     /// The file could not be read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}: {cause}")]
     Io {
         /// The file.
         path: String,
         /// The cause.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// The file is not valid JSON of the expected shape.
-    #[error("{path} is not valid {format} JSON: {source}")]
+    #[error("{path} is not valid {format} JSON: {cause}")]
     Json {
         /// The file.
         path: String,
         /// The expected format.
         format: &'static str,
         /// The cause.
-        source: serde_json::Error,
+        cause: serde_json::Error,
     },
     /// The content breaks a rule of the format.
     #[error("{path}: {problem}")]
@@ -184,9 +184,9 @@ pub struct TaskRegions {
 }
 
 fn read(path: &Path) -> Result<String, GtError> {
-    std::fs::read_to_string(path).map_err(|source| GtError::Io {
+    std::fs::read_to_string(path).map_err(|cause| GtError::Io {
         path: path.display().to_string(),
-        source,
+        cause,
     })
 }
 
@@ -198,10 +198,10 @@ impl PartRegions {
 
     /// Parses and checks `text`; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self, GtError> {
-        let regions: Self = serde_json::from_str(text).map_err(|source| GtError::Json {
+        let regions: Self = serde_json::from_str(text).map_err(|cause| GtError::Json {
             path: origin.to_owned(),
             format: "part-regions/1",
-            source,
+            cause,
         })?;
         let invalid = |problem: String| GtError::Invalid {
             path: origin.to_owned(),
@@ -259,10 +259,10 @@ impl TaskRegions {
 
     /// Parses and checks `text`; `origin` names it in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self, GtError> {
-        let regions: Self = serde_json::from_str(text).map_err(|source| GtError::Json {
+        let regions: Self = serde_json::from_str(text).map_err(|cause| GtError::Json {
             path: origin.to_owned(),
             format: "task-regions/1",
-            source,
+            cause,
         })?;
         if regions.format != "task-regions/1" {
             return Err(GtError::Invalid {

@@ -12,20 +12,20 @@ use std::path::Path;
 #[derive(Debug, thiserror::Error)]
 pub enum RunFileError {
     /// Writing failed.
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}: {cause}")]
     Write {
         /// The file.
         path: String,
         /// The cause.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// Reading failed.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}: {cause}")]
     Read {
         /// The file.
         path: String,
         /// The cause.
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// The file is not what it should be.
     #[error("{path} is not a valid {format} file: {problem}")]
@@ -271,12 +271,12 @@ fn invalid(path: &Path, format: &'static str, problem: String) -> RunFileError {
 fn write_json(path: &Path, value: &impl Serialize) -> Result<(), RunFileError> {
     let mut text = serde_json::to_string_pretty(value).map_err(|e| RunFileError::Write {
         path: path.display().to_string(),
-        source: std::io::Error::other(e),
+        cause: std::io::Error::other(e),
     })?;
     text.push('\n');
-    crate::write_atomic(path, text.as_bytes()).map_err(|source| RunFileError::Write {
+    crate::write_atomic(path, text.as_bytes()).map_err(|cause| RunFileError::Write {
         path: path.display().to_string(),
-        source,
+        cause,
     })
 }
 
@@ -284,9 +284,9 @@ fn read_json<T: serde::de::DeserializeOwned>(
     path: &Path,
     format: &'static str,
 ) -> Result<T, RunFileError> {
-    let text = std::fs::read_to_string(path).map_err(|source| RunFileError::Read {
+    let text = std::fs::read_to_string(path).map_err(|cause| RunFileError::Read {
         path: path.display().to_string(),
-        source,
+        cause,
     })?;
     serde_json::from_str(&text).map_err(|e| invalid(path, format, e.to_string()))
 }
@@ -431,11 +431,11 @@ pub fn write_grasp_views(
         )
         .map_err(|e| RunFileError::Write {
             path: path.display().to_string(),
-            source: std::io::Error::other(e),
+            cause: std::io::Error::other(e),
         })?;
-        crate::write_atomic(&path, &bytes).map_err(|source| RunFileError::Write {
+        crate::write_atomic(&path, &bytes).map_err(|cause| RunFileError::Write {
             path: path.display().to_string(),
-            source,
+            cause,
         })?;
         written.push(path);
     }

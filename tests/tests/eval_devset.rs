@@ -1,0 +1,81 @@
+//! `tagrasp eval`'s pipeline on the development set: the bundled meshes loaded by the input
+//! stage, the ground-truth parts as the segmentation, the offline reasoner, and a preference file.
+
+use std::path::PathBuf;
+use tagrasp_pipeline::catalogue::Catalogue;
+use tagrasp_pipeline::eval::{self, PartRegions, Preferences, TaskRegions};
+use tagrasp_pipeline::input::{LoadOptions, load_object};
+use tagrasp_pipeline::reason::offline::OfflineReasoner;
+
+/// `$TAGRASP_GT_DIR`, else `assets/gt`, else the project's `../shared/gt`.
+fn gt_dir() -> PathBuf {
+    let assets = Catalogue::assets_dir().unwrap();
+    let mut candidates: Vec<PathBuf> = std::env::var("TAGRASP_GT_DIR")
+        .into_iter()
+        .map(PathBuf::from)
+        .collect();
+    candidates.push(assets.join("gt"));
+    candidates.push(assets.join("../../shared/gt"));
+    candidates
+        .iter()
+        .find(|d| d.join("tasks.json").is_file())
+        .cloned()
+        .unwrap_or_else(|| panic!("no ground truth in {candidates:?}; set TAGRASP_GT_DIR"))
+}
+
+#[test]
+fn dev_set_with_gt_parts_and_offline_reasoner() {
+    let gt = gt_dir();
+    let parts = PartRegions::load(&gt.join("parts.json")).unwrap();
+    let tasks = TaskRegions::load(&gt.join("tasks.json")).unwrap();
+    let meshes = Catalogue::assets_dir().unwrap().join("ycb");
+    let opts = LoadOptions {
+        num_points: 10_000,
+        ..LoadOptions::default()
+    };
+    let report = eval::run_eval(
+        &parts,
+        &tasks,
+        &[],
+        "ground truth",
+        &OfflineReasoner,
+        1,
+        |name, g| {
+            let object =
+                load_object(&meshes.join(&g.mesh), name, &opts).map_err(|e| e.to_string())?;
+            let vocabulary = eval::gt_vocabulary(g, &object.points);
+            Ok((object.points, vocabulary))
+        },
+    )
+    .unwrap();
+    assert_eq!(report.combinations.len(), 22);
+    assert!(report.mean.iou >= 0.85, "{}", report.table());
+    assert!(report.mean.precision > 0.99);
+    let json = serde_json::to_value(&report).unwrap();
+    assert_eq!(json["format"], "tagrasp-eval/1");
+}
+
+#[test]
+fn preference_file_binomial_test() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("prefs.json");
+    std::fs::write(
+        &path,
+        r#"{"format": "tagrasp-preferences/1", "options": 5, "studies": [
+            {"object": "mug", "task": "fill", "chose_best": 15, "responses": 20},
+            {"object": "knife", "task": "cut", "chose_best": 4, "responses": 20}]}"#,
+    )
+    .unwrap();
+    let results = Preferences::load(&path).unwrap().test();
+    assert_eq!(results.len(), 3);
+    assert!((results[0].p_value - 1.802e-7).abs() < 1e-9);
+    // 4 of 20 is exactly chance: not significant.
+    assert!(results[1].p_value > 0.5);
+    assert_eq!((results[2].chose_best, results[2].responses), (19, 40));
+    std::fs::write(&path, r#"{"format": "tagrasp-preferences/1", "options": 5, "studies": [{"object": "m", "task": "t", "chose_best": 21, "responses": 20}]}"#).unwrap();
+    let err = Preferences::load(&path).unwrap_err().to_string();
+    assert!(
+        err.contains("prefs.json") && err.contains("21 of 20"),
+        "{err}"
+    );
+}
