@@ -1,6 +1,7 @@
 //! Export of a run: segmentation.ply, vocabulary.json, task.json, grasps.json, view PNGs.
 
 pub mod draw;
+pub mod run;
 pub mod segmentation;
 
 /// Why an export failed.
