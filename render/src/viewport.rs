@@ -1,1 +1,685 @@
-//! Viewport renderer: paints point clouds, lines and grasp glyphs into a caller render pass.
+//! Viewport renderer: paints point clouds, lines and grasp glyphs into a caller's render pass.
+//!
+//! The scene (points with colours, line segments) is uploaded to the GPU when it changes, never
+//! per frame: [`ViewportRenderer::set_points`] once per object, [`ViewportRenderer::set_point_colours`]
+//! when the colouring changes, [`ViewportRenderer::set_lines`] when the glyphs change.
+//!
+//! Each frame [`ViewportRenderer::prepare`] draws the scene with depth testing into the renderer's
+//! own offscreen colour and depth images (recording into the caller's command encoder), and
+//! [`ViewportRenderer::paint`] copies that image into the caller's render pass, whose viewport must
+//! be the widget's rectangle. Rendering offscreen keeps the renderer independent of whether the
+//! caller's pass has a depth buffer (egui's pass often has none), and lets
+//! [`ViewportRenderer::read_rgba`] return exactly what the operator sees, for screenshots.
+//!
+//! Camera matrices are column-major `[[f32; 4]; 4]` (`m[column][row]`), mapping world
+//! coordinates to wgpu clip space (depth in [0, 1]).
+
+use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt as _;
+
+/// The offscreen colour format; colours are written as given (display-encoded bytes).
+pub const OFFSCREEN_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+/// The depth format of the offscreen depth buffer.
+pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+const POINTS_WGSL: &str = include_str!("../../shaders/viewport_points.wgsl");
+const LINES_WGSL: &str = include_str!("../../shaders/viewport_lines.wgsl");
+const BLIT_WGSL: &str = include_str!("../../shaders/viewport_blit.wgsl");
+
+/// The WGSL sources of the viewport, by file name (for validation tests).
+pub const SHADERS: [(&str, &str); 3] = [
+    ("viewport_points.wgsl", POINTS_WGSL),
+    ("viewport_lines.wgsl", LINES_WGSL),
+    ("viewport_blit.wgsl", BLIT_WGSL),
+];
+
+/// Where the viewport is painted: the caller's render pass attachments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ViewportTarget {
+    /// Colour format of the caller's render pass.
+    pub colour_format: wgpu::TextureFormat,
+    /// Depth format of the caller's render pass, if it has a depth attachment (the copy into the
+    /// pass neither tests nor writes depth, but the pipeline must declare it).
+    pub depth_format: Option<wgpu::TextureFormat>,
+    /// MSAA sample count of the caller's render pass (1 without MSAA).
+    pub sample_count: u32,
+}
+
+/// A line segment in world coordinates with a colour and a width in pixels.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
+pub struct LineSegment {
+    /// Start point.
+    pub a: [f32; 3],
+    /// End point.
+    pub b: [f32; 3],
+    /// RGBA8 colour (display-encoded).
+    pub colour: [u8; 4],
+    /// Width on screen in pixels (scaled by [`ViewportFrame::pixels_per_point`]).
+    pub width_px: f32,
+}
+
+/// Per-frame parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ViewportFrame {
+    /// World to wgpu clip space, column-major.
+    pub clip_from_world: [[f32; 4]; 4],
+    /// Size of the viewport in physical pixels.
+    pub size_px: [u32; 2],
+    /// Point diameter in logical points.
+    pub point_size: f32,
+    /// Physical pixels per logical point (point sizes and line widths are scaled by it).
+    pub pixels_per_point: f32,
+    /// Background colour, RGBA in [0, 1] (display-encoded).
+    pub background: [f32; 4],
+}
+
+/// An RGBA8 image read back from the viewport.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ViewportImage {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Row-major RGBA8 from the top-left pixel.
+    pub rgba: Vec<u8>,
+}
+
+/// What can go wrong in the viewport.
+#[derive(Debug, thiserror::Error)]
+pub enum ViewportError {
+    /// Positions and colours differ in length.
+    #[error("{positions} positions but {colours} colours")]
+    LengthMismatch {
+        /// Number of positions.
+        positions: usize,
+        /// Number of colours.
+        colours: usize,
+    },
+    /// Nothing has been drawn yet.
+    #[error("the viewport has not been drawn yet")]
+    NotDrawn,
+    /// Reading the image back from the GPU failed.
+    #[error("reading the viewport image back failed: {0}")]
+    Readback(String),
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct FrameUniform {
+    clip_from_world: [[f32; 4]; 4],
+    viewport_px: [f32; 2],
+    point_size_px: f32,
+    line_scale: f32,
+}
+
+struct Offscreen {
+    size: [u32; 2],
+    colour: wgpu::Texture,
+    colour_view: wgpu::TextureView,
+    depth_view: wgpu::TextureView,
+    blit_bind_group: wgpu::BindGroup,
+}
+
+/// Draws points and line segments for an interactive viewport. See the module documentation.
+pub struct ViewportRenderer {
+    point_pipeline: wgpu::RenderPipeline,
+    line_pipeline: wgpu::RenderPipeline,
+    blit_pipeline: wgpu::RenderPipeline,
+    frame_buffer: wgpu::Buffer,
+    frame_bind_group: wgpu::BindGroup,
+    blit_layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+    positions: Option<wgpu::Buffer>,
+    colours: Option<wgpu::Buffer>,
+    point_count: u32,
+    lines: Option<wgpu::Buffer>,
+    line_capacity: u64,
+    line_count: u32,
+    offscreen: Option<Offscreen>,
+    uploads: u64,
+}
+
+impl ViewportRenderer {
+    /// Creates the pipelines for painting into a pass described by `target`.
+    pub fn new(device: &wgpu::Device, target: ViewportTarget) -> Self {
+        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("viewport frame"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        let blit_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("viewport blit"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("viewport frame"),
+            size: size_of::<FrameUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let frame_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("viewport frame"),
+            layout: &frame_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: frame_buffer.as_entire_binding(),
+            }],
+        });
+        let scene_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("viewport scene"),
+            bind_group_layouts: &[Some(&frame_layout)],
+            immediate_size: 0,
+        });
+        let blit_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("viewport blit"),
+            bind_group_layouts: &[Some(&blit_layout)],
+            immediate_size: 0,
+        });
+        let points_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("viewport_points.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(POINTS_WGSL.into()),
+        });
+        let lines_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("viewport_lines.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(LINES_WGSL.into()),
+        });
+        let blit_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("viewport_blit.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(BLIT_WGSL.into()),
+        });
+        let depth = Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::LessEqual),
+            stencil: wgpu::StencilState::default(),
+            bias: wgpu::DepthBiasState::default(),
+        });
+        let offscreen_target = [Some(wgpu::ColorTargetState {
+            format: OFFSCREEN_FORMAT,
+            blend: None,
+            write_mask: wgpu::ColorWrites::ALL,
+        })];
+        let strip = wgpu::PrimitiveState {
+            topology: wgpu::PrimitiveTopology::TriangleStrip,
+            ..Default::default()
+        };
+        let point_attributes = [wgpu::VertexAttribute {
+            format: wgpu::VertexFormat::Float32x3,
+            offset: 0,
+            shader_location: 0,
+        }];
+        let colour_attributes = [wgpu::VertexAttribute {
+            format: wgpu::VertexFormat::Unorm8x4,
+            offset: 0,
+            shader_location: 1,
+        }];
+        let point_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("viewport points"),
+            layout: Some(&scene_layout),
+            vertex: wgpu::VertexState {
+                module: &points_module,
+                entry_point: Some("vs_point"),
+                compilation_options: Default::default(),
+                buffers: &[
+                    Some(wgpu::VertexBufferLayout {
+                        array_stride: 12,
+                        step_mode: wgpu::VertexStepMode::Instance,
+                        attributes: &point_attributes,
+                    }),
+                    Some(wgpu::VertexBufferLayout {
+                        array_stride: 4,
+                        step_mode: wgpu::VertexStepMode::Instance,
+                        attributes: &colour_attributes,
+                    }),
+                ],
+            },
+            primitive: strip,
+            depth_stencil: depth.clone(),
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &points_module,
+                entry_point: Some("fs_point"),
+                compilation_options: Default::default(),
+                targets: &offscreen_target,
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let line_attributes = wgpu::vertex_attr_array![
+            0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32
+        ];
+        let line_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("viewport lines"),
+            layout: Some(&scene_layout),
+            vertex: wgpu::VertexState {
+                module: &lines_module,
+                entry_point: Some("vs_line"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: size_of::<LineSegment>() as u64,
+                    step_mode: wgpu::VertexStepMode::Instance,
+                    attributes: &line_attributes,
+                })],
+            },
+            primitive: strip,
+            depth_stencil: depth,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &lines_module,
+                entry_point: Some("fs_line"),
+                compilation_options: Default::default(),
+                targets: &offscreen_target,
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let blit_entry = if target.colour_format.is_srgb() {
+            "fs_blit_srgb"
+        } else {
+            "fs_blit"
+        };
+        let blit_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("viewport blit"),
+            layout: Some(&blit_pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &blit_module,
+                entry_point: Some("vs_blit"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: target.depth_format.map(|format| wgpu::DepthStencilState {
+                format,
+                depth_write_enabled: Some(false),
+                depth_compare: Some(wgpu::CompareFunction::Always),
+                stencil: wgpu::StencilState::default(),
+                bias: wgpu::DepthBiasState::default(),
+            }),
+            multisample: wgpu::MultisampleState {
+                count: target.sample_count.max(1),
+                ..Default::default()
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &blit_module,
+                entry_point: Some(blit_entry),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: target.colour_format,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("viewport blit"),
+            mag_filter: wgpu::FilterMode::Nearest,
+            min_filter: wgpu::FilterMode::Nearest,
+            ..Default::default()
+        });
+        tracing::debug!(?target, "viewport renderer created");
+        Self {
+            point_pipeline,
+            line_pipeline,
+            blit_pipeline,
+            frame_buffer,
+            frame_bind_group,
+            blit_layout,
+            sampler,
+            positions: None,
+            colours: None,
+            point_count: 0,
+            lines: None,
+            line_capacity: 0,
+            line_count: 0,
+            offscreen: None,
+            uploads: 0,
+        }
+    }
+
+    /// Uploads a new point cloud (positions in world coordinates and RGBA8 colours, one per
+    /// point). Call once per object, not per frame.
+    pub fn set_points(
+        &mut self,
+        device: &wgpu::Device,
+        positions: &[[f32; 3]],
+        colours: &[[u8; 4]],
+    ) -> Result<(), ViewportError> {
+        if positions.len() != colours.len() {
+            return Err(ViewportError::LengthMismatch {
+                positions: positions.len(),
+                colours: colours.len(),
+            });
+        }
+        self.point_count = positions.len() as u32;
+        if positions.is_empty() {
+            self.positions = None;
+            self.colours = None;
+            return Ok(());
+        }
+        self.positions = Some(
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("viewport positions"),
+                contents: bytemuck::cast_slice(positions),
+                usage: wgpu::BufferUsages::VERTEX,
+            }),
+        );
+        self.colours = Some(
+            device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("viewport colours"),
+                contents: bytemuck::cast_slice(colours),
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+            }),
+        );
+        self.uploads += 1;
+        Ok(())
+    }
+
+    /// Replaces the colours of the current points (same count as uploaded).
+    pub fn set_point_colours(
+        &mut self,
+        queue: &wgpu::Queue,
+        colours: &[[u8; 4]],
+    ) -> Result<(), ViewportError> {
+        if colours.len() != self.point_count as usize {
+            return Err(ViewportError::LengthMismatch {
+                positions: self.point_count as usize,
+                colours: colours.len(),
+            });
+        }
+        if let Some(buffer) = &self.colours {
+            queue.write_buffer(buffer, 0, bytemuck::cast_slice(colours));
+            self.uploads += 1;
+        }
+        Ok(())
+    }
+
+    /// Replaces the line segments (grid, axes, glyphs).
+    pub fn set_lines(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, lines: &[LineSegment]) {
+        self.line_count = lines.len() as u32;
+        if lines.is_empty() {
+            return;
+        }
+        let bytes: &[u8] = bytemuck::cast_slice(lines);
+        if self.lines.is_none() || self.line_capacity < bytes.len() as u64 {
+            let capacity = (bytes.len() as u64).next_power_of_two();
+            self.lines = Some(device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("viewport lines"),
+                size: capacity,
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }));
+            self.line_capacity = capacity;
+        }
+        if let Some(buffer) = &self.lines {
+            queue.write_buffer(buffer, 0, bytes);
+        }
+        self.uploads += 1;
+    }
+
+    /// Number of points uploaded.
+    pub fn point_count(&self) -> u32 {
+        self.point_count
+    }
+
+    /// Number of line segments uploaded.
+    pub fn line_count(&self) -> u32 {
+        self.line_count
+    }
+
+    /// How many times scene data has been sent to the GPU (points, colours or lines); a frame
+    /// without a scene change does not increase it.
+    pub fn upload_count(&self) -> u64 {
+        self.uploads
+    }
+
+    /// Draws the scene offscreen for this frame, recording into `encoder` (submitted before the
+    /// caller's pass that [`Self::paint`] draws into).
+    pub fn prepare(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &ViewportFrame,
+    ) {
+        let size = [frame.size_px[0].max(1), frame.size_px[1].max(1)];
+        if self.offscreen.as_ref().map(|o| o.size) != Some(size) {
+            self.offscreen = Some(self.create_offscreen(device, size));
+        }
+        let uniform = FrameUniform {
+            clip_from_world: frame.clip_from_world,
+            viewport_px: [size[0] as f32, size[1] as f32],
+            point_size_px: frame.point_size * frame.pixels_per_point,
+            line_scale: frame.pixels_per_point,
+        };
+        queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&uniform));
+        let Some(offscreen) = &self.offscreen else {
+            return;
+        };
+        let [r, g, b, a] = frame.background.map(f64::from);
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("viewport scene"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &offscreen.colour_view,
+                resolve_target: None,
+                depth_slice: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a }),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &offscreen.depth_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            ..Default::default()
+        });
+        pass.set_bind_group(0, &self.frame_bind_group, &[]);
+        if let (Some(lines), true) = (&self.lines, self.line_count > 0) {
+            pass.set_pipeline(&self.line_pipeline);
+            let used = u64::from(self.line_count) * size_of::<LineSegment>() as u64;
+            pass.set_vertex_buffer(0, lines.slice(..used));
+            pass.draw(0..4, 0..self.line_count);
+        }
+        if let (Some(positions), Some(colours)) = (&self.positions, &self.colours) {
+            pass.set_pipeline(&self.point_pipeline);
+            pass.set_vertex_buffer(0, positions.slice(..));
+            pass.set_vertex_buffer(1, colours.slice(..));
+            pass.draw(0..4, 0..self.point_count);
+        }
+    }
+
+    /// Copies the frame drawn by [`Self::prepare`] into `render_pass`, whose viewport must be set
+    /// to the widget's rectangle.
+    pub fn paint(&self, render_pass: &mut wgpu::RenderPass<'static>) {
+        if let Some(offscreen) = &self.offscreen {
+            render_pass.set_pipeline(&self.blit_pipeline);
+            render_pass.set_bind_group(0, &offscreen.blit_bind_group, &[]);
+            render_pass.draw(0..3, 0..1);
+        }
+    }
+
+    /// Reads back the last frame drawn by [`Self::prepare`] (blocks until the GPU is done).
+    pub fn read_rgba(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+    ) -> Result<ViewportImage, ViewportError> {
+        let offscreen = self.offscreen.as_ref().ok_or(ViewportError::NotDrawn)?;
+        read_texture_rgba8(device, queue, &offscreen.colour)
+    }
+
+    fn create_offscreen(&self, device: &wgpu::Device, size: [u32; 2]) -> Offscreen {
+        let extent = wgpu::Extent3d {
+            width: size[0],
+            height: size[1],
+            depth_or_array_layers: 1,
+        };
+        let colour = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("viewport colour"),
+            size: extent,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: OFFSCREEN_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING
+                | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let depth = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("viewport depth"),
+            size: extent,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            view_formats: &[],
+        });
+        let colour_view = colour.create_view(&wgpu::TextureViewDescriptor::default());
+        let depth_view = depth.create_view(&wgpu::TextureViewDescriptor::default());
+        let blit_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("viewport blit"),
+            layout: &self.blit_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&colour_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Sampler(&self.sampler),
+                },
+            ],
+        });
+        Offscreen {
+            size,
+            colour,
+            colour_view,
+            depth_view,
+            blit_bind_group,
+        }
+    }
+}
+
+/// Reads an RGBA8 texture back into memory (blocking).
+pub fn read_texture_rgba8(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+) -> Result<ViewportImage, ViewportError> {
+    let (width, height) = (texture.width(), texture.height());
+    let unpadded = width as usize * 4;
+    let align = wgpu::COPY_BYTES_PER_ROW_ALIGNMENT as usize;
+    let padded = unpadded.div_ceil(align) * align;
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("viewport readback"),
+        size: (padded * height as usize) as u64,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("viewport readback"),
+    });
+    encoder.copy_texture_to_buffer(
+        texture.as_image_copy(),
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded as u32),
+                rows_per_image: None,
+            },
+        },
+        wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+    );
+    let submission = queue.submit(std::iter::once(encoder.finish()));
+    let (sender, receiver) = std::sync::mpsc::channel();
+    buffer
+        .slice(..)
+        .map_async(wgpu::MapMode::Read, move |r| drop(sender.send(r)));
+    device
+        .poll(wgpu::PollType::Wait {
+            submission_index: Some(submission),
+            timeout: Some(std::time::Duration::from_secs(30)),
+        })
+        .map_err(|e| ViewportError::Readback(e.to_string()))?;
+    receiver
+        .recv()
+        .map_err(|e| ViewportError::Readback(e.to_string()))?
+        .map_err(|e| ViewportError::Readback(e.to_string()))?;
+    let mapped = buffer
+        .slice(..)
+        .get_mapped_range()
+        .map_err(|e| ViewportError::Readback(e.to_string()))?;
+    let mut rgba = Vec::with_capacity(unpadded * height as usize);
+    for row in mapped.chunks_exact(padded) {
+        rgba.extend_from_slice(&row[..unpadded]);
+    }
+    Ok(ViewportImage {
+        width,
+        height,
+        rgba,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn viewport_shaders_validate() {
+        for (name, source) in SHADERS {
+            let module = naga::front::wgsl::parse_str(source)
+                .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+            naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::empty(),
+            )
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{name}: {e:?}"));
+        }
+    }
+
+    #[test]
+    fn line_segment_layout_matches_the_shader() {
+        assert_eq!(size_of::<LineSegment>(), 32);
+        assert_eq!(size_of::<FrameUniform>(), 80);
+    }
+}

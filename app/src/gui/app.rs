@@ -1,0 +1,699 @@
+//! The operator's window: panels around the 3D viewport, background jobs, the project file.
+
+use super::callback;
+use super::document::{Document, ObjectSource};
+use super::edits::VocabEdit;
+use super::pipeline_jobs::{self, BundledObject, JobOutput, Jobs, QdProgress};
+use super::project_file::{self, ProjectFile};
+use super::viewport::{Selection, ViewportState};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tagrasp_pipeline::{PcaFrame, TaskParts};
+
+/// How the window was asked to start.
+#[derive(Clone, Debug, Default)]
+pub struct GuiOptions {
+    /// A bundled object to open.
+    pub object: Option<String>,
+    /// A project file to open.
+    pub project: Option<PathBuf>,
+    /// Save a screenshot of the window here once the object is shown.
+    pub screenshot: Option<PathBuf>,
+    /// Close the window after the screenshot.
+    pub exit_after_screenshot: bool,
+}
+
+/// A message shown to the operator.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Message {
+    /// An error (red) or information.
+    pub is_error: bool,
+    /// The text.
+    pub text: String,
+}
+
+/// What the Vocabulary panel paints with the brush or lasso.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PaintTarget {
+    /// An existing label.
+    Existing(String),
+    /// A new label split off with this name.
+    New(String),
+}
+
+/// The widgets' transient state (text being typed and the like).
+#[derive(Default)]
+pub struct PanelState {
+    /// The label being renamed and the name typed so far.
+    pub renaming: Option<(String, String)>,
+    /// Labels ticked for merging.
+    pub merge_selection: Vec<String>,
+    /// What brush and lasso paint.
+    pub paint_target: Option<PaintTarget>,
+    /// Name for a new label split off by brush or lasso.
+    pub new_label: String,
+    /// The task text being typed.
+    pub task_text: String,
+    /// QD evaluation budget.
+    pub qd_budget: u64,
+    /// QD seed.
+    pub qd_seed: u64,
+    /// Latest QD progress.
+    pub qd_progress: Option<QdProgress>,
+    /// Folder for exports.
+    pub export_dir: String,
+    /// Path typed for an object file.
+    pub open_path: String,
+    /// Category name for an object file.
+    pub open_name: String,
+    /// Show the "unsaved changes" dialog.
+    pub confirm_close: bool,
+}
+
+/// The operator GUI (an `eframe::App`).
+pub struct GuiApp {
+    /// The document.
+    pub document: Document,
+    /// The 3D viewport.
+    pub viewport: ViewportState,
+    /// Background jobs.
+    pub jobs: Jobs,
+    /// Panel state.
+    pub panels: PanelState,
+    /// Errors and notices, newest last.
+    pub messages: Vec<Message>,
+    /// The bundled objects.
+    pub bundled: Vec<BundledObject>,
+    /// The project file, once saved or opened.
+    pub project_path: Option<PathBuf>,
+    /// The wgpu state (for screenshots of the viewport).
+    pub render_state: Option<egui_wgpu::RenderState>,
+    pending_project: Option<ProjectFile>,
+    options: GuiOptions,
+    opened_at: Option<Instant>,
+    /// Time from asking to open the object to its first coloured frame.
+    pub open_to_first_frame: Option<Duration>,
+    screenshot: Arc<Mutex<Option<Arc<egui::ColorImage>>>>,
+    screenshot_requested: bool,
+    allow_close: bool,
+    title: String,
+}
+
+impl GuiApp {
+    /// Creates the app; installs the viewport renderer into eframe's wgpu state.
+    pub fn new(cc: &eframe::CreationContext<'_>, options: GuiOptions) -> Self {
+        if let Some(rs) = &cc.wgpu_render_state {
+            callback::install(rs, None, 1);
+        } else {
+            tracing::warn!("no wgpu render state: the 3D viewport will stay empty");
+        }
+        let mut app = Self::headless(options);
+        app.render_state = cc.wgpu_render_state.clone();
+        app.jobs.set_repaint(cc.egui_ctx.clone());
+        app.start();
+        app
+    }
+
+    fn headless(options: GuiOptions) -> Self {
+        let mut messages = Vec::new();
+        let bundled = pipeline_jobs::bundled_objects().unwrap_or_else(|err| {
+            messages.push(Message {
+                is_error: true,
+                text: format!("bundled objects: {err:#}"),
+            });
+            Vec::new()
+        });
+        Self {
+            document: Document::default(),
+            viewport: ViewportState::default(),
+            jobs: Jobs::default(),
+            panels: PanelState {
+                qd_budget: 20_000,
+                qd_seed: 0,
+                export_dir: "tagrasp-export".into(),
+                ..Default::default()
+            },
+            messages,
+            bundled,
+            project_path: None,
+            render_state: None,
+            pending_project: None,
+            options,
+            opened_at: None,
+            open_to_first_frame: None,
+            screenshot: Arc::new(Mutex::new(None)),
+            screenshot_requested: false,
+            allow_close: false,
+            title: String::new(),
+        }
+    }
+
+    fn start(&mut self) {
+        if let Some(path) = self.options.project.clone() {
+            self.open_project(&path);
+        } else if let Some(name) = self.options.object.clone() {
+            self.open_object(ObjectSource::Bundled(name));
+        }
+    }
+
+    /// Reports an error in the window (and the log).
+    pub fn error(&mut self, text: impl Into<String>) {
+        let text = text.into();
+        tracing::error!("{text}");
+        self.messages.push(Message {
+            is_error: true,
+            text,
+        });
+    }
+
+    /// Reports a notice in the window.
+    pub fn notice(&mut self, text: impl Into<String>) {
+        self.messages.push(Message {
+            is_error: false,
+            text: text.into(),
+        });
+    }
+
+    /// Opens an object in the background.
+    pub fn open_object(&mut self, source: ObjectSource) {
+        self.opened_at = Some(Instant::now());
+        self.open_to_first_frame = None;
+        let name = format!("opening {}", source.name());
+        self.jobs.spawn(name, move |_| {
+            let (object, tasks) = pipeline_jobs::load_object(&source)?;
+            Ok(JobOutput::ObjectLoaded {
+                source,
+                object,
+                tasks,
+            })
+        });
+    }
+
+    /// Opens a project file: its object first, then its edits, task and archive.
+    pub fn open_project(&mut self, path: &Path) {
+        match ProjectFile::load(path) {
+            Ok(project) => {
+                self.project_path = Some(path.to_path_buf());
+                self.open_object(project.object.clone());
+                self.pending_project = Some(project);
+            }
+            Err(err) => self.error(format!("{err:#}")),
+        }
+    }
+
+    /// Saves the project (atomically) to `path`.
+    pub fn save_project(&mut self, path: &Path) -> anyhow::Result<()> {
+        let Some(source) = self.document.source.clone() else {
+            anyhow::bail!("nothing to save: no object is open");
+        };
+        let project = ProjectFile {
+            format: project_file::FORMAT.into(),
+            object: source,
+            edits: self.document.history.edits(),
+            vocabulary: self.document.vocabulary.clone(),
+            task: self.document.task.clone(),
+            task_parts: self.document.task_parts.clone(),
+            gains: self.document.gains,
+            archive_path: self.document.archive_path.clone(),
+        };
+        project.save(path)?;
+        self.project_path = Some(path.to_path_buf());
+        self.document.dirty = false;
+        self.notice(format!("saved {}", path.display()));
+        Ok(())
+    }
+
+    /// Applies a vocabulary edit; an invalid one is reported, not applied.
+    pub fn edit(&mut self, edit: VocabEdit) {
+        match self.document.edit(edit) {
+            Ok(()) => self.after_vocabulary_change(),
+            Err(err) => self.error(format!("{err}")),
+        }
+    }
+
+    /// Undoes the last vocabulary edit.
+    pub fn undo(&mut self) {
+        if self.document.undo().is_some() {
+            self.after_vocabulary_change();
+        }
+    }
+
+    /// Redoes the last undone vocabulary edit.
+    pub fn redo(&mut self) {
+        if self.document.redo().is_some() {
+            self.after_vocabulary_change();
+        }
+    }
+
+    fn after_vocabulary_change(&mut self) {
+        if let Some(v) = &self.document.vocabulary {
+            if let Some(PaintTarget::Existing(l)) = &self.panels.paint_target {
+                if v.index_of(l).is_none() {
+                    self.panels.paint_target = None;
+                }
+            }
+            self.panels
+                .merge_selection
+                .retain(|l| v.index_of(l).is_some());
+        }
+        self.rerank();
+    }
+
+    /// Sets the task and asks the reasoner (in the background) for L_grasp and L_task.
+    pub fn apply_task(&mut self, task: &str) {
+        let task = task.trim().to_owned();
+        if task.is_empty() {
+            self.error("type a task first");
+            return;
+        }
+        self.document.task.clone_from(&task);
+        self.panels.task_text.clone_from(&task);
+        self.document.dirty = true;
+        let Some(vocabulary) = self.document.vocabulary.clone() else {
+            return;
+        };
+        let object_name = self.document.object_name().to_owned();
+        self.jobs
+            .spawn(format!("reasoning about {task:?}"), move |_| {
+                let parts = pipeline_jobs::reason(&object_name, &task, &vocabulary)?;
+                Ok(JobOutput::Reasoned { task, parts })
+            });
+    }
+
+    /// Overrides L_grasp / L_task by hand.
+    pub fn override_task_parts(&mut self, grasp_label: String, task_label: String) {
+        let task = self.document.task.clone();
+        self.document.task_parts = Some(TaskParts {
+            task,
+            grasp_label,
+            task_label,
+            rationale: "set by the operator".into(),
+            reasoner: "operator".into(),
+        });
+        self.document.dirty = true;
+        self.rerank();
+    }
+
+    /// Recomputes the ranking (cheap: on the UI thread) and the viewport's colours and glyphs.
+    pub fn rerank(&mut self) {
+        self.document.ranking = pipeline_jobs::rank(&self.document);
+        self.viewport.invalidate();
+    }
+
+    /// Starts QD generation with the panel's budget and seed.
+    pub fn start_qd(&mut self) {
+        let Some(object) = self.document.object.clone() else {
+            self.error("open an object first");
+            return;
+        };
+        let (budget, seed) = (self.panels.qd_budget, self.panels.qd_seed);
+        self.panels.qd_progress = Some(QdProgress {
+            budget,
+            ..Default::default()
+        });
+        self.jobs.spawn("QD generation", move |handle| {
+            let report = |p: QdProgress, a: Option<&tagrasp_pipeline::Archive>| {
+                handle.set_progress(p.evaluations as f32 / p.budget.max(1) as f32);
+                handle.send(JobOutput::QdProgress(p, a.cloned()));
+            };
+            let archive =
+                pipeline_jobs::generate_archive(&object, budget, seed, &report, &handle.cancel)?;
+            Ok(JobOutput::QdDone(archive))
+        });
+    }
+
+    /// Handles the results of background jobs that have arrived.
+    pub fn handle_jobs(&mut self) {
+        for output in self.jobs.poll() {
+            self.handle(output);
+        }
+    }
+
+    /// Blocks until every background job has finished (or `timeout`), handling their results.
+    /// For tests and the screenshot mode.
+    pub fn wait_for_jobs(&mut self, timeout: Duration) -> bool {
+        let deadline = Instant::now() + timeout;
+        while self.jobs.busy() {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return false;
+            }
+            for output in self.jobs.wait(left.min(Duration::from_millis(200))) {
+                self.handle(output);
+            }
+        }
+        self.handle_jobs();
+        true
+    }
+
+    fn handle(&mut self, output: JobOutput) {
+        match output {
+            JobOutput::ObjectLoaded {
+                source,
+                object,
+                tasks,
+            } => {
+                let doc = &mut self.document;
+                doc.pca = PcaFrame::from_points(&object.points);
+                doc.source = Some(source);
+                doc.catalogue_tasks = tasks;
+                doc.vocabulary = None;
+                doc.history.clear();
+                doc.task_parts = None;
+                doc.archive = None;
+                doc.archive_path = None;
+                doc.ranking.clear();
+                doc.dirty = false;
+                doc.object = Some(object.clone());
+                self.viewport.set_object(&self.document);
+                let object_name = object.name.clone();
+                self.jobs
+                    .spawn(format!("segmenting {object_name}"), move |_| {
+                        let vocabulary = pipeline_jobs::segment(&object)?;
+                        Ok(JobOutput::Segmented {
+                            object_name,
+                            vocabulary,
+                        })
+                    });
+            }
+            JobOutput::Segmented {
+                object_name,
+                vocabulary,
+            } => {
+                if object_name != self.document.object_name() {
+                    return;
+                }
+                self.document.vocabulary = Some(vocabulary);
+                self.viewport.invalidate();
+                if let Some(project) = self.pending_project.take() {
+                    self.restore(project);
+                } else if !self.document.task.is_empty() {
+                    let task = self.document.task.clone();
+                    self.apply_task(&task);
+                }
+                self.rerank();
+            }
+            JobOutput::Reasoned { task, parts } => {
+                if task != self.document.task {
+                    return;
+                }
+                match parts {
+                    Some(parts) => self.document.task_parts = Some(parts),
+                    None => self.notice(format!(
+                        "no reasoner available for {task:?}: choose L_grasp and L_task by hand"
+                    )),
+                }
+                self.rerank();
+            }
+            JobOutput::QdProgress(progress, archive) => {
+                self.panels.qd_progress = Some(progress);
+                if let Some(archive) = archive {
+                    self.document.archive = Some(archive);
+                    self.rerank();
+                }
+            }
+            JobOutput::QdDone(archive) => {
+                self.notice(format!(
+                    "QD: {} grasps from {} evaluations",
+                    archive.grasps.len(),
+                    archive.evaluations
+                ));
+                self.document.archive = Some(archive);
+                self.document.dirty = true;
+                self.rerank();
+            }
+            JobOutput::Failed { job, error } => self.error(format!("{job}: {error}")),
+        }
+    }
+
+    fn restore(&mut self, project: ProjectFile) {
+        let n = self.document.object.as_ref().map_or(0, |o| o.points.len());
+        match project.vocabulary {
+            Some(v) if v.validate(n).is_ok() => {
+                self.document.vocabulary = Some(v);
+            }
+            _ => {
+                for edit in project.edits {
+                    if let Err(err) = self.document.edit(edit.clone()) {
+                        self.error(format!("project edit {}: {err}", edit.describe()));
+                    }
+                }
+            }
+        }
+        self.document.history.clear();
+        self.document.task.clone_from(&project.task);
+        self.panels.task_text = project.task;
+        self.document.task_parts = project.task_parts;
+        self.document.gains = project.gains;
+        self.document.archive_path = project.archive_path;
+        self.document.dirty = false;
+        self.rerank();
+    }
+
+    /// Applies a finished brush stroke or lasso with the panel's paint target.
+    fn apply_selection(&mut self, selection: Selection) {
+        let edit = match self.panels.paint_target.clone() {
+            Some(PaintTarget::Existing(label)) => VocabEdit::Repaint {
+                label,
+                points: selection.points,
+            },
+            Some(PaintTarget::New(label)) => {
+                self.panels.paint_target = Some(PaintTarget::Existing(label.clone()));
+                VocabEdit::Split {
+                    label,
+                    points: selection.points,
+                }
+            }
+            None => {
+                self.error("choose a label to paint with in the Vocabulary panel");
+                return;
+            }
+        };
+        self.edit(edit);
+    }
+
+    /// The window title: object, project and a `*` for unsaved changes.
+    pub fn title(&self) -> String {
+        let mut title = String::from("tagrasp");
+        if let Some(s) = &self.document.source {
+            title.push_str(&format!(" - {}", s.name()));
+        }
+        if let Some(p) = &self.project_path {
+            title.push_str(&format!(" - {}", p.display()));
+        }
+        if self.document.dirty {
+            title.push_str(" *");
+        }
+        title
+    }
+
+    /// Saves the last frame of the 3D viewport as a PNG.
+    pub fn save_viewport_png(&mut self, path: &Path) -> anyhow::Result<()> {
+        let rs = self
+            .render_state
+            .as_ref()
+            .ok_or_else(|| anyhow::anyhow!("no GPU renderer"))?;
+        let image = callback::read_viewport(rs)?;
+        save_png(path, image.width, image.height, &image.rgba)
+    }
+
+    /// Draws one frame of the whole window.
+    pub fn frame(&mut self, ui: &mut egui::Ui) {
+        let ctx = ui.ctx().clone();
+        self.handle_jobs();
+        self.handle_dropped_files(&ctx);
+        self.handle_close(&ctx);
+        self.handle_shortcuts(&ctx);
+
+        egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
+        egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));
+        egui::Panel::left("left")
+            .resizable(true)
+            .default_size(290.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    self.object_panel(ui);
+                    self.vocabulary_panel(ui);
+                    self.task_panel(ui);
+                    self.gains_panel(ui);
+                });
+            });
+        egui::Panel::right("right")
+            .resizable(true)
+            .default_size(330.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    self.grasps_panel(ui);
+                    self.qd_panel(ui);
+                    self.export_panel(ui);
+                });
+            });
+        egui::CentralPanel::default().show(ui, |ui| {
+            self.viewport_toolbar(ui);
+            if let Some(selection) = self.viewport.show(ui, &self.document) {
+                self.apply_selection(selection);
+            }
+        });
+        if self.panels.confirm_close {
+            self.close_dialog(&ctx);
+        }
+
+        if let (Some(opened), Some(first)) = (self.opened_at, self.viewport.first_coloured_frame) {
+            if self.open_to_first_frame.is_none() && first >= opened {
+                self.open_to_first_frame = Some(first - opened);
+                tracing::info!(
+                    ms = (first - opened).as_secs_f64() * 1e3,
+                    "open to first coloured frame"
+                );
+            }
+        }
+        let title = self.title();
+        if title != self.title {
+            ctx.send_viewport_cmd(egui::ViewportCommand::Title(title.clone()));
+            self.title = title;
+        }
+        self.handle_screenshot(&ctx);
+        if self.jobs.busy() {
+            ctx.request_repaint_after(Duration::from_millis(100));
+        }
+    }
+
+    fn handle_dropped_files(&mut self, ctx: &egui::Context) {
+        let dropped = ctx.input(|i| i.raw.dropped_files.clone());
+        for file in dropped {
+            let path = file.path().to_path_buf();
+            if !path.as_os_str().is_empty() {
+                let name = object_name_from_path(&path);
+                self.open_object(ObjectSource::File { path, name });
+            }
+        }
+    }
+
+    fn handle_shortcuts(&mut self, ctx: &egui::Context) {
+        if ctx.memory(|m| m.focused().is_some()) {
+            return;
+        }
+        let (undo, redo) = ctx.input_mut(|i| {
+            let redo = i.consume_key(
+                egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+                egui::Key::Z,
+            ) || i.consume_key(egui::Modifiers::COMMAND, egui::Key::Y);
+            let undo = i.consume_key(egui::Modifiers::COMMAND, egui::Key::Z);
+            (undo, redo)
+        });
+        if undo {
+            self.undo();
+        }
+        if redo {
+            self.redo();
+        }
+    }
+
+    fn handle_close(&mut self, ctx: &egui::Context) {
+        if ctx.input(|i| i.viewport().close_requested()) && self.document.dirty && !self.allow_close
+        {
+            ctx.send_viewport_cmd(egui::ViewportCommand::CancelClose);
+            self.panels.confirm_close = true;
+        }
+    }
+
+    fn close_dialog(&mut self, ctx: &egui::Context) {
+        let modal = egui::Modal::new(egui::Id::unique("tagrasp confirm close")).show(ctx, |ui| {
+            ui.heading("Unsaved changes");
+            ui.label("The project has changes that are not saved.");
+            ui.horizontal(|ui| {
+                if ui.button("Save and close").clicked() {
+                    let path = self
+                        .project_path
+                        .clone()
+                        .unwrap_or_else(|| PathBuf::from("tagrasp-project.json"));
+                    match self.save_project(&path) {
+                        Ok(()) => self.close_now(ctx),
+                        Err(err) => self.error(format!("{err:#}")),
+                    }
+                }
+                if ui.button("Close without saving").clicked() {
+                    self.close_now(ctx);
+                }
+                if ui.button("Cancel").clicked() {
+                    self.panels.confirm_close = false;
+                }
+            });
+        });
+        if modal.should_close() {
+            self.panels.confirm_close = false;
+        }
+    }
+
+    fn close_now(&mut self, ctx: &egui::Context) {
+        self.allow_close = true;
+        self.panels.confirm_close = false;
+        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+    }
+
+    fn handle_screenshot(&mut self, ctx: &egui::Context) {
+        let Some(path) = self.options.screenshot.clone() else {
+            return;
+        };
+        let taken = self.screenshot.lock().ok().and_then(|mut s| s.take());
+        if let Some(image) = taken {
+            let [w, h] = image.size;
+            let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
+            match save_png(&path, w as u32, h as u32, &rgba) {
+                Ok(()) => tracing::info!(path = %path.display(), "screenshot saved"),
+                Err(err) => self.error(format!("{err:#}")),
+            }
+            self.options.screenshot = None;
+            if self.options.exit_after_screenshot {
+                self.close_now(ctx);
+            }
+            return;
+        }
+        let ready = !self.jobs.busy()
+            && self.document.vocabulary.is_some()
+            && self.viewport.first_coloured_frame.is_some();
+        if ready && !self.screenshot_requested {
+            self.screenshot_requested = true;
+            let slot = self.screenshot.clone();
+            let repaint = ctx.clone();
+            ctx.request_screenshot(move |image| {
+                if let Ok(mut s) = slot.lock() {
+                    *s = Some(image);
+                }
+                repaint.request_repaint();
+            });
+        }
+        ctx.request_repaint_after(Duration::from_millis(50));
+    }
+}
+
+impl eframe::App for GuiApp {
+    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+        self.frame(ui);
+    }
+}
+
+/// A category name from a file name: the stem without a leading YCB number (`025_mug` -> `mug`).
+pub fn object_name_from_path(path: &Path) -> String {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let trimmed = stem.trim_start_matches(|c: char| c.is_ascii_digit() || c == '_');
+    let name = if trimmed.is_empty() { &stem } else { trimmed };
+    name.replace('_', " ")
+}
+
+/// Writes an RGBA8 image as PNG, atomically.
+pub fn save_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> anyhow::Result<()> {
+    use anyhow::Context as _;
+    let mut bytes = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut bytes)
+        .write_image(rgba, width, height, image::ExtendedColorType::Rgba8)
+        .with_context(|| format!("encoding {}", path.display()))?;
+    tagrasp_pipeline::write_atomic(path, &bytes)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+use image::ImageEncoder as _;

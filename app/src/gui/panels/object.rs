@@ -1,0 +1,59 @@
+//! Object panel: the bundled Table I objects, a file dialog, a typed path.
+
+use crate::gui::app::GuiApp;
+use crate::gui::document::ObjectSource;
+use std::path::PathBuf;
+
+impl GuiApp {
+    pub(crate) fn object_panel(&mut self, ui: &mut egui::Ui) {
+        egui::CollapsingHeader::new("Object")
+            .default_open(true)
+            .show(ui, |ui| {
+                let current = self.document.object_name().to_owned();
+                let mut chosen = None;
+                ui.horizontal_wrapped(|ui| {
+                    for o in &self.bundled {
+                        if ui.selectable_label(o.name == current, &o.name).clicked() {
+                            chosen = Some(o.name.clone());
+                        }
+                    }
+                });
+                if let Some(name) = chosen {
+                    self.open_object(ObjectSource::Bundled(name));
+                }
+                ui.horizontal(|ui| {
+                    if ui.button("Open file...").clicked() {
+                        self.pick_object_file();
+                    }
+                    ui.label("or drop a file on the window");
+                });
+                ui.horizontal(|ui| {
+                    let label = ui.label("Path:");
+                    ui.text_edit_singleline(&mut self.panels.open_path)
+                        .labelled_by(label.id);
+                });
+                ui.horizontal(|ui| {
+                    let label = ui.label("Name:");
+                    ui.text_edit_singleline(&mut self.panels.open_name)
+                        .labelled_by(label.id);
+                    if ui.button("Open").clicked() && !self.panels.open_path.trim().is_empty() {
+                        let path = PathBuf::from(self.panels.open_path.trim());
+                        let name = if self.panels.open_name.trim().is_empty() {
+                            crate::gui::app::object_name_from_path(&path)
+                        } else {
+                            self.panels.open_name.trim().to_owned()
+                        };
+                        self.open_object(ObjectSource::File { path, name });
+                    }
+                });
+                if let Some(o) = &self.document.object {
+                    ui.label(format!(
+                        "{}: {} points, {:.0} mm across",
+                        o.name,
+                        o.points.len(),
+                        o.diagonal() * 1e3
+                    ));
+                }
+            });
+    }
+}

@@ -1,0 +1,214 @@
+//! What the viewport shows, as the renderer's plain slices: point colours for the chosen mode,
+//! the table plane, axes and grasp glyphs.
+
+use super::document::Document;
+use super::glyphs::hand_glyph;
+use super::palette;
+use nalgebra::{Point3, Vector3};
+use std::sync::Arc;
+use tagrasp_render::viewport::LineSegment;
+
+/// How points are coloured.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum ColourMode {
+    /// By the label of each point, with a legend.
+    #[default]
+    Segment,
+    /// By the surface normal.
+    Normal,
+    /// By the point's weight in the grasp region (1 on L_grasp, 0 elsewhere).
+    GraspWeight,
+}
+
+/// Display options of the viewport.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SceneStyle {
+    /// Point colouring.
+    pub colour_mode: ColourMode,
+    /// Dim the points outside L_grasp and L_task.
+    pub emphasise_task_parts: bool,
+    /// Point diameter in logical points.
+    pub point_size: f32,
+    /// How many of the best grasps to draw.
+    pub top_k: usize,
+    /// Draw the table plane.
+    pub show_table: bool,
+    /// Draw the object-frame axes.
+    pub show_axes: bool,
+}
+
+impl Default for SceneStyle {
+    fn default() -> Self {
+        Self {
+            colour_mode: ColourMode::Segment,
+            emphasise_task_parts: true,
+            point_size: 3.0,
+            top_k: 10,
+            show_table: true,
+            show_axes: true,
+        }
+    }
+}
+
+/// Scene data shared with the paint callback; each part carries a version that changes with it,
+/// so that the callback uploads only what changed.
+#[derive(Clone, Default)]
+pub struct SceneData {
+    /// Point positions.
+    pub positions: Arc<Vec<[f32; 3]>>,
+    /// Version of `positions`.
+    pub positions_version: u64,
+    /// Point colours.
+    pub colours: Arc<Vec<[u8; 4]>>,
+    /// Version of `colours`.
+    pub colours_version: u64,
+    /// Line segments.
+    pub lines: Arc<Vec<LineSegment>>,
+    /// Version of `lines`.
+    pub lines_version: u64,
+}
+
+/// Per-point weight in the grasp region: 1 on L_grasp, 0 elsewhere (all 0 without task parts).
+pub fn grasp_weights(document: &Document) -> Vec<f32> {
+    let (Some(v), Some(parts)) = (&document.vocabulary, &document.task_parts) else {
+        return document
+            .object
+            .as_ref()
+            .map(|o| vec![0.0; o.points.len()])
+            .unwrap_or_default();
+    };
+    let grasp = v.index_of(&parts.grasp_label);
+    v.point_label
+        .iter()
+        .map(|&l| if Some(l) == grasp { 1.0 } else { 0.0 })
+        .collect()
+}
+
+/// The colour of every point.
+pub fn point_colours(document: &Document, style: &SceneStyle) -> Vec<[u8; 4]> {
+    let Some(object) = &document.object else {
+        return Vec::new();
+    };
+    let n = object.points.len();
+    let mut colours: Vec<[u8; 4]> = match style.colour_mode {
+        ColourMode::Segment => match &document.vocabulary {
+            Some(v) if v.point_label.len() == n => v
+                .point_label
+                .iter()
+                .map(|&l| palette::label_colour(l as usize))
+                .collect(),
+            _ => vec![[180, 180, 180, 255]; n],
+        },
+        ColourMode::Normal => object
+            .normals
+            .iter()
+            .map(|v| palette::normal_colour([v.x, v.y, v.z]))
+            .collect(),
+        ColourMode::GraspWeight => grasp_weights(document)
+            .into_iter()
+            .map(palette::weight_colour)
+            .collect(),
+    };
+    if style.emphasise_task_parts {
+        if let (Some(v), Some(parts)) = (&document.vocabulary, &document.task_parts) {
+            let keep = [
+                v.index_of(&parts.grasp_label),
+                v.index_of(&parts.task_label),
+            ];
+            if v.point_label.len() == n {
+                for (c, l) in colours.iter_mut().zip(&v.point_label) {
+                    if !keep.contains(&Some(*l)) {
+                        *c = palette::dim(*c, 0.45);
+                    }
+                }
+            }
+        }
+    }
+    colours
+}
+
+/// The table plane under the object (a grid at its lowest z) and the object-frame axes.
+pub fn table_and_axes(document: &Document, style: &SceneStyle, out: &mut Vec<LineSegment>) {
+    let Some((lo, hi)) = document.object.as_ref().and_then(|o| o.bounds()) else {
+        return;
+    };
+    let size = (hi - lo).norm().max(0.01);
+    if style.show_table {
+        let centre = Point3::new((lo.x + hi.x) * 0.5, (lo.y + hi.y) * 0.5, lo.z);
+        let half = size;
+        let cells = 10;
+        let step = 2.0 * half / cells as f32;
+        let colour = [90, 90, 100, 255];
+        for i in 0..=cells {
+            let t = -half + step * i as f32;
+            out.push(LineSegment {
+                a: [centre.x + t, centre.y - half, centre.z],
+                b: [centre.x + t, centre.y + half, centre.z],
+                colour,
+                width_px: 1.0,
+            });
+            out.push(LineSegment {
+                a: [centre.x - half, centre.y + t, centre.z],
+                b: [centre.x + half, centre.y + t, centre.z],
+                colour,
+                width_px: 1.0,
+            });
+        }
+    }
+    if style.show_axes {
+        let length = size * 0.3;
+        for (k, colour) in [[230, 60, 60, 255], [60, 200, 60, 255], [70, 110, 240, 255]]
+            .into_iter()
+            .enumerate()
+        {
+            let b = Vector3::ith(k, length);
+            out.push(LineSegment {
+                a: [0.0; 3],
+                b: [b.x, b.y, b.z],
+                colour,
+                width_px: 2.0,
+            });
+        }
+    }
+}
+
+/// The glyphs of the top-K grasps (best drawn last so that it stays on top), g* highlighted and
+/// the focused grasp (if any) in white. Without a ranking, the first K grasps of the archive in
+/// archive order.
+pub fn grasp_glyphs(
+    document: &Document,
+    style: &SceneStyle,
+    focused: Option<usize>,
+    out: &mut Vec<LineSegment>,
+) {
+    let Some(archive) = &document.archive else {
+        return;
+    };
+    let order: Vec<usize> = if document.ranking.is_empty() {
+        (0..archive.grasps.len()).collect()
+    } else {
+        document.ranking.iter().map(|r| r.archive_index).collect()
+    };
+    let shown: Vec<usize> = order.into_iter().take(style.top_k).collect();
+    let ranked = !document.ranking.is_empty();
+    for (rank, &index) in shown.iter().enumerate().rev() {
+        let Some(grasp) = archive.grasps.get(index) else {
+            continue;
+        };
+        let (colour, width_px) = if focused == Some(index) {
+            (palette::FOCUSED_GRASP, 3.0)
+        } else if ranked && rank == 0 {
+            (palette::BEST_GRASP, 3.0)
+        } else {
+            (palette::rank_colour(rank, shown.len()), 1.5)
+        };
+        hand_glyph(
+            &grasp.object_from_hand,
+            grasp.width,
+            archive.gripper.flange_to_tcp,
+            colour,
+            width_px,
+            out,
+        );
+    }
+}
