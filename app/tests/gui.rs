@@ -69,6 +69,11 @@ fn snapshot_options() -> SnapshotOptions {
 fn object_coloured_by_segment_snapshot() {
     let mut h = mug_in_two_parts();
     let app = h.state();
+    let info = app.render_state.as_ref().unwrap().adapter.get_info();
+    println!(
+        "adapter: {} ({:?}, {:?})",
+        info.name, info.backend, info.device_type
+    );
     let v = app.document.vocabulary.as_ref().unwrap();
     assert_eq!(v.labels.len(), 2);
     v.validate(app.document.object.as_ref().unwrap().points.len())
@@ -117,4 +122,131 @@ fn a_missing_file_is_an_error_in_the_window() {
     let last = app.messages.last().expect("an error is shown");
     assert!(last.is_error && last.text.contains("thing.stl"), "{last:?}");
     assert!(app.document.object.is_none());
+}
+
+#[test]
+fn renaming_a_label_changes_the_legend_and_the_exported_vocabulary() {
+    let mut h = mug_in_two_parts();
+    let before = h.state().document.vocabulary.clone().unwrap();
+    let count = before.points_of("mug").len();
+    h.get_all_by_label("Rename")
+        .next()
+        .expect("a Rename button")
+        .click();
+    h.run();
+    h.get_by_label("Rename to:").focus();
+    h.run();
+    h.get_by_label("Rename to:").type_text("body");
+    h.run();
+    h.snapshot_options("label_being_renamed", &snapshot_options());
+    h.get_by_label("OK").click();
+    h.run();
+    let after = h.state().document.vocabulary.clone().unwrap();
+    assert_eq!(after.labels, vec!["body", "top"]);
+    assert_eq!(
+        after.point_label, before.point_label,
+        "a rename moves no point"
+    );
+    h.get_by_label(&format!("body  {count}"));
+    assert!(h.query_by_label(&format!("mug  {count}")).is_none());
+
+    let dir = tempfile::tempdir().unwrap();
+    h.state().export_segmentation(dir.path()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("vocabulary.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["labels"], serde_json::json!(["body", "top"]));
+    assert_eq!(json["points_per_label"][0], serde_json::json!(count));
+}
+
+#[test]
+fn merging_keeps_the_partition_and_undo_restores_exactly() {
+    let mut h = mug_in_two_parts();
+    let before = h.state().document.vocabulary.clone().unwrap();
+    let n = h.state().document.object.as_ref().unwrap().points.len();
+    h.get_by_label("select mug").click();
+    h.run();
+    h.get_by_label("select top").click();
+    h.run();
+    h.get_by_label("Merge top into mug").click();
+    h.run();
+    let merged = h.state().document.vocabulary.clone().unwrap();
+    merged.validate(n).unwrap();
+    assert_eq!(merged.labels, vec!["mug"]);
+    assert_eq!(merged.points_per_label(), vec![n]);
+    h.get_by_label(&format!("mug  {n}"));
+
+    h.get_by_label("Undo").click();
+    h.run();
+    assert_eq!(h.state().document.vocabulary.as_ref().unwrap(), &before);
+    h.get_by_label("Redo").click();
+    h.run();
+    assert_eq!(h.state().document.vocabulary.as_ref().unwrap(), &merged);
+}
+
+#[test]
+fn a_lasso_splits_off_a_new_label() {
+    let mut h = mug_in_two_parts();
+    let n = h.state().document.object.as_ref().unwrap().points.len();
+    h.get_by_label("New label:").focus();
+    h.run();
+    h.get_by_label("New label:").type_text("spot");
+    h.run();
+    h.get_by_label("Split off").click();
+    h.run();
+    // Draw a lasso around the middle of the viewport.
+    let centre = h.state().viewport_rect().center();
+    let corners = [
+        (-40.0, -40.0),
+        (40.0, -40.0),
+        (40.0, 40.0),
+        (-40.0, 40.0),
+        (-40.0, -39.0),
+    ];
+    h.drag_at(centre + egui::vec2(-40.0, -40.0));
+    h.run();
+    for (dx, dy) in corners {
+        h.hover_at(centre + egui::vec2(dx, dy));
+        h.step();
+    }
+    h.drop_at(centre + egui::vec2(-40.0, -39.0));
+    h.run();
+    let v = h.state().document.vocabulary.clone().unwrap();
+    v.validate(n).unwrap();
+    assert_eq!(v.labels.last().map(String::as_str), Some("spot"));
+    let spot = v.points_of("spot").len();
+    assert!(spot > 10 && spot < n / 2, "{spot} points lassoed");
+}
+
+#[test]
+fn project_round_trip_restores_edits_task_and_gains() {
+    let mut h = mug_in_two_parts();
+    {
+        let app = h.state_mut();
+        app.edit(VocabEdit::Rename {
+            from: "top".into(),
+            to: "upper".into(),
+        });
+        app.document.gains.k_force = 3.5;
+        app.document.task = "pour".into();
+    }
+    assert!(h.state().document.dirty);
+    assert!(h.state().title().ends_with('*'));
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("project.tagrasp.json");
+    h.state_mut().save_project(&path).unwrap();
+    assert!(!h.state().document.dirty);
+    let saved = h.state().document.vocabulary.clone().unwrap();
+
+    let mut again = harness(GuiOptions {
+        project: Some(path.clone()),
+        ..Default::default()
+    });
+    settle(&mut again);
+    let app = again.state();
+    assert_eq!(app.document.vocabulary.as_ref(), Some(&saved));
+    assert_eq!(app.document.gains.k_force, 3.5);
+    assert_eq!(app.document.task, "pour");
+    assert!(!app.document.dirty);
+    assert!(!app.title().ends_with('*'));
 }

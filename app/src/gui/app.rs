@@ -47,6 +47,8 @@ pub enum PaintTarget {
 pub struct PanelState {
     /// The label being renamed and the name typed so far.
     pub renaming: Option<(String, String)>,
+    /// Focus the rename field on its first frame.
+    pub rename_focus: bool,
     /// Labels ticked for merging.
     pub merge_selection: Vec<String>,
     /// What brush and lasso paint.
@@ -486,6 +488,11 @@ impl GuiApp {
             title.push_str(" *");
         }
         title
+    }
+
+    /// Where the 3D viewport was drawn last frame.
+    pub fn viewport_rect(&self) -> egui::Rect {
+        self.viewport.rect
     }
 
     /// Saves the last frame of the 3D viewport as a PNG.

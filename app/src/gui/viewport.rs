@@ -107,6 +107,8 @@ pub struct ViewportState {
     next_version: u64,
     /// Set after the first frame that showed coloured points of the current object.
     pub first_coloured_frame: Option<std::time::Instant>,
+    /// Where the viewport was drawn last frame (logical points).
+    pub rect: egui::Rect,
 }
 
 impl Default for ViewportState {
@@ -126,6 +128,7 @@ impl Default for ViewportState {
             lines_dirty: true,
             next_version: 1,
             first_coloured_frame: None,
+            rect: egui::Rect::NOTHING,
         }
     }
 }
@@ -213,6 +216,7 @@ impl ViewportState {
         self.refresh(document);
         let size = ui.available_size().max(Vec2::splat(32.0));
         let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
+        self.rect = rect;
         let aspect = rect.width() / rect.height();
         let clip_from_world = self.camera.clip_from_world(aspect);
         let mut finished = None;

@@ -19,11 +19,17 @@ impl GuiApp {
                 for (i, label) in v.labels.iter().enumerate() {
                     ui.horizontal(|ui| {
                         let mut ticked = self.panels.merge_selection.contains(label);
-                        if ui
-                            .checkbox(&mut ticked, "")
-                            .on_hover_text("select for merging")
-                            .changed()
-                        {
+                        let response = ui.checkbox(&mut ticked, "");
+                        let name = format!("select {label}");
+                        response.widget_info(|| {
+                            egui::WidgetInfo::selected(
+                                egui::accesskit::Role::CheckBox,
+                                true,
+                                ticked,
+                                &name,
+                            )
+                        });
+                        if response.on_hover_text("select for merging").changed() {
                             if ticked {
                                 self.panels.merge_selection.push(label.clone());
                             } else {
@@ -39,11 +45,18 @@ impl GuiApp {
                         );
                         match &mut self.panels.renaming {
                             Some((from, text)) if from == label => {
-                                let response = ui.add(
-                                    egui::TextEdit::singleline(text)
-                                        .desired_width(110.0)
-                                        .hint_text("new name"),
-                                );
+                                let caption = ui.label("Rename to:");
+                                let response = ui
+                                    .add(
+                                        egui::TextEdit::singleline(text)
+                                            .desired_width(90.0)
+                                            .hint_text(from.as_str()),
+                                    )
+                                    .labelled_by(caption.id);
+                                if self.panels.rename_focus {
+                                    response.request_focus();
+                                    self.panels.rename_focus = false;
+                                }
                                 let enter = response.lost_focus()
                                     && ui.input(|i| i.key_pressed(egui::Key::Enter));
                                 if ui.button("OK").clicked() || enter {
@@ -63,7 +76,8 @@ impl GuiApp {
                                     .on_hover_text(format!("rename {label}"))
                                     .clicked()
                                 {
-                                    self.panels.renaming = Some((label.clone(), label.clone()));
+                                    self.panels.renaming = Some((label.clone(), String::new()));
+                                    self.panels.rename_focus = true;
                                 }
                                 let painting = self.panels.paint_target
                                     == Some(PaintTarget::Existing(label.clone()));
