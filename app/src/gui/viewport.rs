@@ -105,7 +105,7 @@ pub struct ViewportState {
     colours_dirty: bool,
     lines_dirty: bool,
     next_version: u64,
-    /// Set after the first frame that showed coloured points of the current object.
+    /// When the first frame coloured by segment of the current object was drawn.
     pub first_coloured_frame: Option<std::time::Instant>,
     /// Where the viewport was drawn last frame (logical points).
     pub rect: egui::Rect,
@@ -335,7 +335,7 @@ impl ViewportState {
             },
         ));
         if !self.scene.positions.is_empty()
-            && !self.scene.colours.is_empty()
+            && document.vocabulary.is_some()
             && self.first_coloured_frame.is_none()
         {
             self.first_coloured_frame = Some(std::time::Instant::now());
