@@ -677,7 +677,6 @@ pub fn read_views_dir(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::{Rng as _, SeedableRng as _};
     use std::sync::OnceLock;
     use tagrasp_render::{AdapterPreference, GpuContext, create_headless_context};
 
@@ -691,69 +690,24 @@ mod tests {
         .1
     }
 
-    /// A bundled YCB mesh sampled area-weighted into `n` points with face normals (test helper:
-    /// the pipeline's own reader and sampler live in `input` and `sampling`).
-    fn ycb_object(file: &str, n: usize, seed: u64) -> Object {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../assets/ycb")
-            .join(file);
-        let mut f = std::fs::File::open(&path).expect("bundled mesh");
-        let mesh = stl_io::read_stl(&mut f).expect("valid STL");
-        let v = |i: usize| Point3::from(Vector3::from(mesh.vertices[i].0));
-        let tris: Vec<[Point3<f32>; 3]> = mesh.faces.iter().map(|t| t.vertices.map(v)).collect();
-        let areas: Vec<f64> = tris
-            .iter()
-            .map(|[a, b, c]| f64::from((b - a).cross(&(c - a)).norm() * 0.5))
-            .collect();
-        let total: f64 = areas.iter().sum();
-        let mut cumulative = Vec::with_capacity(areas.len());
-        let mut acc = 0.0;
-        for a in &areas {
-            acc += a / total;
-            cumulative.push(acc);
-        }
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let (mut points, mut normals) = (Vec::new(), Vec::new());
-        while points.len() < n {
-            let r: f64 = rng.random();
-            let t = cumulative.partition_point(|&c| c < r).min(tris.len() - 1);
-            let [a, b, c] = tris[t];
-            let normal = (b - a).cross(&(c - a));
-            if normal.norm() <= 0.0 {
-                continue;
-            }
-            let (mut s, mut u): (f32, f32) = (rng.random(), rng.random());
-            if s + u > 1.0 {
-                (s, u) = (1.0 - s, 1.0 - u);
-            }
-            points.push(a + (b - a) * s + (c - a) * u);
-            normals.push(normal.normalize());
-        }
-        let mesh = crate::object::TriMesh {
-            vertices: mesh.vertices.iter().map(|v| Point3::from(v.0)).collect(),
-            triangles: mesh
-                .faces
-                .iter()
-                .map(|t| t.vertices.map(|i| i as u32))
-                .collect(),
-        };
-        Object {
-            name: file.to_owned(),
-            points,
-            normals,
-            mesh: Some(mesh),
+    /// A bundled object as the pipeline loads it (its mesh sampled into `n` points).
+    fn bundled(name: &str, n: usize, seed: u64) -> Object {
+        let opts = crate::input::LoadOptions {
+            num_points: n,
+            seed,
             ..Default::default()
-        }
+        };
+        crate::catalogue::resolve_object(name, None, &opts).expect("bundled object")
     }
 
     fn knife() -> &'static Object {
         static K: OnceLock<Object> = OnceLock::new();
-        K.get_or_init(|| ycb_object("032_knife.stl", 20_000, 7))
+        K.get_or_init(|| bundled("knife", 20_000, 7))
     }
 
     fn mug() -> &'static Object {
         static M: OnceLock<Object> = OnceLock::new();
-        M.get_or_init(|| ycb_object("025_mug.stl", 20_000, 7))
+        M.get_or_init(|| bundled("mug", 20_000, 7))
     }
 
     fn all_views(size: u32) -> ViewOptions {

@@ -6,12 +6,12 @@
 //! of the pixels differ by more than 32 in some channel. On failure the actual image is written
 //! next to the golden one as `<name>.actual.png`. `UPDATE_GOLDEN=1` rewrites the golden images.
 
-use nalgebra::{Point3, Vector3};
-use rand::{Rng as _, SeedableRng as _};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
+use tagrasp_pipeline::Object;
+use tagrasp_pipeline::catalogue::resolve_object;
+use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::views::{ViewOptions, render_views};
-use tagrasp_pipeline::{Object, TriMesh};
 use tagrasp_render::{AdapterPreference, GpuContext, HeadlessRenderer, create_headless_context};
 use tagrasp_tests::repo_root;
 
@@ -28,56 +28,14 @@ fn renderer() -> &'static (GpuContext, HeadlessRenderer) {
     })
 }
 
-/// A bundled YCB mesh sampled area-weighted into 20,000 points with face normals (seeded).
-fn bundled_object(name: &str, file: &str) -> Object {
-    let path = repo_root().join("assets/ycb").join(file);
-    let mut f = std::fs::File::open(&path).expect("bundled mesh");
-    let mesh = stl_io::read_stl(&mut f).expect("valid STL");
-    let tris: Vec<[Point3<f32>; 3]> = mesh
-        .faces
-        .iter()
-        .map(|t| {
-            t.vertices
-                .map(|i| Point3::from(Vector3::from(mesh.vertices[i].0)))
-        })
-        .collect();
-    let mut cumulative = Vec::with_capacity(tris.len());
-    let mut acc = 0.0f64;
-    for [a, b, c] in &tris {
-        acc += f64::from((b - a).cross(&(c - a)).norm());
-        cumulative.push(acc);
-    }
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let (mut points, mut normals) = (Vec::new(), Vec::new());
-    while points.len() < 20_000 {
-        let r = rng.random::<f64>() * acc;
-        let t = cumulative.partition_point(|&c| c < r).min(tris.len() - 1);
-        let [a, b, c] = tris[t];
-        let normal = (b - a).cross(&(c - a));
-        if normal.norm() <= 0.0 {
-            continue;
-        }
-        let (mut s, mut u): (f32, f32) = (rng.random(), rng.random());
-        if s + u > 1.0 {
-            (s, u) = (1.0 - s, 1.0 - u);
-        }
-        points.push(a + (b - a) * s + (c - a) * u);
-        normals.push(normal.normalize());
-    }
-    Object {
-        name: name.to_owned(),
-        source: Some(path),
-        points,
-        normals,
-        mesh: Some(TriMesh {
-            vertices: mesh.vertices.iter().map(|v| Point3::from(v.0)).collect(),
-            triangles: mesh
-                .faces
-                .iter()
-                .map(|t| t.vertices.map(|i| i as u32))
-                .collect(),
-        }),
-    }
+/// A bundled object as `tagrasp render --object NAME` loads it (20,000 points, seed 0).
+fn bundled_object(name: &str) -> Object {
+    let opts = LoadOptions {
+        num_points: 20_000,
+        seed: 0,
+        ..LoadOptions::default()
+    };
+    resolve_object(name, None, &opts).expect("bundled object")
 }
 
 fn golden_dir() -> PathBuf {
@@ -109,8 +67,8 @@ fn save_png(path: &Path, rgba: &[u8]) {
 }
 
 /// Renders the default views of the object and compares each with its golden image.
-fn check_golden(name: &str, file: &str) {
-    let object = bundled_object(name, file);
+fn check_golden(name: &str) {
+    let object = bundled_object(name);
     let (_, views) =
         render_views(&object, &ViewOptions::with_size(SIZE), &renderer().1).expect("views");
     assert_eq!(views.len(), 4);
@@ -162,19 +120,19 @@ fn check_golden(name: &str, file: &str) {
 
 #[test]
 fn knife_views_match_the_golden_images() {
-    check_golden("knife", "032_knife.stl");
+    check_golden("knife");
 }
 
 #[test]
 fn mug_views_match_the_golden_images() {
-    check_golden("mug", "025_mug.stl");
+    check_golden("mug");
 }
 
 #[test]
 fn the_comparison_detects_a_different_image() {
     // The tolerance must not accept another view: the knife's front against its top view, and an
     // image against itself shifted by 3 pixels.
-    let object = bundled_object("knife", "032_knife.stl");
+    let object = bundled_object("knife");
     let (_, views) =
         render_views(&object, &ViewOptions::with_size(SIZE), &renderer().1).expect("views");
     let (mean, share) = difference(&views[0].rgba, &views[2].rgba);
