@@ -116,7 +116,12 @@ mod tests {
         assert!(!file.adapter.name.is_empty());
         let names: Vec<&str> = views.iter().map(|v| v.name.as_str()).collect();
         assert_eq!(names, ["front", "top"]);
-        assert!(views[0].point_id.iter().any(|&id| id != tagrasp_pipeline::view::NO_POINT));
+        assert!(
+            views[0]
+                .point_id
+                .iter()
+                .any(|&id| id != tagrasp_pipeline::view::NO_POINT)
+        );
     }
 
     #[test]
@@ -124,7 +129,10 @@ mod tests {
         let dir = tempfile::tempdir().expect("temp dir");
         let err = run(args("x", Some("missing.stl"), dir.path())).expect_err("no such file");
         let line = super::super::one_line(&err);
-        assert!(line.contains("missing.stl") && !line.contains('\n'), "{line}");
+        assert!(
+            line.contains("missing.stl") && !line.contains('\n'),
+            "{line}"
+        );
         assert!(!dir.path().join("views.json").exists());
     }
 
