@@ -2,6 +2,9 @@
 //! baseline measured in the same run (the PCA frame of the same points), and the dev set's mean
 //! part IoU (printed once).
 
+// `criterion_group!` generates an undocumented function.
+#![allow(missing_docs)]
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::path::PathBuf;
 use tagrasp_pipeline::input::{LoadOptions, load_object};

@@ -33,6 +33,16 @@ pub enum LabelerKind {
     Openai,
 }
 
+/// The SAM model of `--sam-weights`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SamModel {
+    /// MobileSAM (tiny ViT): fast on a CPU.
+    #[default]
+    Mobile,
+    /// SAM ViT-B.
+    VitB,
+}
+
 /// Arguments of `tagrasp segment`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -48,6 +58,9 @@ pub struct Args {
     /// SAM or MobileSAM weights (.safetensors) for --segmenter sam.
     #[arg(long, value_name = "PATH")]
     pub sam_weights: Option<PathBuf>,
+    /// Which SAM model the weights are for.
+    #[arg(long, value_enum, default_value_t = SamModel::Mobile)]
+    pub sam_model: SamModel,
     /// The labeler.
     #[arg(long, value_enum, default_value_t = LabelerKind::Offline)]
     pub labeler: LabelerKind,
@@ -68,12 +81,34 @@ fn segmenter(args: &Args) -> anyhow::Result<Box<dyn Segmenter>> {
                 .sam_weights
                 .as_ref()
                 .context("--segmenter sam needs --sam-weights PATH (a SAM ViT-B or MobileSAM .safetensors file)")?;
-            anyhow::bail!(
-                "--segmenter sam with {}: this build has no SAM backend (rebuild with `--features sam`)",
-                weights.display()
-            )
+            sam_segmenter(weights, args.sam_model)
         }
     }
+}
+
+#[cfg(feature = "sam")]
+fn sam_segmenter(weights: &std::path::Path, model: SamModel) -> anyhow::Result<Box<dyn Segmenter>> {
+    use tagrasp_pipeline::segment::sam::{SamOptions, SamSegmenter, SamVariant};
+    let variant = match model {
+        SamModel::Mobile => SamVariant::MobileSam,
+        SamModel::VitB => SamVariant::VitB,
+    };
+    Ok(Box::new(SamSegmenter::load(
+        weights,
+        variant,
+        SamOptions::default(),
+    )?))
+}
+
+#[cfg(not(feature = "sam"))]
+fn sam_segmenter(
+    weights: &std::path::Path,
+    _model: SamModel,
+) -> anyhow::Result<Box<dyn Segmenter>> {
+    anyhow::bail!(
+        "--segmenter sam with {}: this build has no SAM backend (rebuild with `--features sam`)",
+        weights.display()
+    )
 }
 
 /// Runs `tagrasp segment`.

@@ -4,8 +4,11 @@
 //! ([`segment_masks`]), which is what a vision-language labeler is shown, and both project to
 //! 3D the same way ([`crate::project`]).
 
+pub mod amg;
 pub mod geometric;
 pub mod gt_parts;
+#[cfg(feature = "sam")]
+pub mod sam;
 pub mod splat;
 
 use crate::{Object, PcaFrame, ViewImage};
