@@ -109,8 +109,10 @@ pub fn point_colours(document: &Document, style: &SceneStyle) -> Vec<[u8; 4]> {
             .map(palette::weight_colour)
             .collect(),
     };
-    if style.emphasise_task_parts {
-        if let (Some(v), Some(parts)) = (&document.vocabulary, &document.task_parts) {
+    if style.emphasise_task_parts
+        && let (Some(v), Some(parts)) = (&document.vocabulary, &document.task_parts)
+    {
+        {
             let keep = [
                 v.index_of(&parts.grasp_label),
                 v.index_of(&parts.task_label),

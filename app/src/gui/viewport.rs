@@ -259,8 +259,8 @@ impl ViewportState {
         }
         match self.tool {
             Tool::Brush => {
-                if primary_drag {
-                    if let (Some(p), Some(object)) = (pointer, &document.object) {
+                if primary_drag && let (Some(p), Some(object)) = (pointer, &document.object) {
+                    {
                         let local = to_local(p);
                         let eye = self.camera.eye();
                         for (i, q) in positions.iter().enumerate() {
@@ -286,10 +286,8 @@ impl ViewportState {
                 }
             }
             Tool::Lasso => {
-                if primary_drag {
-                    if let Some(p) = pointer {
-                        self.lasso.push(p);
-                    }
+                if primary_drag && let Some(p) = pointer {
+                    self.lasso.push(p);
                 }
                 if response.drag_stopped_by(egui::PointerButton::Primary) {
                     let polygon: Vec<Pos2> = std::mem::take(&mut self.lasso)
@@ -362,8 +360,10 @@ impl ViewportState {
         if let (Tool::Brush, Some(p)) = (self.tool, pointer) {
             painter.circle_stroke(p, self.brush_radius, Stroke::new(1.0, Color32::WHITE));
         }
-        if let (Some(i), Some(p)) = (self.hovered, pointer) {
-            if let Some(label) = document.label_of_point(i) {
+        if let (Some(i), Some(p)) = (self.hovered, pointer)
+            && let Some(label) = document.label_of_point(i)
+        {
+            {
                 let text = format!("{label} (point {i})");
                 let galley =
                     painter.layout_no_wrap(text, egui::FontId::proportional(13.0), Color32::WHITE);
