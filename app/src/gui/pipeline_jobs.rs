@@ -6,7 +6,6 @@
 
 use super::document::{Document, Gains, ObjectSource, RankedGrasp};
 use anyhow::{Context as _, bail};
-use nalgebra::{Point3, Vector3};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -14,9 +13,6 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tagrasp_pipeline::{Archive, Object, TaskParts, Vocabulary};
-
-/// Points sampled on a mesh's surface.
-pub const SAMPLE_POINTS: usize = 20_000;
 
 /// The repository's `assets/` folder: `$TAGRASP_ASSETS`, else next to the workspace.
 pub fn assets_dir() -> PathBuf {
@@ -37,104 +33,36 @@ pub struct BundledObject {
     pub tasks: Vec<String>,
 }
 
-#[derive(serde::Deserialize)]
-struct CatalogueFile {
-    objects: Vec<BundledObject>,
-}
-
-/// The bundled objects of `assets/objects.json`.
+/// The bundled objects of `assets/objects.json` (the pipeline's catalogue).
 pub fn bundled_objects() -> anyhow::Result<Vec<BundledObject>> {
-    let path = assets_dir().join("objects.json");
-    let text =
-        std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let file: CatalogueFile =
-        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-    Ok(file.objects)
+    let catalogue = tagrasp_pipeline::catalogue::Catalogue::bundled()?;
+    Ok(catalogue
+        .entries
+        .into_iter()
+        .map(|e| BundledObject {
+            name: e.name,
+            mesh: e.mesh,
+            tasks: e.tasks,
+        })
+        .collect())
 }
 
-/// Loads an object: a bundled one by name or a file. Returns it with its Table I tasks.
+/// Loads an object through the pipeline's input stage: a bundled one by name or a file.
+/// Returns it with its Table I tasks.
 pub fn load_object(source: &ObjectSource) -> anyhow::Result<(Object, Vec<String>)> {
-    let (path, name, tasks) = match source {
+    let options = tagrasp_pipeline::input::LoadOptions::default();
+    match source {
         ObjectSource::Bundled(name) => {
-            let entry = bundled_objects()?
-                .into_iter()
-                .find(|o| &o.name == name)
-                .with_context(|| format!("{name:?} is not a bundled object"))?;
-            (assets_dir().join(&entry.mesh), entry.name, entry.tasks)
+            let catalogue = tagrasp_pipeline::catalogue::Catalogue::bundled()?;
+            let entry = catalogue.find(name)?;
+            let object = tagrasp_pipeline::input::load_object(&entry.mesh, &entry.name, &options)?;
+            Ok((object, entry.tasks.clone()))
         }
-        ObjectSource::File { path, name } => (path.clone(), name.clone(), Vec::new()),
-    };
-    let object = load_stl(&path, &name).with_context(|| format!("opening {}", path.display()))?;
-    Ok((object, tasks))
-}
-
-fn load_stl(path: &Path, name: &str) -> anyhow::Result<Object> {
-    use rand::{Rng as _, SeedableRng as _};
-    let mut file = std::fs::File::open(path)?;
-    let stl = stl_io::read_stl(&mut file).context("not a readable STL file")?;
-    let vertices: Vec<Point3<f32>> = stl
-        .vertices
-        .iter()
-        .map(|v| Point3::new(v[0], v[1], v[2]))
-        .collect();
-    if vertices
-        .iter()
-        .any(|p| !p.coords.iter().all(|c| c.is_finite()))
-    {
-        bail!("the mesh has non-finite vertices");
+        ObjectSource::File { path, name } => Ok((
+            tagrasp_pipeline::input::load_object(path, name, &options)?,
+            Vec::new(),
+        )),
     }
-    let triangles: Vec<[u32; 3]> = stl
-        .faces
-        .iter()
-        .map(|f| f.vertices.map(|i| i as u32))
-        .collect();
-    let mesh = tagrasp_pipeline::TriMesh {
-        vertices,
-        triangles,
-    };
-    let areas: Vec<f64> = mesh
-        .triangles
-        .iter()
-        .map(|t| f64::from(mesh.triangle_area(t)))
-        .collect();
-    let total: f64 = areas.iter().sum();
-    if mesh.triangles.is_empty() || total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
-        bail!("the mesh has no surface area");
-    }
-    let mut cumulative = Vec::with_capacity(areas.len());
-    let mut acc = 0.0;
-    for a in &areas {
-        acc += a;
-        cumulative.push(acc / total);
-    }
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let mut points = Vec::with_capacity(SAMPLE_POINTS);
-    let mut normals = Vec::with_capacity(SAMPLE_POINTS);
-    for _ in 0..SAMPLE_POINTS {
-        let u: f64 = rng.random();
-        let ti = cumulative
-            .partition_point(|&c| c < u)
-            .min(mesh.triangles.len() - 1);
-        let [a, b, c] = mesh.triangles[ti].map(|i| mesh.vertices[i as usize]);
-        let (mut r1, mut r2): (f32, f32) = (rng.random(), rng.random());
-        if r1 + r2 > 1.0 {
-            (r1, r2) = (1.0 - r1, 1.0 - r2);
-        }
-        points.push(a + (b - a) * r1 + (c - a) * r2);
-        let n = (b - a).cross(&(c - a));
-        normals.push(if n.norm() > 0.0 {
-            n.normalize()
-        } else {
-            Vector3::z()
-        });
-    }
-    Ok(Object {
-        name: name.to_owned(),
-        source: Some(path.to_path_buf()),
-        points,
-        normals,
-        mesh: Some(mesh),
-    })
 }
 
 /// Segments the object into a vocabulary. Until the segmentation stage is wired in, the whole
