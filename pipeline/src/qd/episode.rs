@@ -5,6 +5,7 @@ use super::convert::{isometry_from_pose, point_from_vec, pose_from_isometry, vec
 use super::model::ObjectModel;
 use crate::hand::{HandBox, PandaHand};
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use rapier3d::geometry::NEW_CONTACT_BIT;
 use rapier3d::parry::query;
 use rapier3d::parry::shape::Cuboid;
 use rapier3d::prelude::*;
@@ -376,14 +377,29 @@ impl Scene {
             .contact_pair(self.object_collider, self.finger_colliders[k])
     }
 
-    /// Force (N) a finger presses the object with along the closing axis: the solver's contact
-    /// impulses of the pair summed as vectors (over all its manifolds and substeps), divided by
-    /// the step, projected on the hand's closing axis. Summing magnitudes instead would count
-    /// the oblique contacts at the edges of the object's convex pieces more than once.
+    /// Force (N) a finger presses the object with along the closing axis: the normal impulses
+    /// of the contacts the solver used this step (summed over its substeps), as vectors along
+    /// their manifold normals, divided by the step, projected on the hand's closing axis.
+    ///
+    /// Only the points that are solver contacts this step count: a manifold can hold more
+    /// points than the solver takes, and rapier leaves the impulse of a point it skipped at
+    /// the value of the last step it was solved (`ContactPair::total_impulse` adds those stale
+    /// impulses, which read 4-10 % above the motor limit on a test box). Summing magnitudes
+    /// instead of vectors would count the oblique contacts at the edges of the object's convex
+    /// pieces more than once.
     fn finger_force(&self, k: usize) -> f32 {
         let Some(pair) = self.pair(k) else { return 0.0 };
         let closing = self.world.bodies[self.palm].rotation().mul_vec3(Vector::Y);
-        pair.total_impulse().dot(closing).abs() / self.world.integration_parameters.dt
+        let mut impulse = Vector::ZERO;
+        for m in pair.solver_manifolds() {
+            for c in &m.data.solver_contacts {
+                let id = (c.contact_id[0] & !NEW_CONTACT_BIT) as usize;
+                if let Some(point) = m.points.get(id) {
+                    impulse += m.data.normal * point.data.impulse;
+                }
+            }
+        }
+        impulse.dot(closing).abs() / self.world.integration_parameters.dt
     }
 
     fn pressing(&self, k: usize) -> bool {

@@ -194,7 +194,7 @@ mod tests {
         assert_eq!(out.status, GraspStatus::Held, "{out:?}");
         assert!((out.width - 0.04).abs() < 0.002, "width {}", out.width);
         assert!(
-            (out.force - hand.max_force).abs() < 0.2 * hand.max_force,
+            (out.force - hand.max_force).abs() < 0.1 * hand.max_force,
             "force {} vs limit {}",
             out.force,
             hand.max_force
@@ -206,7 +206,7 @@ mod tests {
         let weak = hand.clone().with_max_force(30.0);
         let out = evaluate_grasp(&model, &weak, &physics, &pose, 1.0);
         assert_eq!(out.status, GraspStatus::Held, "{out:?}");
-        assert!((out.force - 30.0).abs() < 0.2 * 30.0, "force {}", out.force);
+        assert!((out.force - 30.0).abs() < 0.1 * 30.0, "force {}", out.force);
     }
 
     #[test]
