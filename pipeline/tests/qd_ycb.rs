@@ -33,11 +33,12 @@ fn run(name: &str, file: &str) -> tagrasp_pipeline::qd::QdRun {
     )
     .unwrap();
     eprintln!(
-        "{name}: {} successes, {} cells in {:.1} s ({:.1} s search), {:?}",
+        "{name}: {} successes, {} cells in {:.1} s ({:.1} s search), {} steps, {:?}",
         run.stats.successes,
         run.archive.grasps.len(),
         t.elapsed().as_secs_f64(),
         run.stats.search_s,
+        run.stats.steps,
         run.stats.by_status
     );
     run

@@ -86,7 +86,8 @@ pub enum GraspStatus {
     Collision,
     /// The hand starts inside the object: rejected before simulation.
     Inside,
-    /// Nothing of the object lies between the fingers: rejected before simulation.
+    /// Nothing of the object lies between the fingers, or in the volume they sweep when
+    /// closing: rejected before simulation.
     Miss,
     /// The fingers closed without both touching the object.
     NoContact,
@@ -214,6 +215,44 @@ pub fn precheck(
     None
 }
 
+/// The exact sweep of the closing fingers: how far (m) each finger (+y, -y) travels from the
+/// open hand towards the other side before its box first touches the object, `None` where
+/// it meets nothing over its whole travel (half the stroke). A finger only moves along the
+/// closing axis until it touches the object, so these distances are where the simulated
+/// closing would first make contact.
+pub fn finger_sweep(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    world_from_object: &Isometry3<f32>,
+    world_from_hand: &Isometry3<f32>,
+) -> [Option<f32>; 2] {
+    let object_pose = pose_from_isometry(world_from_object);
+    SIDES.map(|side| {
+        let b = hand.finger_box(hand.max_width, side);
+        let direction = world_from_hand.rotation * Vector3::y() * (-side);
+        let options = query::ShapeCastOptions {
+            max_time_of_impact: hand.finger_travel(),
+            stop_at_penetration: true,
+            ..Default::default()
+        };
+        query::cast_shapes(
+            &box_pose(world_from_hand, &b),
+            Vector::new(direction.x, direction.y, direction.z),
+            &cuboid(&b),
+            &object_pose,
+            Vector::ZERO,
+            model.shape.as_ref(),
+            options,
+        )
+        .ok()
+        .flatten()
+        .map(|hit| hit.time_of_impact)
+    })
+}
+
+/// Clearance kept when the fingers are started at their first contact (m).
+const SWEEP_MARGIN: f32 = 0.001;
+
 struct Scene {
     world: PhysicsWorld,
     object: RigidBodyHandle,
@@ -234,6 +273,7 @@ impl Scene {
         world_from_object: &Isometry3<f32>,
         world_from_hand: &Isometry3<f32>,
         friction: f32,
+        width: f32,
     ) -> Self {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::ZERO;
@@ -286,11 +326,13 @@ impl Scene {
         let mut finger_colliders = [object_collider; 2];
         let mut joints = Vec::with_capacity(2);
         for (k, side) in SIDES.into_iter().enumerate() {
-            let b = hand.finger_box(hand.max_width, side);
+            let b = hand.finger_box(width, side);
+            let v = world_from_hand.rotation * Vector3::y() * (-side * hand.finger_speed);
             let body = RigidBodyBuilder::dynamic()
                 .pose(pose_from_isometry(
                     &(world_from_hand * Translation3::from(b.center.coords)),
                 ))
+                .linvel(Vector::new(v.x, v.y, v.z))
                 .gravity_scale(0.0)
                 .can_sleep(false)
                 .build();
@@ -526,6 +568,16 @@ pub fn simulate(
     if let Some(status) = precheck(model, hand, world_from_object, &world_from_hand) {
         return GraspOutcome::rejected(status);
     }
+    // Exact sweep: a grasp whose fingers meet nothing over their travel closes on air. Else
+    // the fingers start (moving) where the first of them touches, less a margin: until then
+    // nothing touches the free object in zero gravity, so the skipped free travel changes
+    // nothing but the time it takes.
+    let sweep = finger_sweep(model, hand, world_from_object, &world_from_hand);
+    let Some(first) = sweep.iter().flatten().copied().reduce(f32::min) else {
+        return GraspOutcome::rejected(GraspStatus::Miss);
+    };
+    let advance = (first - SWEEP_MARGIN).max(0.0);
+    let width0 = (hand.max_width - 2.0 * advance).max(0.0);
     let mut scene = Scene::new(
         model,
         hand,
@@ -533,6 +585,7 @@ pub fn simulate(
         world_from_object,
         &world_from_hand,
         friction,
+        width0,
     );
     let dt = physics.dt;
     let close_steps = (physics.close_time_s / dt).ceil() as u32;

@@ -172,6 +172,20 @@ impl ObjectModel {
             .item as usize
     }
 
+    /// Thickness of the material under the surface point `p` with outward normal `n`: the
+    /// distance along `-n` to where a ray leaves the exact shape, at most `max` (m); 0 where
+    /// the ray meets nothing (an open mesh seen from its edge).
+    pub fn thickness_at(&self, p: &Point3<f32>, n: &Vector3<f32>, max: f32) -> f32 {
+        let origin = p - n * 1e-4;
+        let ray = rapier3d::parry::query::Ray::new(
+            Vector::new(origin.x, origin.y, origin.z),
+            Vector::new(-n.x, -n.y, -n.z),
+        );
+        self.exact_shape
+            .cast_local_ray(&ray, max, false)
+            .map_or(0.0, |t| t.min(max))
+    }
+
     /// Centre of mass in the object frame.
     pub fn center_of_mass(&self) -> Point3<f32> {
         Point3::from(vector_from_vec(self.mass_properties.local_com))

@@ -20,9 +20,9 @@ use std::time::Instant;
 pub const GENES: usize = 7;
 
 /// A genome: seven genes in [-1, 1]. Genes 0-2: a point in the object's bounding box (snapped
-/// to the nearest surface point); 3: rotation of the hand about the surface normal; 4: approach
-/// angle off the normal (tilt about the hand's x axis); 5: rotation about the closing axis;
-/// 6: stand-off (how far the TCP goes past the surface point along the approach).
+/// to the nearest surface point); 3: rotation of the hand about the surface normal; 4: tilt
+/// of the closing axis off the normal; 5: rotation about the approach axis; 6: stand-off
+/// along the approach (see [`decode_genome`]).
 pub type Genome = [f32; GENES];
 
 /// The search algorithm.
@@ -101,11 +101,11 @@ pub struct QdConfig {
     pub initial_random: u64,
     /// Successful elites needed before parents are drawn only from them.
     pub min_successful_parents: usize,
-    /// Largest approach angle off the surface normal (rad).
+    /// Largest tilt of the closing axis off the surface normal, about the hand's x (rad).
     pub max_approach_angle: f32,
-    /// Largest rotation about the closing axis (rad).
+    /// Largest rotation about the approach axis (rad).
     pub max_closing_axis_rotation: f32,
-    /// Stand-off range: TCP depth past the surface point along the approach (m).
+    /// Stand-off range: TCP shift along the approach from the centre of the material (m).
     pub standoff: [f32; 2],
 }
 
@@ -126,9 +126,9 @@ impl Default for QdConfig {
             mutation_sigma: 0.04,
             initial_random: 1000,
             min_successful_parents: 10,
-            max_approach_angle: 50f32.to_radians(),
-            max_closing_axis_rotation: 50f32.to_radians(),
-            standoff: [-0.01, 0.04],
+            max_approach_angle: 25f32.to_radians(),
+            max_closing_axis_rotation: 25f32.to_radians(),
+            standoff: [-0.02, 0.02],
         }
     }
 }
@@ -198,6 +198,16 @@ fn frame_with_z(z: &Vector3<f32>) -> Rotation3<f32> {
 }
 
 /// The hand pose (`object_from_hand`) a genome stands for.
+///
+/// The grasp straddles the local material at the surface point: the closing axis (hand +y)
+/// runs along the surface normal, so one pad lands on the surface point and the other on the
+/// far side of the wall, handle or blade there; the TCP sits at the middle of the material
+/// along the normal (its thickness measured with a ray into the exact shape), so the pads are
+/// centred on it. The approach (hand +z) lies in the tangent plane, turned about the normal by
+/// gene 3 (any direction); gene 4 tilts the hand about its x axis (the closing axis off the
+/// normal, the approach off the tangent plane) by up to `max_approach_angle`; gene 5 turns it
+/// about the approach by up to `max_closing_axis_rotation`; gene 6 moves the TCP along the
+/// approach over `standoff` (positive: the fingers reach further past the point).
 pub fn decode_genome(model: &ObjectModel, cfg: &QdConfig, g: &Genome) -> Isometry3<f32> {
     let (lo, hi) = model.bounds;
     let u = |v: f32| 0.5 * (v.clamp(-1.0, 1.0) + 1.0);
@@ -209,14 +219,22 @@ pub fn decode_genome(model: &ObjectModel, cfg: &QdConfig, g: &Genome) -> Isometr
     let i = model.nearest_point(&target);
     let surface = model.points[i];
     let normal = model.normals[i];
-    let base = frame_with_z(&(-normal));
-    let about_normal = Rotation3::from_axis_angle(&Vector3::z_axis(), g[3] * std::f32::consts::PI);
-    let approach = Rotation3::from_axis_angle(&Vector3::x_axis(), g[4] * cfg.max_approach_angle);
-    let closing =
-        Rotation3::from_axis_angle(&Vector3::y_axis(), g[5] * cfg.max_closing_axis_rotation);
-    let rot = base * about_normal * approach * closing;
+    let thickness = model.thickness_at(&surface, &normal, cfg.hand.max_width);
+    let centre = surface - normal * (0.5 * thickness);
+    // Hand frame with +y = -normal (closing towards the material from the surface side),
+    // +z = an approach in the tangent plane.
+    let y = -normal;
+    let t = frame_with_z(&y);
+    let theta = g[3] * std::f32::consts::PI;
+    let z = t * Vector3::new(theta.cos(), theta.sin(), 0.0);
+    let x = y.cross(&z);
+    let base = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    let tilt = Rotation3::from_axis_angle(&Vector3::x_axis(), g[4] * cfg.max_approach_angle);
+    let spin =
+        Rotation3::from_axis_angle(&Vector3::z_axis(), g[5] * cfg.max_closing_axis_rotation);
+    let rot = base * tilt * spin;
     let depth = cfg.standoff[0] + u(g[6]) * (cfg.standoff[1] - cfg.standoff[0]);
-    let tcp = surface + rot * Vector3::z() * depth;
+    let tcp = centre + rot * Vector3::z() * depth;
     Isometry3::from_parts(
         Translation3::from(tcp.coords),
         UnitQuaternion::from_rotation_matrix(&rot),
