@@ -230,8 +230,7 @@ pub fn decode_genome(model: &ObjectModel, cfg: &QdConfig, g: &Genome) -> Isometr
     let x = y.cross(&z);
     let base = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
     let tilt = Rotation3::from_axis_angle(&Vector3::x_axis(), g[4] * cfg.max_approach_angle);
-    let spin =
-        Rotation3::from_axis_angle(&Vector3::z_axis(), g[5] * cfg.max_closing_axis_rotation);
+    let spin = Rotation3::from_axis_angle(&Vector3::z_axis(), g[5] * cfg.max_closing_axis_rotation);
     let rot = base * tilt * spin;
     let depth = cfg.standoff[0] + u(g[6]) * (cfg.standoff[1] - cfg.standoff[0]);
     let tcp = centre + rot * Vector3::z() * depth;
