@@ -15,10 +15,7 @@ pub struct TriMesh {
 impl TriMesh {
     /// Total surface area in m².
     pub fn area(&self) -> f64 {
-        self.triangles
-            .iter()
-            .map(|t| f64::from(self.triangle_area(t)))
-            .sum()
+        self.triangles.iter().map(|t| f64::from(self.triangle_area(t))).sum()
     }
 
     /// Area of one triangle in m².
@@ -57,18 +54,14 @@ impl Object {
 
     /// Length of the bounding-box diagonal in metres (0 for an empty object).
     pub fn diagonal(&self) -> f32 {
-        self.bounds()
-            .map(|(lo, hi)| (hi - lo).norm())
-            .unwrap_or(0.0)
+        self.bounds().map(|(lo, hi)| (hi - lo).norm()).unwrap_or(0.0)
     }
 }
 
 /// Axis-aligned bounds of a point set.
 pub fn bounds_of(points: &[Point3<f32>]) -> Option<(Point3<f32>, Point3<f32>)> {
     let first = *points.first()?;
-    Some(
-        points
-            .iter()
-            .fold((first, first), |(lo, hi), p| (lo.inf(p), hi.sup(p))),
-    )
+    Some(points.iter().fold((first, first), |(lo, hi), p| {
+        (lo.inf(p), hi.sup(p))
+    }))
 }

@@ -22,9 +22,10 @@ impl PcaFrame {
             return None;
         }
         let n = points.len() as f64;
-        let centroid = points.iter().fold(Vector3::<f64>::zeros(), |acc, p| {
-            acc + p.coords.cast::<f64>()
-        }) / n;
+        let centroid = points
+            .iter()
+            .fold(Vector3::<f64>::zeros(), |acc, p| acc + p.coords.cast::<f64>())
+            / n;
         let mut cov = Matrix3::<f64>::zeros();
         for p in points {
             let d = p.coords.cast::<f64>() - centroid;
@@ -86,8 +87,7 @@ mod tests {
     fn box_axes_are_sorted_by_variance() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
         // A 3 x 2 x 1 box, rotated and shifted.
-        let object_from_box =
-            Isometry3::new(Vector3::new(0.3, -0.2, 0.1), Vector3::new(0.4, 0.2, -0.7));
+        let object_from_box = Isometry3::new(Vector3::new(0.3, -0.2, 0.1), Vector3::new(0.4, 0.2, -0.7));
         let pts: Vec<_> = (0..5000)
             .map(|_| {
                 let p = Point3::new(
@@ -105,12 +105,7 @@ mod tests {
         }
         assert!(frame.variances[0] > frame.variances[1] && frame.variances[1] > frame.variances[2]);
         assert!((frame.centroid() - Point3::new(0.3, -0.2, 0.1)).norm() < 0.05);
-        let det = frame
-            .object_from_pca
-            .rotation
-            .to_rotation_matrix()
-            .matrix()
-            .determinant();
+        let det = frame.object_from_pca.rotation.to_rotation_matrix().matrix().determinant();
         assert!((det - 1.0).abs() < 1e-4, "right-handed");
     }
 
@@ -126,11 +121,7 @@ mod tests {
             .collect();
         pts.extend((0..400).map(|i| Point3::new(0.0, 0.0, 1.9 + i as f32 * 1e-4)));
         let frame = PcaFrame::from_points(&pts).unwrap();
-        assert!(
-            frame.axis(0).z > 0.99,
-            "long axis points to the heavier end: {:?}",
-            frame.axis(0)
-        );
+        assert!(frame.axis(0).z > 0.99, "long axis points to the heavier end: {:?}", frame.axis(0));
         let mut reversed = pts.clone();
         reversed.reverse();
         let again = PcaFrame::from_points(&reversed).unwrap();

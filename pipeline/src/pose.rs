@@ -55,13 +55,6 @@ mod tests {
         let back = pose.to_isometry().unwrap();
         assert!((back.translation.vector - iso.translation.vector).norm() < 1e-6);
         assert!(back.rotation.angle_to(&iso.rotation) < 1e-6);
-        assert!(
-            Pose {
-                position: [0.0; 3],
-                orientation: [0.0; 4]
-            }
-            .to_isometry()
-            .is_none()
-        );
+        assert!(Pose { position: [0.0; 3], orientation: [0.0; 4] }.to_isometry().is_none());
     }
 }

@@ -93,10 +93,7 @@ impl Vocabulary {
 
     /// Index of `label`, if present.
     pub fn index_of(&self, label: &str) -> Option<u32> {
-        self.labels
-            .iter()
-            .position(|l| l == label)
-            .map(|i| i as u32)
+        self.labels.iter().position(|l| l == label).map(|i| i as u32)
     }
 
     /// Indices of the points labelled `label` (empty if the label does not exist).
