@@ -4,10 +4,14 @@
 
 use egui_kittest::kittest::Queryable as _;
 use egui_kittest::{Harness, SnapshotOptions};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use std::f32::consts::PI;
 use std::time::Duration;
 use tagrasp::gui::document::ObjectSource;
 use tagrasp::gui::edits::VocabEdit;
 use tagrasp::gui::{GuiApp, GuiOptions};
+use tagrasp_pipeline::hand::PandaHand;
+use tagrasp_pipeline::{Archive, Grasp};
 
 const SIZE: egui::Vec2 = egui::Vec2::new(1280.0, 800.0);
 
@@ -32,29 +36,83 @@ fn settle(harness: &mut Harness<'_, GuiApp>) {
     }
 }
 
-/// Opens the bundled mug and splits it into two labels by height (upper half: "top"), through
-/// the operator's split edit.
-fn mug_in_two_parts() -> Harness<'static, GuiApp> {
+/// Opens the bundled mug; it is segmented by the pipeline's default segmenter and labeler.
+fn mug_segmented() -> Harness<'static, GuiApp> {
     let mut h = harness(GuiOptions {
         object: Some("mug".into()),
         ..Default::default()
     });
     settle(&mut h);
-    let app = h.state_mut();
-    let object = app.document.object.as_ref().expect("mug loaded");
-    let (lo, hi) = object.bounds().unwrap();
-    let mid = 0.5 * (lo.z + hi.z);
-    let upper: Vec<u32> = (0..object.points.len() as u32)
-        .filter(|&i| object.points[i as usize].z > mid)
-        .collect();
-    app.edit(VocabEdit::Split {
-        label: "top".into(),
-        points: upper,
-    });
-    app.document.history.clear();
-    app.viewport.invalidate();
+    let v = h
+        .state()
+        .document
+        .vocabulary
+        .clone()
+        .expect("the mug is segmented");
+    assert!(v.labels.len() >= 2, "the mug in one part: {:?}", v.labels);
     h.run_steps(3);
     h
+}
+
+/// The segmented mug's labels.
+fn labels(h: &Harness<'_, GuiApp>) -> Vec<String> {
+    h.state()
+        .document
+        .vocabulary
+        .as_ref()
+        .unwrap()
+        .labels
+        .clone()
+}
+
+/// One hand-made successful grasp per label: the contact on the label's first point, the hand
+/// approaching along the inward normal, force 20 + 5 i N for label i.
+fn grasp_on_every_label(app: &GuiApp) -> Archive {
+    let object = app.document.object.as_ref().unwrap();
+    let v = app.document.vocabulary.as_ref().unwrap();
+    let grasps = v
+        .labels
+        .iter()
+        .enumerate()
+        .map(|(i, label)| {
+            let p = v.points_of(label)[0];
+            let contact = object.points[p];
+            let normal = object.normals[p];
+            let rotation = UnitQuaternion::rotation_between(&Vector3::z(), &(-normal))
+                .unwrap_or_else(|| UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI));
+            let tcp = contact + normal * 0.01;
+            Grasp {
+                object_from_hand: Isometry3::from_parts(Translation3::from(tcp.coords), rotation),
+                width: 0.03,
+                contact,
+                force: 20.0 + 5.0 * i as f32,
+                success: true,
+                robustness: 1.0,
+                cell: [i as i32, 0, 0],
+            }
+        })
+        .collect();
+    Archive {
+        object: object.name.clone(),
+        seed: 3,
+        evaluations: v.labels.len() as u64,
+        elapsed_s: 0.0,
+        gripper: PandaHand::default().spec(),
+        grasps,
+    }
+}
+
+/// Types `task` into the Task panel, applies it and waits for the reasoner.
+fn type_and_apply_task(h: &mut Harness<'static, GuiApp>, task: &str) {
+    h.state_mut().panels.task_text.clear();
+    h.run();
+    h.get_by_label("Task:").focus();
+    h.run();
+    h.get_by_label("Task:").type_text(task);
+    h.run();
+    h.get_by_label("Apply task").click();
+    h.run_steps(2);
+    settle(h);
 }
 
 fn snapshot_options() -> SnapshotOptions {
@@ -67,7 +125,7 @@ fn snapshot_options() -> SnapshotOptions {
 
 #[test]
 fn object_coloured_by_segment_snapshot() {
-    let mut h = mug_in_two_parts();
+    let mut h = mug_segmented();
     let app = h.state();
     let info = app.render_state.as_ref().unwrap().adapter.get_info();
     println!(
@@ -75,21 +133,25 @@ fn object_coloured_by_segment_snapshot() {
         info.name, info.backend, info.device_type
     );
     let v = app.document.vocabulary.as_ref().unwrap();
-    assert_eq!(v.labels.len(), 2);
     v.validate(app.document.object.as_ref().unwrap().points.len())
         .unwrap();
-    // The legend lists both labels with their counts.
+    // The legend lists every label with its count.
     let counts = v.points_per_label();
-    let first = format!("{}  {}", v.labels[0], counts[0]);
-    let second = format!("top  {}", counts[1]);
-    h.get_by_label(&first);
-    h.get_by_label(&second);
+    let entries: Vec<String> = v
+        .labels
+        .iter()
+        .zip(&counts)
+        .map(|(l, c)| format!("{l}  {c}"))
+        .collect();
+    for entry in &entries {
+        h.get_by_label(entry);
+    }
     h.snapshot_options("mug_by_segment", &snapshot_options());
 }
 
 #[test]
 fn viewport_uploads_points_once() {
-    let mut h = mug_in_two_parts();
+    let mut h = mug_segmented();
     let rs = h.state().render_state.clone().expect("wgpu render state");
     h.render().unwrap();
     let before = tagrasp::gui::callback::upload_count(&rs).unwrap();
@@ -126,9 +188,10 @@ fn a_missing_file_is_an_error_in_the_window() {
 
 #[test]
 fn renaming_a_label_changes_the_legend_and_the_exported_vocabulary() {
-    let mut h = mug_in_two_parts();
+    let mut h = mug_segmented();
     let before = h.state().document.vocabulary.clone().unwrap();
-    let count = before.points_of("mug").len();
+    let first = before.labels[0].clone();
+    let count = before.points_of(&first).len();
     h.get_all_by_label("Rename")
         .next()
         .expect("a Rename button")
@@ -136,45 +199,60 @@ fn renaming_a_label_changes_the_legend_and_the_exported_vocabulary() {
     h.run();
     h.get_by_label("Rename to:").focus();
     h.run();
-    h.get_by_label("Rename to:").type_text("body");
+    h.get_by_label("Rename to:").type_text("renamed");
     h.run();
     h.snapshot_options("label_being_renamed", &snapshot_options());
     h.get_by_label("OK").click();
     h.run();
     let after = h.state().document.vocabulary.clone().unwrap();
-    assert_eq!(after.labels, vec!["body", "top"]);
+    let mut expected = before.labels.clone();
+    expected[0] = "renamed".into();
+    assert_eq!(after.labels, expected);
     assert_eq!(
         after.point_label, before.point_label,
         "a rename moves no point"
     );
-    h.get_by_label(&format!("body  {count}"));
-    assert!(h.query_by_label(&format!("mug  {count}")).is_none());
+    h.get_by_label(&format!("renamed  {count}"));
+    assert!(h.query_by_label(&format!("{first}  {count}")).is_none());
 
+    // The pipeline's exporter writes the renamed vocabulary and a segmentation.ply that reads
+    // back with the same labels per point.
     let dir = tempfile::tempdir().unwrap();
     h.state().export_segmentation(dir.path()).unwrap();
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("vocabulary.json")).unwrap())
             .unwrap();
-    assert_eq!(json["labels"], serde_json::json!(["body", "top"]));
+    assert_eq!(json["labels"], serde_json::json!(expected));
     assert_eq!(json["points_per_label"][0], serde_json::json!(count));
+    let cloud = tagrasp_pipeline::export::segmentation::SegmentationCloud::read(
+        &dir.path().join("segmentation.ply"),
+    )
+    .unwrap();
+    let labels: Vec<u32> = cloud.labels.iter().map(|&l| l as u32).collect();
+    assert_eq!(labels, after.point_label);
 }
 
 #[test]
 fn merging_keeps_the_partition_and_undo_restores_exactly() {
-    let mut h = mug_in_two_parts();
+    let mut h = mug_segmented();
     let before = h.state().document.vocabulary.clone().unwrap();
+    let (keep, absorb) = (before.labels[0].clone(), before.labels[1].clone());
     let n = h.state().document.object.as_ref().unwrap().points.len();
-    h.get_by_label("select mug").click();
+    h.get_by_label(&format!("select {keep}")).click();
     h.run();
-    h.get_by_label("select top").click();
+    h.get_by_label(&format!("select {absorb}")).click();
     h.run();
-    h.get_by_label("Merge top into mug").click();
+    h.get_by_label(&format!("Merge {absorb} into {keep}"))
+        .click();
     h.run();
     let merged = h.state().document.vocabulary.clone().unwrap();
     merged.validate(n).unwrap();
-    assert_eq!(merged.labels, vec!["mug"]);
-    assert_eq!(merged.points_per_label(), vec![n]);
-    h.get_by_label(&format!("mug  {n}"));
+    assert_eq!(merged.labels.len(), before.labels.len() - 1);
+    assert!(merged.index_of(&absorb).is_none());
+    assert_eq!(
+        merged.points_of(&keep).len(),
+        before.points_of(&keep).len() + before.points_of(&absorb).len()
+    );
 
     h.get_by_label("Undo").click();
     h.run();
@@ -186,7 +264,7 @@ fn merging_keeps_the_partition_and_undo_restores_exactly() {
 
 #[test]
 fn a_lasso_splits_off_a_new_label() {
-    let mut h = mug_in_two_parts();
+    let mut h = mug_segmented();
     let n = h.state().document.object.as_ref().unwrap().points.len();
     h.get_by_label("New label:").focus();
     h.run();
@@ -219,24 +297,29 @@ fn a_lasso_splits_off_a_new_label() {
 }
 
 #[test]
-fn project_round_trip_restores_edits_task_and_gains() {
-    let mut h = mug_in_two_parts();
+fn project_round_trip_restores_edits_task_gains_and_archive() {
+    let mut h = mug_segmented();
+    let last = labels(&h).last().unwrap().clone();
+    let dir = tempfile::tempdir().unwrap();
+    let archive_path = dir.path().join("archive.json");
     {
         let app = h.state_mut();
         app.edit(VocabEdit::Rename {
-            from: "top".into(),
+            from: last,
             to: "upper".into(),
         });
         app.document.gains.k_force = 3.5;
         app.document.task = "pour".into();
+        app.document.archive = Some(grasp_on_every_label(app));
+        app.save_archive(&archive_path).unwrap();
     }
     assert!(h.state().document.dirty);
     assert!(h.state().title().ends_with('*'));
-    let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("project.tagrasp.json");
     h.state_mut().save_project(&path).unwrap();
     assert!(!h.state().document.dirty);
     let saved = h.state().document.vocabulary.clone().unwrap();
+    let archive = h.state().document.archive.clone().unwrap();
 
     let mut again = harness(GuiOptions {
         project: Some(path.clone()),
@@ -247,6 +330,142 @@ fn project_round_trip_restores_edits_task_and_gains() {
     assert_eq!(app.document.vocabulary.as_ref(), Some(&saved));
     assert_eq!(app.document.gains.k_force, 3.5);
     assert_eq!(app.document.task, "pour");
+    // archive.json keeps every number to f32 precision (quaternions renormalised on reading).
+    let loaded = app
+        .document
+        .archive
+        .as_ref()
+        .expect("the project's archive is loaded");
+    assert_eq!(loaded.grasps.len(), archive.grasps.len());
+    for (a, b) in loaded.grasps.iter().zip(&archive.grasps) {
+        assert_eq!((a.contact, a.force, a.cell), (b.contact, b.force, b.cell));
+        assert!(
+            a.object_from_hand
+                .rotation
+                .angle_to(&b.object_from_hand.rotation)
+                < 1e-5
+        );
+        assert!(
+            (a.object_from_hand.translation.vector - b.object_from_hand.translation.vector).norm()
+                < 1e-6
+        );
+    }
+    assert_eq!(app.document.archive_path.as_ref(), Some(&archive_path));
     assert!(!app.document.dirty);
     assert!(!app.title().ends_with('*'));
+}
+
+#[test]
+fn a_broken_archive_file_is_an_error_naming_it() {
+    let mut h = mug_segmented();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("archive.json");
+    std::fs::write(&path, "{\"format\": \"tagrasp-archive/1\", \"grasps\": 3}").unwrap();
+    h.state_mut().open_archive(&path);
+    let app = h.state();
+    let last = app.messages.last().expect("an error is shown");
+    assert!(
+        last.is_error && last.text.contains("archive.json"),
+        "{last:?}"
+    );
+    assert!(app.document.archive.is_none());
+}
+
+/// The grasp of `archive` whose contact lies on `label` (one per label by construction).
+fn grasp_on(app: &GuiApp, label: &str) -> usize {
+    let v = app.document.vocabulary.as_ref().unwrap();
+    let p = v.points_of(label)[0];
+    let object = app.document.object.as_ref().unwrap();
+    app.document
+        .archive
+        .as_ref()
+        .unwrap()
+        .grasps
+        .iter()
+        .position(|g| g.contact == object.points[p])
+        .unwrap()
+}
+
+#[test]
+fn applying_a_task_reruns_the_reasoner_and_changes_the_ranking() {
+    let mut h = mug_segmented();
+    let archive = grasp_on_every_label(h.state());
+    h.state_mut().document.archive = Some(archive);
+    h.state_mut().rerank();
+    assert!(
+        h.state().document.ranking.is_empty(),
+        "no task parts yet: nothing ranked"
+    );
+    // Two Table I tasks of the mug whose offline answers grasp different parts.
+    let v = h.state().document.vocabulary.clone().unwrap();
+    let reasoner = tagrasp_pipeline::reason::ReasonerSpec::Offline.build();
+    let tasks = h.state().document.catalogue_tasks.clone();
+    let answers: Vec<(String, String)> = tasks
+        .iter()
+        .map(|t| {
+            let parts = reasoner
+                .reason_with_sizes("mug", t, &v.labels, &v.points_per_label())
+                .unwrap();
+            (t.clone(), parts.grasp_label)
+        })
+        .collect();
+    let (first_task, first_grasp) = answers[0].clone();
+    let (second_task, second_grasp) = answers
+        .iter()
+        .find(|(_, g)| *g != first_grasp)
+        .cloned()
+        .unwrap_or_else(|| panic!("every task grasps the same part: {answers:?}"));
+
+    for (task, grasp_label) in [(&first_task, &first_grasp), (&second_task, &second_grasp)] {
+        type_and_apply_task(&mut h, task);
+        let app = h.state();
+        let parts = app
+            .document
+            .task_parts
+            .as_ref()
+            .expect("the reasoner answered");
+        assert_eq!(parts.reasoner, "offline");
+        assert_eq!(&parts.task, task);
+        assert_eq!(&parts.grasp_label, grasp_label);
+        let ranking = &app.document.ranking;
+        assert_eq!(ranking.len(), v.labels.len());
+        // Only the grasp on L_grasp scores; it is g*.
+        assert_eq!(ranking[0].archive_index, grasp_on(app, grasp_label));
+        assert_eq!(&ranking[0].grasped_label, grasp_label);
+        assert!(ranking[0].score > 0.0);
+        assert!(ranking[1..].iter().all(|r| r.score == 0.0));
+        h.get_by_label("g*");
+    }
+
+    // The gains are live: a larger K_force raises g*'s score by the force term.
+    let before = h.state().document.ranking[0].clone();
+    h.state_mut().document.gains.k_force += 1.0;
+    h.state_mut().rerank();
+    let after = &h.state().document.ranking[0];
+    assert_eq!(after.archive_index, before.archive_index);
+    assert!((after.score - before.score - before.force).abs() < 1e-3);
+
+    // Export: task.json and grasps.json read back through the pipeline's run files.
+    let dir = tempfile::tempdir().unwrap();
+    h.state().export_ranking(dir.path()).unwrap();
+    let task =
+        tagrasp_pipeline::export::run::TaskFile::read(&dir.path().join("task.json")).unwrap();
+    assert_eq!(task.task, second_task);
+    assert_eq!(task.grasp_label, second_grasp);
+    let ranking =
+        tagrasp_pipeline::export::run::RankingFile::read(&dir.path().join("grasps.json")).unwrap();
+    assert_eq!(ranking.best, Some(after.archive_index));
+    assert_eq!(ranking.ranking.len(), v.labels.len());
+}
+
+#[test]
+fn grasps_ranked_with_g_star_highlighted_snapshot() {
+    let mut h = mug_segmented();
+    let archive = grasp_on_every_label(h.state());
+    h.state_mut().document.archive = Some(archive);
+    let task = h.state().document.catalogue_tasks[0].clone();
+    type_and_apply_task(&mut h, &task);
+    assert!(h.state().document.ranking[0].score > 0.0);
+    h.run_steps(3);
+    h.snapshot_options("mug_grasps_ranked", &snapshot_options());
 }

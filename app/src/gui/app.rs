@@ -299,8 +299,45 @@ impl GuiApp {
 
     /// Recomputes the ranking (cheap: on the UI thread) and the viewport's colours and glyphs.
     pub fn rerank(&mut self) {
-        self.document.ranking = pipeline_jobs::rank(&self.document);
+        match pipeline_jobs::rank(&self.document) {
+            Ok(ranking) => self.document.ranking = ranking,
+            Err(err) => {
+                self.document.ranking.clear();
+                self.error(format!("{err:#}"));
+            }
+        }
         self.viewport.invalidate();
+    }
+
+    /// Opens an `archive.json` and ranks it for the current task.
+    pub fn open_archive(&mut self, path: &Path) {
+        match pipeline_jobs::load_archive(path) {
+            Ok(archive) => {
+                self.notice(format!(
+                    "{}: {} grasps of {:?}",
+                    path.display(),
+                    archive.grasps.len(),
+                    archive.object
+                ));
+                self.document.archive = Some(archive);
+                self.document.archive_path = Some(path.to_path_buf());
+                self.document.dirty = true;
+                self.rerank();
+            }
+            Err(err) => self.error(format!("{err:#}")),
+        }
+    }
+
+    /// Saves the archive as an `archive.json` and remembers the path for the project file.
+    pub fn save_archive(&mut self, path: &Path) -> anyhow::Result<()> {
+        let Some(archive) = &self.document.archive else {
+            anyhow::bail!("nothing to save: no archive");
+        };
+        pipeline_jobs::save_archive(path, archive)?;
+        self.document.archive_path = Some(path.to_path_buf());
+        self.document.dirty = true;
+        self.notice(format!("saved {}", path.display()));
+        Ok(())
     }
 
     /// Starts QD generation with the panel's budget and seed.
@@ -448,7 +485,10 @@ impl GuiApp {
         self.panels.task_text = project.task;
         self.document.task_parts = project.task_parts;
         self.document.gains = project.gains;
-        self.document.archive_path = project.archive_path;
+        self.document.archive_path = None;
+        if let Some(path) = project.archive_path {
+            self.open_archive(&path);
+        }
         self.document.dirty = false;
         self.rerank();
     }

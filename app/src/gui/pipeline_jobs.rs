@@ -12,7 +12,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use tagrasp_pipeline::{Archive, Object, TaskParts, Vocabulary};
+use tagrasp_pipeline::export::run::{RankingFile, TaskFile};
+use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
+use tagrasp_pipeline::label::offline::OfflineLabeler;
+use tagrasp_pipeline::qd::QdConfig;
+use tagrasp_pipeline::reason::ReasonerSpec;
+use tagrasp_pipeline::score::{Ranking, ScoreConfig, score_archive};
+use tagrasp_pipeline::segment::GeometricSegmenter;
+use tagrasp_pipeline::{Archive, Object, PcaFrame, TaskParts, Vocabulary};
 
 /// The repository's `assets/` folder: `$TAGRASP_ASSETS`, else next to the workspace.
 pub fn assets_dir() -> PathBuf {
@@ -65,32 +72,124 @@ pub fn load_object(source: &ObjectSource) -> anyhow::Result<(Object, Vec<String>
     }
 }
 
-/// Segments the object into a vocabulary. Until the segmentation stage is wired in, the whole
-/// object is one part named after it.
+/// Size in pixels of the CPU point-splat views the segment stage labels and exports (the CLI's
+/// default, so the GUI's segmentation equals `tagrasp segment`'s).
+pub const VIEW_SIZE_PX: u32 = 512;
+
+/// The CPU point-splat views along the principal axes (exact point ids for back-projection).
+fn splat_views(object: &Object) -> anyhow::Result<Vec<tagrasp_pipeline::ViewImage>> {
+    let frame = PcaFrame::from_points(&object.points).with_context(|| {
+        format!(
+            "object {:?}: its points have no principal axes",
+            object.name
+        )
+    })?;
+    Ok(tagrasp_pipeline::segment::splat::splat_views(
+        object,
+        &frame,
+        VIEW_SIZE_PX,
+    ))
+}
+
+/// Segments the object into a vocabulary with the pipeline's defaults: the geometric segmenter
+/// and the offline labeler, projected to the points (the segment stage of `tagrasp segment`).
 pub fn segment(object: &Object) -> anyhow::Result<Vocabulary> {
     if object.points.is_empty() {
         bail!("the object has no points");
     }
-    Ok(Vocabulary {
-        labels: vec![object.name.clone()],
-        point_label: vec![0; object.points.len()],
-    })
+    let frame = PcaFrame::from_points(&object.points).with_context(|| {
+        format!(
+            "object {:?}: its points have no principal axes",
+            object.name
+        )
+    })?;
+    let views = splat_views(object)?;
+    let outcome = tagrasp_pipeline::project::segment_and_label(
+        object,
+        &frame,
+        &views,
+        &GeometricSegmenter::default(),
+        &OfflineLabeler,
+    )
+    .with_context(|| format!("cannot segment {:?}", object.name))?;
+    Ok(outcome.vocabulary)
 }
 
-/// Asks the reasoner for L_grasp and L_task; `None` where no reasoner is available yet.
+/// Asks the offline reasoner for L_grasp and L_task (always `Some`; an error where the reasoner
+/// cannot answer, e.g. an empty vocabulary).
 pub fn reason(
-    _object_name: &str,
-    _task: &str,
-    _vocabulary: &Vocabulary,
+    object_name: &str,
+    task: &str,
+    vocabulary: &Vocabulary,
 ) -> anyhow::Result<Option<TaskParts>> {
-    Ok(None)
+    let reasoner = ReasonerSpec::Offline.build();
+    let parts = reasoner
+        .reason_with_sizes(
+            object_name,
+            task,
+            &vocabulary.labels,
+            &vocabulary.points_per_label(),
+        )
+        .with_context(|| format!("the {} reasoner on {task:?}", reasoner.name()))?;
+    Ok(Some(parts))
 }
 
-/// Ranks the document's archive for its task parts and gains, best first (empty when there is no
-/// archive, no vocabulary or no task parts).
-pub fn rank(document: &Document) -> Vec<RankedGrasp> {
-    let _gains: Gains = document.gains;
-    Vec::new()
+/// The score configuration of the document's gains.
+fn score_config(gains: Gains) -> ScoreConfig {
+    ScoreConfig {
+        k_force: gains.k_force,
+        k_dist: gains.k_dist,
+        normalized: gains.normalised,
+    }
+}
+
+/// Scores the document's archive with the pipeline's task score; `Ok(None)` when there is no
+/// archive, object, vocabulary or task parts yet.
+fn score(document: &Document) -> anyhow::Result<Option<Ranking>> {
+    let (Some(object), Some(vocabulary), Some(archive), Some(parts)) = (
+        &document.object,
+        &document.vocabulary,
+        &document.archive,
+        &document.task_parts,
+    ) else {
+        return Ok(None);
+    };
+    let ranking = score_archive(
+        object,
+        vocabulary,
+        archive,
+        &parts.grasp_label,
+        &parts.task_label,
+        &score_config(document.gains),
+    )
+    .context("cannot rank the archive")?;
+    Ok(Some(ranking))
+}
+
+/// Ranks the document's archive for its task parts and gains, best first, with C(g, T) of the
+/// pipeline's score (empty when there is no archive, no vocabulary or no task parts).
+pub fn rank(document: &Document) -> anyhow::Result<Vec<RankedGrasp>> {
+    let Some(ranking) = score(document)? else {
+        return Ok(Vec::new());
+    };
+    let (Some(archive), Some(vocabulary)) = (&document.archive, &document.vocabulary) else {
+        return Ok(Vec::new());
+    };
+    Ok(ranking
+        .entries
+        .iter()
+        .map(|e| RankedGrasp {
+            archive_index: e.archive_index,
+            score: e.score,
+            grasped_label: vocabulary
+                .labels
+                .get(e.grasped_label as usize)
+                .cloned()
+                .unwrap_or_default(),
+            force: archive.grasps.get(e.archive_index).map_or(0.0, |g| g.force),
+            d_task: e.d_task,
+        })
+        .collect())
 }
 
 /// Progress of a QD run.
@@ -106,15 +205,45 @@ pub struct QdProgress {
     pub budget: u64,
 }
 
-/// Runs QD generation; reports progress through `report`, stops early when `cancel` is set.
+/// Runs the pipeline's QD generation (ME-SCS, default configuration, `budget` evaluations, seeded)
+/// on the calling thread; reports progress through `report` (the pipeline reports no partial
+/// archive, so the archive argument is `None`), stops early when `cancel` is set and returns what
+/// was found by then.
 pub fn generate_archive(
-    _object: &Object,
-    _budget: u64,
-    _seed: u64,
-    _report: &dyn Fn(QdProgress, Option<&Archive>),
-    _cancel: &AtomicBool,
+    object: &Object,
+    budget: u64,
+    seed: u64,
+    report: &dyn Fn(QdProgress, Option<&Archive>),
+    cancel: &AtomicBool,
 ) -> anyhow::Result<Archive> {
-    bail!("QD generation is not available in this build yet")
+    let config = QdConfig {
+        evaluations: budget,
+        seed,
+        ..QdConfig::default()
+    };
+    let progress = |p: &tagrasp_pipeline::qd::QdProgress| {
+        report(
+            QdProgress {
+                evaluations: p.evaluations,
+                successes: p.successes,
+                cells: p.cells as u64,
+                budget: p.budget,
+            },
+            None,
+        );
+    };
+    tagrasp_pipeline::qd::generate_archive(object, &config, &progress, cancel)
+        .with_context(|| format!("QD generation on {:?}", object.name))
+}
+
+/// Reads an `archive.json` (format `tagrasp-archive/1`).
+pub fn load_archive(path: &Path) -> anyhow::Result<Archive> {
+    Ok(tagrasp_pipeline::archive::json::read(path)?)
+}
+
+/// Writes the archive as `archive.json` (atomically).
+pub fn save_archive(path: &Path, archive: &Archive) -> anyhow::Result<()> {
+    Ok(tagrasp_pipeline::archive::json::write(archive, path)?)
 }
 
 /// A result sent back by a background job.
@@ -338,7 +467,11 @@ impl Jobs {
     }
 }
 
-/// Writes the annotated segmentation (`vocabulary.json`) into `dir`; returns the files written.
+/// Size of the control group written into `grasps.json` (the paper's end-to-end study).
+pub const CONTROL_GROUP_SIZE: usize = 5;
+
+/// Writes the annotated segmentation (`segmentation.ply`, `vocabulary.json` and the views'
+/// segment pictures) into `dir` with the pipeline's exporter; returns the files written.
 pub fn export_segmentation(
     dir: &Path,
     object: &Object,
@@ -347,54 +480,49 @@ pub fn export_segmentation(
     vocabulary
         .validate(object.points.len())
         .context("the vocabulary is not a partition of the object's points")?;
-    let json = serde_json::json!({
-        "format": "tagrasp-vocabulary/1",
-        "object": object.name,
-        "labels": vocabulary.labels,
-        "points_per_label": vocabulary.points_per_label(),
-        "point_label": vocabulary.point_label,
-    });
-    let path = dir.join("vocabulary.json");
-    tagrasp_pipeline::write_atomic(&path, &serde_json::to_vec_pretty(&json)?)
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(path.display().to_string())
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let views = splat_views(object)?;
+    let written = write_annotated_segmentation(
+        dir,
+        object,
+        vocabulary,
+        &views,
+        PlyEncoding::BinaryLittleEndian,
+    )
+    .with_context(|| format!("cannot write the segmentation into {}", dir.display()))?;
+    Ok(list(&written))
 }
 
-/// Writes the ranking (`grasps.json`) into `dir`; returns the files written.
+/// Writes the task (`task.json`) and the ranking (`grasps.json`, with a seeded control group)
+/// into `dir` with the pipeline's run files; returns the files written.
 pub fn export_ranking(dir: &Path, document: &Document) -> anyhow::Result<String> {
     let Some(archive) = &document.archive else {
         bail!("nothing to export: no archive");
     };
-    if document.ranking.is_empty() {
-        bail!("nothing to export: the archive is not ranked (needs L_grasp and L_task)");
-    }
-    let ranking: Vec<_> = document
-        .ranking
+    let Some(parts) = &document.task_parts else {
+        bail!("nothing to export: no L_grasp and L_task (apply a task first)");
+    };
+    let (Some(ranking), Some(vocabulary)) = (score(document)?, &document.vocabulary) else {
+        bail!("nothing to export: the archive is not ranked");
+    };
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let object = document.object_name();
+    let task_path = dir.join("task.json");
+    TaskFile::new(object, parts)
+        .write(&task_path)
+        .with_context(|| format!("writing {}", task_path.display()))?;
+    let control = ranking.control_group(archive, CONTROL_GROUP_SIZE, archive.seed);
+    let ranking_path = dir.join("grasps.json");
+    RankingFile::new(object, &parts.task, archive, vocabulary, &ranking, &control)?
+        .write(&ranking_path)
+        .with_context(|| format!("writing {}", ranking_path.display()))?;
+    Ok(list(&[task_path, ranking_path]))
+}
+
+fn list(paths: &[PathBuf]) -> String {
+    paths
         .iter()
-        .map(|r| {
-            let g = &archive.grasps[r.archive_index];
-            let t = g.object_from_hand.translation.vector;
-            let q = g.object_from_hand.rotation.coords;
-            serde_json::json!({
-                "archive_index": r.archive_index,
-                "score": r.score,
-                "grasped_label": r.grasped_label,
-                "force": r.force,
-                "d_task": r.d_task,
-                "width": g.width,
-                "contact": [g.contact.x, g.contact.y, g.contact.z],
-                "pose": {"position": [t.x, t.y, t.z], "orientation": [q.x, q.y, q.z, q.w]},
-            })
-        })
-        .collect();
-    let json = serde_json::json!({
-        "format": "tagrasp-grasps/1",
-        "object": document.object_name(),
-        "task": document.task,
-        "ranking": ranking,
-    });
-    let path = dir.join("grasps.json");
-    tagrasp_pipeline::write_atomic(&path, &serde_json::to_vec_pretty(&json)?)
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(path.display().to_string())
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
 }

@@ -17,6 +17,26 @@ impl GuiApp {
                 {
                     self.open_project(&path);
                 }
+                if ui.button("Open archive...").clicked()
+                    && let Some(path) = rfd::FileDialog::new()
+                        .add_filter("tagrasp archive", &["json"])
+                        .pick_file()
+                {
+                    self.open_archive(&path);
+                }
+                if ui
+                    .add_enabled(
+                        self.document.archive.is_some(),
+                        egui::Button::new("Save archive as..."),
+                    )
+                    .clicked()
+                    && let Some(path) = rfd::FileDialog::new()
+                        .set_file_name("archive.json")
+                        .save_file()
+                    && let Err(err) = self.save_archive(&path)
+                {
+                    self.error(format!("{err:#}"));
+                }
                 if ui.button("Save project").clicked() {
                     let path = self
                         .project_path
