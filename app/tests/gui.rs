@@ -469,3 +469,105 @@ fn grasps_ranked_with_g_star_highlighted_snapshot() {
     h.run_steps(3);
     h.snapshot_options("mug_grasps_ranked", &snapshot_options());
 }
+
+#[test]
+fn qd_runs_on_a_job_thread_and_its_archive_arrives() {
+    let mut h = mug_segmented();
+    h.state_mut().panels.qd_budget = 200;
+    h.state_mut().panels.qd_seed = 1;
+    h.get_by_label("Generate").click();
+    h.run_steps(2);
+    assert!(
+        h.state().jobs.running().any(|j| j.name.starts_with("QD")),
+        "QD runs in the background"
+    );
+    settle(&mut h);
+    let app = h.state();
+    let archive = app.document.archive.as_ref().expect("QD made an archive");
+    assert_eq!(archive.evaluations, 200);
+    assert_eq!(archive.object, "mug");
+    let progress = app.panels.qd_progress.expect("progress was reported");
+    assert_eq!(progress.budget, 200);
+    assert!(progress.evaluations > 0 && progress.evaluations <= 200);
+    let last = app.messages.last().expect("a notice");
+    assert!(!last.is_error && last.text.starts_with("QD:"), "{last:?}");
+}
+
+#[test]
+fn plan_a_top_grasp_and_play_it() {
+    let mut h = mug_segmented();
+    // A top-down grasp of the rim's highest point (hand +z pointing down).
+    let mut archive = grasp_on_every_label(h.state());
+    {
+        let object = h.state().document.object.as_ref().unwrap();
+        let top = object
+            .points
+            .iter()
+            .copied()
+            .max_by(|a, b| a.z.total_cmp(&b.z))
+            .unwrap();
+        let grasp = &mut archive.grasps[0];
+        grasp.contact = top;
+        grasp.object_from_hand = Isometry3::from_parts(
+            Translation3::new(top.x, top.y, top.z - 0.01),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI),
+        );
+        grasp.width = 0.02;
+    }
+    h.state_mut().document.archive = Some(archive.clone());
+    h.state_mut().plan_grasp(0);
+    h.run_steps(2);
+    settle(&mut h);
+    let app = h.state();
+    let plan = app
+        .document
+        .plan
+        .as_ref()
+        .unwrap_or_else(|| panic!("not planned: {:?}", app.messages.last()));
+    assert_eq!(plan.object_from_hand, archive.grasps[0].object_from_hand);
+    assert!(app.panels.plan_playing);
+    h.run_steps(5);
+    assert!(h.state().document.plan_time_s > 0.0, "playback advances");
+    h.get_by_label("Pause").click();
+    h.run_steps(2);
+    let paused = h.state().document.plan_time_s;
+    h.run_steps(3);
+    assert_eq!(h.state().document.plan_time_s, paused, "paused");
+    // The arm is drawn: its glyphs are in the scene's lines.
+    let mut lines = Vec::new();
+    tagrasp::gui::scene::arm_glyphs(&h.state().document, &mut lines);
+    assert!(lines.len() > 50, "{} arm lines", lines.len());
+}
+
+#[test]
+fn an_unreachable_grasp_is_an_error_in_the_window() {
+    let mut h = mug_segmented();
+    let archive = grasp_on_every_label(h.state());
+    h.state_mut().document.archive = Some(archive);
+    let task = h.state().document.catalogue_tasks[0].clone();
+    type_and_apply_task(&mut h, &task);
+    // A grasp from under the table: the hand below the mug's lowest point, approaching upwards.
+    let index = {
+        let app = h.state_mut();
+        let object = app.document.object.as_ref().unwrap();
+        let bottom = object
+            .points
+            .iter()
+            .copied()
+            .min_by(|a, b| a.z.total_cmp(&b.z))
+            .unwrap();
+        let grasp = &mut app.document.archive.as_mut().unwrap().grasps[0];
+        grasp.object_from_hand = Isometry3::translation(bottom.x, bottom.y, bottom.z - 0.02);
+        0
+    };
+    h.state_mut().plan_grasp(index);
+    h.run_steps(2);
+    settle(&mut h);
+    let app = h.state();
+    let last = app.messages.last().expect("a message");
+    assert!(
+        last.is_error && last.text.contains("cannot plan"),
+        "{last:?}"
+    );
+    assert!(app.document.plan.is_none());
+}

@@ -71,6 +71,8 @@ pub struct PanelState {
     pub open_name: String,
     /// Show the "unsaved changes" dialog.
     pub confirm_close: bool,
+    /// Plan playback running.
+    pub plan_playing: bool,
 }
 
 /// The operator GUI (an `eframe::App`).
@@ -403,6 +405,8 @@ impl GuiApp {
                 doc.archive = None;
                 doc.archive_path = None;
                 doc.ranking.clear();
+                doc.plan = None;
+                doc.plan_time_s = 0.0;
                 doc.dirty = false;
                 doc.object = Some(object.clone());
                 self.viewport.set_object(&self.document);
@@ -462,7 +466,69 @@ impl GuiApp {
                 self.document.dirty = true;
                 self.rerank();
             }
+            JobOutput::Planned {
+                archive_index,
+                plan,
+            } => {
+                self.notice(format!(
+                    "planned grasp {archive_index}: {:.1} s, {} waypoints",
+                    pipeline_jobs::plan_duration_s(&plan),
+                    plan.waypoints.len()
+                ));
+                self.document.plan = Some(*plan);
+                self.document.plan_time_s = 0.0;
+                self.panels.plan_playing = true;
+                self.viewport.invalidate();
+            }
             JobOutput::Failed { job, error } => self.error(format!("{job}: {error}")),
+        }
+    }
+
+    /// Plans the arm (in the background) to the archive's grasp `archive_index`.
+    pub fn plan_grasp(&mut self, archive_index: usize) {
+        let (Some(object), Some(grasp)) = (
+            self.document.object.clone(),
+            self.document
+                .archive
+                .as_ref()
+                .and_then(|a| a.grasps.get(archive_index).cloned()),
+        ) else {
+            self.error("no such grasp to plan");
+            return;
+        };
+        self.jobs
+            .spawn(format!("planning grasp {archive_index}"), move |_| {
+                let plan = pipeline_jobs::plan(&object, &grasp)?;
+                Ok(JobOutput::Planned {
+                    archive_index,
+                    plan: Box::new(plan),
+                })
+            });
+    }
+
+    /// Moves the plan's playback to `t_s` (clamped to the plan).
+    pub fn set_plan_time(&mut self, t_s: f64) {
+        let Some(plan) = &self.document.plan else {
+            return;
+        };
+        self.document.plan_time_s = t_s.clamp(0.0, pipeline_jobs::plan_duration_s(plan));
+        self.viewport.invalidate();
+    }
+
+    fn advance_playback(&mut self, ctx: &egui::Context) {
+        let Some(plan) = &self.document.plan else {
+            return;
+        };
+        if !self.panels.plan_playing {
+            return;
+        }
+        let duration = pipeline_jobs::plan_duration_s(plan);
+        let dt = f64::from(ctx.input(|i| i.stable_dt).min(0.1));
+        self.set_plan_time(self.document.plan_time_s + dt);
+        if self.document.plan_time_s >= duration {
+            self.panels.plan_playing = false;
+        } else {
+            ctx.request_repaint();
         }
     }
 
@@ -552,6 +618,7 @@ impl GuiApp {
         self.handle_dropped_files(&ctx);
         self.handle_close(&ctx);
         self.handle_shortcuts(&ctx);
+        self.advance_playback(&ctx);
 
         egui::Panel::top("menu").show(ui, |ui| self.menu_bar(ui));
         egui::Panel::bottom("status").show(ui, |ui| self.status_bar(ui));

@@ -4,6 +4,7 @@
 use super::edits::{EditError, EditHistory, VocabEdit};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
+use tagrasp_pipeline::plan::Plan;
 use tagrasp_pipeline::{Archive, Object, PcaFrame, TaskParts, Vocabulary};
 
 /// Where the object came from.
@@ -95,6 +96,10 @@ pub struct Document {
     pub ranking: Vec<RankedGrasp>,
     /// Unsaved changes since the project was last saved or opened.
     pub dirty: bool,
+    /// The arm's plan to a grasp of the archive, for playback.
+    pub plan: Option<Plan>,
+    /// Playback time in the plan (s from its start).
+    pub plan_time_s: f64,
 }
 
 impl Document {

@@ -60,3 +60,6 @@ pub fn dim(colour: [u8; 4], factor: f32) -> [u8; 4] {
 pub fn to_egui(c: [u8; 4]) -> egui::Color32 {
     egui::Color32::from_rgb(c[0], c[1], c[2])
 }
+
+/// The arm's bodies during plan playback.
+pub const ARM: [u8; 4] = [170, 200, 255, 255];

@@ -6,6 +6,7 @@
 
 use super::document::{Document, Gains, ObjectSource, RankedGrasp};
 use anyhow::{Context as _, bail};
+use nalgebra::Isometry3;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -15,6 +16,7 @@ use std::time::{Duration, Instant};
 use tagrasp_pipeline::export::run::{RankingFile, TaskFile};
 use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
 use tagrasp_pipeline::label::offline::OfflineLabeler;
+use tagrasp_pipeline::plan::{Plan, PlanConfig, ShapeSpec};
 use tagrasp_pipeline::qd::QdConfig;
 use tagrasp_pipeline::reason::ReasonerSpec;
 use tagrasp_pipeline::score::{Ranking, ScoreConfig, score_archive};
@@ -236,6 +238,37 @@ pub fn generate_archive(
         .with_context(|| format!("QD generation on {:?}", object.name))
 }
 
+/// Plans the Panda arm to `grasp` of the object with the pipeline's default planner (the object
+/// on the table in front of the robot).
+pub fn plan(object: &Object, grasp: &tagrasp_pipeline::Grasp) -> anyhow::Result<Plan> {
+    tagrasp_pipeline::plan::plan_grasp(
+        object,
+        &grasp.object_from_hand,
+        grasp.width,
+        &PlanConfig::default(),
+    )
+    .with_context(|| format!("cannot plan the grasp on {:?}", object.name))
+}
+
+/// The plan's duration (s).
+pub fn plan_duration_s(plan: &Plan) -> f64 {
+    plan.waypoints.last().map_or(0.0, |w| w.t)
+}
+
+/// The arm's collision bodies at time `t_s` of the plan, in the object frame: each link's
+/// capsules and boxes (from `arm_body_shapes` placed by `link_poses` of the sampled joints).
+pub fn arm_shapes_at(plan: &Plan, t_s: f64) -> Vec<(Isometry3<f32>, ShapeSpec)> {
+    let Some(waypoint) = plan.sample(t_s) else {
+        return Vec::new();
+    };
+    let object_from_base = plan.object_in_base.inverse();
+    let poses = tagrasp_pipeline::plan::link_poses(&waypoint.q);
+    tagrasp_pipeline::plan::arm_body_shapes(waypoint.gripper_width_m)
+        .into_iter()
+        .filter_map(|s| poses.get(s.frame).map(|p| (object_from_base * p, s.shape)))
+        .collect()
+}
+
 /// Reads an `archive.json` (format `tagrasp-archive/1`).
 pub fn load_archive(path: &Path) -> anyhow::Result<Archive> {
     Ok(tagrasp_pipeline::archive::json::read(path)?)
@@ -275,6 +308,13 @@ pub enum JobOutput {
     QdProgress(QdProgress, Option<Archive>),
     /// QD finished.
     QdDone(Archive),
+    /// The arm was planned to a grasp.
+    Planned {
+        /// The grasp's archive index.
+        archive_index: usize,
+        /// The plan.
+        plan: Box<Plan>,
+    },
     /// A job failed.
     Failed {
         /// What was running.

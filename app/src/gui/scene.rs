@@ -6,6 +6,7 @@ use super::glyphs::hand_glyph;
 use super::palette;
 use nalgebra::{Point3, Vector3};
 use std::sync::Arc;
+use tagrasp_pipeline::plan::ShapeSpec;
 use tagrasp_render::viewport::LineSegment;
 
 /// How points are coloured.
@@ -212,5 +213,76 @@ pub fn grasp_glyphs(
             width_px,
             out,
         );
+    }
+}
+
+/// Line glyphs of the arm's collision bodies at the document's playback time: each capsule as its
+/// axis and two rings of its radius at the ends, each box as its 12 edges.
+pub fn arm_glyphs(document: &Document, out: &mut Vec<LineSegment>) {
+    let Some(plan) = &document.plan else {
+        return;
+    };
+    let colour = palette::ARM;
+    let mut line = |a: Point3<f32>, b: Point3<f32>| {
+        out.push(LineSegment {
+            a: [a.x, a.y, a.z],
+            b: [b.x, b.y, b.z],
+            colour,
+            width_px: 1.5,
+        });
+    };
+    for (object_from_link, shape) in super::pipeline_jobs::arm_shapes_at(plan, document.plan_time_s)
+    {
+        match shape {
+            ShapeSpec::Capsule { a, b, radius } => {
+                let (a, b) = (Point3::from(a), Point3::from(b));
+                line(object_from_link * a, object_from_link * b);
+                let axis = (b - a).try_normalize(1e-9).unwrap_or_else(Vector3::z);
+                let helper = if axis.x.abs() < 0.9 {
+                    Vector3::x()
+                } else {
+                    Vector3::y()
+                };
+                let u = axis.cross(&helper).normalize() * radius;
+                let v = axis.cross(&u);
+                const SEGMENTS: usize = 12;
+                for end in [a, b] {
+                    let ring = |k: usize| {
+                        let angle = k as f32 / SEGMENTS as f32 * std::f32::consts::TAU;
+                        object_from_link * (end + u * angle.cos() + v * angle.sin())
+                    };
+                    for k in 0..SEGMENTS {
+                        line(ring(k), ring(k + 1));
+                    }
+                }
+                for k in 0..4 {
+                    let angle = k as f32 * std::f32::consts::FRAC_PI_2;
+                    let offset = u * angle.cos() + v * angle.sin();
+                    line(
+                        object_from_link * (a + offset),
+                        object_from_link * (b + offset),
+                    );
+                }
+            }
+            ShapeSpec::Cuboid {
+                center,
+                half_extents,
+            } => {
+                let c = Point3::from(center);
+                let h = Vector3::from(half_extents);
+                let corner = |i: usize| {
+                    let sign = |bit: usize| if i & bit != 0 { 1.0 } else { -1.0 };
+                    object_from_link
+                        * (c + Vector3::new(sign(1) * h.x, sign(2) * h.y, sign(4) * h.z))
+                };
+                for i in 0..8 {
+                    for bit in [1, 2, 4] {
+                        if i & bit == 0 {
+                            line(corner(i), corner(i | bit));
+                        }
+                    }
+                }
+            }
+        }
     }
 }

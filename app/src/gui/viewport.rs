@@ -205,6 +205,7 @@ impl ViewportState {
             let mut lines = Vec::new();
             scene::table_and_axes(document, &self.style, &mut lines);
             scene::grasp_glyphs(document, &self.style, self.focused_grasp, &mut lines);
+            scene::arm_glyphs(document, &mut lines);
             self.scene.lines = Arc::new(lines);
             self.scene.lines_version = self.version();
             self.lines_dirty = false;

@@ -3,6 +3,59 @@
 use crate::gui::app::GuiApp;
 
 impl GuiApp {
+    fn plan_controls(&mut self, ui: &mut egui::Ui) {
+        let target = self.viewport.focused_grasp.or_else(|| {
+            self.document
+                .ranking
+                .first()
+                .filter(|r| r.score > 0.0)
+                .map(|r| r.archive_index)
+        });
+        let planning = self.jobs.running().any(|j| j.name.starts_with("planning"));
+        ui.horizontal(|ui| {
+            let text = match (target, self.viewport.focused_grasp) {
+                (Some(i), Some(_)) => format!("Plan grasp {i}"),
+                _ => "Plan g*".to_owned(),
+            };
+            if ui
+                .add_enabled(target.is_some() && !planning, egui::Button::new(text))
+                .clicked()
+                && let Some(i) = target
+            {
+                self.plan_grasp(i);
+            }
+            if self.document.plan.is_some() {
+                let label = if self.panels.plan_playing {
+                    "Pause"
+                } else {
+                    "Play"
+                };
+                if ui.button(label).clicked() {
+                    if !self.panels.plan_playing
+                        && self.document.plan.as_ref().is_some_and(|p| {
+                            self.document.plan_time_s
+                                >= crate::gui::pipeline_jobs::plan_duration_s(p)
+                        })
+                    {
+                        self.set_plan_time(0.0);
+                    }
+                    self.panels.plan_playing = !self.panels.plan_playing;
+                }
+            }
+        });
+        if let Some(plan) = &self.document.plan {
+            let duration = crate::gui::pipeline_jobs::plan_duration_s(plan);
+            let mut t = self.document.plan_time_s;
+            if ui
+                .add(egui::Slider::new(&mut t, 0.0..=duration).text("t (s)"))
+                .changed()
+            {
+                self.panels.plan_playing = false;
+                self.set_plan_time(t);
+            }
+        }
+    }
+
     pub(crate) fn grasps_panel(&mut self, ui: &mut egui::Ui) {
         egui::CollapsingHeader::new("Grasps")
             .default_open(true)
@@ -51,6 +104,7 @@ impl GuiApp {
                 if let Some(i) = focus {
                     self.viewport.focus_grasp(&self.document, i);
                 }
+                self.plan_controls(ui);
             });
     }
 }
