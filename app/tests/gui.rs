@@ -537,6 +537,15 @@ fn plan_a_top_grasp_and_play_it() {
     let mut lines = Vec::new();
     tagrasp::gui::scene::arm_glyphs(&h.state().document, &mut lines);
     assert!(lines.len() > 50, "{} arm lines", lines.len());
+    // At the end of the plan the hand is at the grasp: the arm above the mug.
+    let app = h.state_mut();
+    let end = tagrasp::gui::pipeline_jobs::plan_duration_s(app.document.plan.as_ref().unwrap());
+    app.set_plan_time(end);
+    // Zoom out to see the whole arm.
+    h.state_mut().viewport.camera.distance *= 5.0;
+    h.state_mut().viewport.invalidate();
+    h.run_steps(3);
+    h.snapshot_options("mug_arm_at_grasp", &snapshot_options());
 }
 
 #[test]
