@@ -79,3 +79,43 @@ fn preference_file_binomial_test() {
         "{err}"
     );
 }
+
+#[test]
+fn dev_set_with_the_default_pipeline_reaches_the_target() {
+    use tagrasp_pipeline::PcaFrame;
+    use tagrasp_pipeline::label::offline::OfflineLabeler;
+    use tagrasp_pipeline::project::segment_and_label;
+    use tagrasp_pipeline::segment::GeometricSegmenter;
+    use tagrasp_pipeline::segment::splat::splat_views;
+    let gt = gt_dir();
+    let parts = PartRegions::load(&gt.join("parts.json")).unwrap();
+    let tasks = TaskRegions::load(&gt.join("tasks.json")).unwrap();
+    let meshes = Catalogue::assets_dir().unwrap().join("ycb");
+    let opts = LoadOptions::default();
+    let report = eval::run_eval(
+        &parts,
+        &tasks,
+        &[],
+        "pipeline",
+        &OfflineReasoner,
+        1,
+        |name, g| {
+            let object =
+                load_object(&meshes.join(&g.mesh), name, &opts).map_err(|e| e.to_string())?;
+            let frame = PcaFrame::from_points(&object.points).ok_or("no PCA frame")?;
+            let views = splat_views(&object, &frame, 512);
+            let segmented = segment_and_label(
+                &object,
+                &frame,
+                &views,
+                &GeometricSegmenter::default(),
+                &OfflineLabeler,
+            )
+            .map_err(|e| e.to_string())?;
+            Ok((object.points, segmented.vocabulary))
+        },
+    )
+    .unwrap();
+    assert_eq!(report.combinations.len(), 22);
+    assert!(report.mean.iou >= 0.80, "{}", report.table());
+}

@@ -5,13 +5,21 @@ use std::path::{Path, PathBuf};
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::eval::{self, PartRegions, Preferences, TaskRegions};
 use tagrasp_pipeline::input::{LoadOptions, load_object};
+use tagrasp_pipeline::label::offline::OfflineLabeler;
+use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::reason::ReasonerSpec;
+use tagrasp_pipeline::segment::GeometricSegmenter;
+use tagrasp_pipeline::segment::splat::splat_views;
+use tagrasp_pipeline::{Object, PcaFrame, Vocabulary};
 
 /// Which segmentation the predicted grasp regions come from.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum SegmentationSource {
-    /// The ground-truth parts themselves: measures the reasoner alone.
+    /// The pipeline's default segment stage (geometric segmenter, offline labeler, projection
+    /// of CPU point-splat views), as `tagrasp segment` does.
     #[default]
+    Pipeline,
+    /// The ground-truth parts themselves: measures the reasoner alone.
     Gt,
 }
 
@@ -30,7 +38,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',')]
     pub objects: Vec<String>,
     /// Where the segmentation comes from.
-    #[arg(long, value_enum, default_value_t = SegmentationSource::Gt)]
+    #[arg(long, value_enum, default_value_t = SegmentationSource::Pipeline)]
     pub segmentation: SegmentationSource,
     /// The reasoner: `offline` or `openai[:model]`.
     #[arg(long, default_value = "offline")]
@@ -77,6 +85,26 @@ pub fn gt_dir(given: Option<&Path>) -> anyhow::Result<PathBuf> {
         .with_context(|| format!("no ground truth found (looked in {candidates:?}); give --gt DIR"))
 }
 
+/// The default segment stage on CPU point-splat views (no GPU needed).
+fn segment_default(object: &Object) -> Result<Vocabulary, String> {
+    let frame = PcaFrame::from_points(&object.points).ok_or_else(|| {
+        format!(
+            "object {:?}: its points have no principal axes",
+            object.name
+        )
+    })?;
+    let views = splat_views(object, &frame, 512);
+    segment_and_label(
+        object,
+        &frame,
+        &views,
+        &GeometricSegmenter::default(),
+        &OfflineLabeler,
+    )
+    .map(|s| s.vocabulary)
+    .map_err(|e| e.to_string())
+}
+
 /// Runs `tagrasp eval`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let gt = gt_dir(args.gt.as_deref())?;
@@ -95,6 +123,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let segmentation = match args.segmentation {
         SegmentationSource::Gt => "ground truth",
+        SegmentationSource::Pipeline => "pipeline (geometric segmenter, offline labeler)",
     };
     let mut report = eval::run_eval(
         &parts,
@@ -108,6 +137,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let object = load_object(&mesh, name, &load).map_err(|e| e.to_string())?;
             let vocabulary = match args.segmentation {
                 SegmentationSource::Gt => eval::gt_vocabulary(gt_object, &object.points),
+                SegmentationSource::Pipeline => segment_default(&object)?,
             };
             tracing::info!(
                 "{name}: {} labels {:?}",
