@@ -1,10 +1,177 @@
-//! `tagrasp run`.
+//! `tagrasp run`: render, segment, label, reason, QD (or a given archive), score, export.
+
+use super::common::ObjectArgs;
+use anyhow::Context as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
+use tagrasp_pipeline::label::Labeler;
+use tagrasp_pipeline::label::offline::OfflineLabeler;
+use tagrasp_pipeline::label::openai::OpenAiLabeler;
+use tagrasp_pipeline::project::segment_and_label;
+use tagrasp_pipeline::qd::QdConfig;
+use tagrasp_pipeline::reason::ReasonerSpec;
+use tagrasp_pipeline::run::{RunConfig, Stage, StageFns, run_pipeline};
+use tagrasp_pipeline::score::ScoreConfig;
+use tagrasp_pipeline::segment::GeometricSegmenter;
+use tagrasp_pipeline::segment::splat::splat_views;
+use tagrasp_pipeline::{Archive, Object, PcaFrame, ViewImage, Vocabulary};
+
+/// The labeler backends.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LabelerKind {
+    /// Deterministic, no network.
+    #[default]
+    Offline,
+    /// An OpenAI-compatible chat server with images.
+    Openai,
+}
+
+/// The last stage to run.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Until {
+    /// Views only.
+    Render,
+    /// Up to the vocabulary.
+    Segment,
+    /// Up to L_grasp / L_task.
+    Reason,
+    /// Up to the ranking and g*.
+    Score,
+}
 
 /// Arguments of `tagrasp run`.
-#[derive(clap::Args, Debug, Default)]
-pub struct Args {}
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The object.
+    #[command(flatten)]
+    pub object: ObjectArgs,
+    /// The task, e.g. "pour" or "hand over".
+    #[arg(long)]
+    pub task: String,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// A grasp archive (`archive.json`) instead of generating one.
+    #[arg(long, conflicts_with = "evals")]
+    pub archive: Option<PathBuf>,
+    /// QD evaluations when generating the archive.
+    #[arg(long, default_value_t = 20_000)]
+    pub evals: u64,
+    /// The labeler.
+    #[arg(long, value_enum, default_value_t = LabelerKind::Offline)]
+    pub labeler: LabelerKind,
+    /// The reasoner: `offline` or `openai[:model]`.
+    #[arg(long, default_value = "offline")]
+    pub reasoner: String,
+    /// K_force.
+    #[arg(long, default_value_t = 10.0)]
+    pub k_force: f32,
+    /// K_dist.
+    #[arg(long, default_value_t = 1.0)]
+    pub k_dist: f32,
+    /// Use the normalised score (F / max F, d_task / object diagonal).
+    #[arg(long)]
+    pub normalize: bool,
+    /// Stop after this stage.
+    #[arg(long, value_enum, default_value_t = Until::Score)]
+    pub until: Until,
+    /// Side of the views in pixels.
+    #[arg(long, default_value_t = 512)]
+    pub view_size: u32,
+    /// Print the run summary as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
 
 /// Runs `tagrasp run`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`tagrasp run` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let object = args.object.load()?;
+    let labeler: Box<dyn Labeler> = match args.labeler {
+        LabelerKind::Offline => Box::new(OfflineLabeler),
+        LabelerKind::Openai => Box::new(OpenAiLabeler::from_env().context("the openai labeler")?),
+    };
+    let reasoner = ReasonerSpec::parse(&args.reasoner, Some(args.out.join("cache")))?.build();
+    let frame = PcaFrame::from_points(&object.points).with_context(|| {
+        format!(
+            "object {:?}: its points have no principal axes",
+            object.name
+        )
+    })?;
+    let view_size = args.view_size;
+    let render = |o: &Object| -> Result<Vec<ViewImage>, String> {
+        // CPU point-splat views along the principal axes (exact point ids for back-projection).
+        Ok(splat_views(o, &frame, view_size))
+    };
+    let segment = |o: &Object,
+                   views: &[ViewImage],
+                   out: &Path|
+     -> Result<(Vocabulary, Vec<PathBuf>), String> {
+        let segmented = segment_and_label(
+            o,
+            &frame,
+            views,
+            &GeometricSegmenter::default(),
+            labeler.as_ref(),
+        )
+        .map_err(|e| e.to_string())?;
+        let files = write_annotated_segmentation(
+            out,
+            o,
+            &segmented.vocabulary,
+            views,
+            PlyEncoding::BinaryLittleEndian,
+        )
+        .map_err(|e| e.to_string())?;
+        Ok((segmented.vocabulary, files))
+    };
+    let seed = args.object.seed;
+    let evals = args.evals;
+    let archive_file = args.archive.clone();
+    let archive = |o: &Object, out: &Path| -> Result<(Archive, Vec<PathBuf>), String> {
+        if let Some(path) = &archive_file {
+            let archive = tagrasp_pipeline::archive::json::read(path).map_err(|e| e.to_string())?;
+            return Ok((archive, Vec::new()));
+        }
+        let cfg = QdConfig {
+            evaluations: evals,
+            seed,
+            ..QdConfig::default()
+        };
+        let cancel = AtomicBool::new(false);
+        let archive = tagrasp_pipeline::qd::search::generate_archive(o, &cfg, &|_| {}, &cancel)
+            .map_err(|e| e.to_string())?;
+        let path = out.join("archive.json");
+        tagrasp_pipeline::archive::json::write(&archive, &path).map_err(|e| e.to_string())?;
+        Ok((archive, vec![path]))
+    };
+    let stages = StageFns {
+        render: &render,
+        segment: &segment,
+        archive: &archive,
+        plan: None,
+    };
+    let mut config = RunConfig::new(&args.task);
+    config.until = match args.until {
+        Until::Render => Stage::Render,
+        Until::Segment => Stage::Segment,
+        Until::Reason => Stage::Reason,
+        Until::Score => Stage::Score,
+    };
+    config.seed = seed;
+    config.score = ScoreConfig {
+        k_force: args.k_force,
+        k_dist: args.k_dist,
+        normalized: args.normalize,
+    };
+    let (_, summary) = run_pipeline(&object, reasoner.as_ref(), &stages, &config, &args.out)
+        .with_context(|| format!("run of {:?} for {:?}", object.name, args.task))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        for f in &summary.files {
+            eprintln!("wrote {}", args.out.join(f).display());
+        }
+    }
+    Ok(())
 }
