@@ -2,15 +2,18 @@
 //! baseline measured in the same run (the PCA frame of the same points), and the dev set's mean
 //! part IoU (printed once).
 
+#![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::path::PathBuf;
 use tagrasp_pipeline::input::{LoadOptions, load_object};
 use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::segment::gt_parts::{GtParts, part_scores};
-use tagrasp_pipeline::segment::splat::splat_views;
 use tagrasp_pipeline::segment::{GeometricSegmenter, Segmenter};
+use tagrasp_pipeline::views::{ViewOptions, render_views};
 use tagrasp_pipeline::{Object, PcaFrame};
+use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
 
 const DEV: [(&str, &str); 4] = [
     ("mug", "025_mug.stl"),
@@ -39,13 +42,15 @@ fn print_dev_iou(objects: &[Object]) {
         eprintln!("gt/parts.json not found: no part IoU");
         return;
     };
+    let context = create_headless_context(AdapterPreference::Cpu).expect("an adapter");
+    let renderer = HeadlessRenderer::new(&context).expect("renderer");
     let mut ious = Vec::new();
     for o in objects {
         let Some(g) = gt.objects.get(&o.name) else {
             continue;
         };
-        let frame = PcaFrame::from_points(&o.points).expect("frame");
-        let views = splat_views(o, &frame, 256);
+        let (frame, views) =
+            render_views(o, &ViewOptions::with_size(256), &renderer).expect("views");
         let out = segment_and_label(
             o,
             &frame,

@@ -82,7 +82,6 @@ fn serve(replies: Vec<Reply>) -> Server {
     Server { url, requests }
 }
 
-
 fn config(url: &str) -> LlmConfig {
     LlmConfig {
         base_url: url.to_owned(),

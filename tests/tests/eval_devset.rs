@@ -82,11 +82,13 @@ fn preference_file_binomial_test() {
 
 #[test]
 fn dev_set_with_the_default_pipeline_reaches_the_target() {
-    use tagrasp_pipeline::PcaFrame;
     use tagrasp_pipeline::label::offline::OfflineLabeler;
     use tagrasp_pipeline::project::segment_and_label;
     use tagrasp_pipeline::segment::GeometricSegmenter;
-    use tagrasp_pipeline::segment::splat::splat_views;
+    use tagrasp_pipeline::views::{ViewOptions, render_views};
+    use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
+    let context = create_headless_context(AdapterPreference::Cpu).unwrap();
+    let renderer = HeadlessRenderer::new(&context).unwrap();
     let gt = gt_dir();
     let parts = PartRegions::load(&gt.join("parts.json")).unwrap();
     let tasks = TaskRegions::load(&gt.join("tasks.json")).unwrap();
@@ -102,8 +104,8 @@ fn dev_set_with_the_default_pipeline_reaches_the_target() {
         |name, g| {
             let object =
                 load_object(&meshes.join(&g.mesh), name, &opts).map_err(|e| e.to_string())?;
-            let frame = PcaFrame::from_points(&object.points).ok_or("no PCA frame")?;
-            let views = splat_views(&object, &frame, 512);
+            let (frame, views) = render_views(&object, &ViewOptions::with_size(512), &renderer)
+                .map_err(|e| e.to_string())?;
             let segmented = segment_and_label(
                 &object,
                 &frame,

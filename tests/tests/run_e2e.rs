@@ -1,4 +1,4 @@
-//! The full run on a bundled object: input, CPU views, default segmentation, offline reasoner,
+//! The full run on a bundled object: input, wgpu views (software adapter), default segmentation, offline reasoner,
 //! a small QD archive written to and read back from `archive.json`, score and every export file.
 
 use std::path::{Path, PathBuf};
@@ -13,8 +13,9 @@ use tagrasp_pipeline::qd::{QdConfig, generate_archive};
 use tagrasp_pipeline::reason::offline::OfflineReasoner;
 use tagrasp_pipeline::run::{RunConfig, Stage, StageFns, run_pipeline};
 use tagrasp_pipeline::segment::GeometricSegmenter;
-use tagrasp_pipeline::segment::splat::splat_views;
+use tagrasp_pipeline::views::{ViewOptions, render_views};
 use tagrasp_pipeline::{Archive, Object, PcaFrame, ViewImage, Vocabulary};
+use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
 
 #[test]
 fn hammer_run_end_to_end_with_a_given_archive() {
@@ -41,7 +42,13 @@ fn hammer_run_end_to_end_with_a_given_archive() {
     );
     tagrasp_pipeline::archive::json::write(&archive, &archive_path).unwrap();
 
-    let render = |o: &Object| Ok(splat_views(o, &frame, 256));
+    let context = create_headless_context(AdapterPreference::Cpu).unwrap();
+    let renderer = HeadlessRenderer::new(&context).unwrap();
+    let render = |o: &Object| {
+        render_views(o, &ViewOptions::with_size(256), &renderer)
+            .map(|(_, views)| views)
+            .map_err(|e| e.to_string())
+    };
     let segment = |o: &Object,
                    views: &[ViewImage],
                    out: &Path|

@@ -1,5 +1,6 @@
 //! `tagrasp eval`: the paper's evaluation against ground truth in the formats of `gt/README.md`.
 
+use super::common::ViewRenderer;
 use anyhow::{Context as _, bail};
 use std::path::{Path, PathBuf};
 use tagrasp_pipeline::catalogue::Catalogue;
@@ -9,14 +10,13 @@ use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::reason::ReasonerSpec;
 use tagrasp_pipeline::segment::GeometricSegmenter;
-use tagrasp_pipeline::segment::splat::splat_views;
-use tagrasp_pipeline::{Object, PcaFrame, Vocabulary};
+use tagrasp_pipeline::{Object, Vocabulary};
 
 /// Which segmentation the predicted grasp regions come from.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum SegmentationSource {
     /// The pipeline's default segment stage (geometric segmenter, offline labeler, projection
-    /// of CPU point-splat views), as `tagrasp segment` does.
+    /// of the wgpu renderer's views), as `tagrasp segment` does.
     #[default]
     Pipeline,
     /// The ground-truth parts themselves: measures the reasoner alone.
@@ -85,15 +85,9 @@ pub fn gt_dir(given: Option<&Path>) -> anyhow::Result<PathBuf> {
         .with_context(|| format!("no ground truth found (looked in {candidates:?}); give --gt DIR"))
 }
 
-/// The default segment stage on CPU point-splat views (no GPU needed).
-fn segment_default(object: &Object) -> Result<Vocabulary, String> {
-    let frame = PcaFrame::from_points(&object.points).ok_or_else(|| {
-        format!(
-            "object {:?}: its points have no principal axes",
-            object.name
-        )
-    })?;
-    let views = splat_views(object, &frame, 512);
+/// The default segment stage on the wgpu renderer's views.
+fn segment_default(object: &Object, renderer: &ViewRenderer) -> Result<Vocabulary, String> {
+    let (frame, views) = renderer.render(object, 512).map_err(|e| e.to_string())?;
     segment_and_label(
         object,
         &frame,
@@ -125,6 +119,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         SegmentationSource::Gt => "ground truth",
         SegmentationSource::Pipeline => "pipeline (geometric segmenter, offline labeler)",
     };
+    let renderer = match args.segmentation {
+        SegmentationSource::Gt => None,
+        SegmentationSource::Pipeline => Some(ViewRenderer::new()?),
+    };
     let mut report = eval::run_eval(
         &parts,
         &tasks,
@@ -137,7 +135,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let object = load_object(&mesh, name, &load).map_err(|e| e.to_string())?;
             let vocabulary = match args.segmentation {
                 SegmentationSource::Gt => eval::gt_vocabulary(gt_object, &object.points),
-                SegmentationSource::Pipeline => segment_default(&object)?,
+                SegmentationSource::Pipeline => match &renderer {
+                    Some(r) => segment_default(&object, r)?,
+                    None => return Err("no renderer for the pipeline segmentation".to_owned()),
+                },
             };
             tracing::info!(
                 "{name}: {} labels {:?}",

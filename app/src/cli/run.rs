@@ -1,6 +1,6 @@
 //! `tagrasp run`: render, segment, label, reason, QD (or a given archive), score, export.
 
-use super::common::ObjectArgs;
+use super::common::{ObjectArgs, ViewRenderer};
 use anyhow::Context as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -14,7 +14,6 @@ use tagrasp_pipeline::reason::ReasonerSpec;
 use tagrasp_pipeline::run::{RunConfig, Stage, StageFns, run_pipeline};
 use tagrasp_pipeline::score::ScoreConfig;
 use tagrasp_pipeline::segment::GeometricSegmenter;
-use tagrasp_pipeline::segment::splat::splat_views;
 use tagrasp_pipeline::{Archive, Object, PcaFrame, ViewImage, Vocabulary};
 
 /// The labeler backends.
@@ -99,9 +98,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         )
     })?;
     let view_size = args.view_size;
+    let renderer = ViewRenderer::new()?;
     let render = |o: &Object| -> Result<Vec<ViewImage>, String> {
-        // CPU point-splat views along the principal axes (exact point ids for back-projection).
-        Ok(splat_views(o, &frame, view_size))
+        // The wgpu renderer's views along the principal axes (the same frame as `frame`).
+        let (_, views) = renderer.render(o, view_size).map_err(|e| e.to_string())?;
+        Ok(views)
     };
     let segment = |o: &Object,
                    views: &[ViewImage],

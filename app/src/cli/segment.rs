@@ -1,10 +1,9 @@
 //! `tagrasp segment`: segment an object into labelled subparts and export the annotated
 //! segmentation (`segmentation.ply`, `vocabulary.json`, `views/<view>_segments.png`).
 
-use super::common::ObjectArgs;
+use super::common::{ObjectArgs, ViewRenderer};
 use anyhow::Context as _;
 use std::path::PathBuf;
-use tagrasp_pipeline::PcaFrame;
 use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
 use tagrasp_pipeline::label::Labeler;
 use tagrasp_pipeline::label::offline::OfflineLabeler;
@@ -84,14 +83,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         LabelerKind::Openai => Box::new(OpenAiLabeler::from_env().context("the openai labeler")?),
     };
     let object = args.object.load()?;
-    let frame = PcaFrame::from_points(&object.points).with_context(|| {
-        format!(
-            "object {:?}: its points have no principal axes",
-            object.name
-        )
-    })?;
-    // CPU point-splat views along the principal axes (exact point ids for back-projection).
-    let views = tagrasp_pipeline::segment::splat::splat_views(&object, &frame, args.view_size);
+    let renderer = ViewRenderer::new()?;
+    let (frame, views) = renderer
+        .render(&object, args.view_size)
+        .with_context(|| format!("cannot render the views of {:?}", object.name))?;
     let outcome = segment_and_label(
         &object,
         &frame,
@@ -110,6 +105,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .with_context(|| {
                 format!("cannot write the segmentation into {}", args.out.display())
             })?;
+    println!("views rendered on {}", renderer.context.info);
     let counts = outcome.vocabulary.points_per_label();
     for (label, count) in outcome.vocabulary.labels.iter().zip(&counts) {
         println!("{label}: {count} points");

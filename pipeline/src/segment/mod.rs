@@ -6,7 +6,6 @@
 
 pub mod geometric;
 pub mod gt_parts;
-pub mod splat;
 
 use crate::{Object, PcaFrame, ViewImage};
 
