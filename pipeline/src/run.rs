@@ -6,6 +6,7 @@
 //! `tagrasp run --json` prints.
 
 use crate::export::run::{RankingFile, RunFileError, TaskFile, write_grasp_views};
+use crate::plan::{GraspCandidate, PlanConfig, plan_first_reachable, write_plan};
 use crate::reason::{ReasonError, Reasoner};
 use crate::score::{Ranking, ScoreConfig, ScoreError, score_archive};
 use crate::{Archive, Object, Pose, TaskParts, ViewImage, Vocabulary};
@@ -197,6 +198,33 @@ pub struct BestGrasp {
     pub pose: Pose,
 }
 
+/// A grasp the plan stage tried and could not reach.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct UnreachableGrasp {
+    /// Its rank (0 = g*).
+    pub rank: usize,
+    /// Its index in the archive.
+    pub archive_index: usize,
+    /// Why it cannot be planned (the planner's error).
+    pub reason: String,
+}
+
+/// The plan stage's outcome: the planned grasp (g* or the next reachable one in rank order), and
+/// why each grasp ranked before it failed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlanSummary {
+    /// Grasps tried (in rank order, on L_grasp only).
+    pub tried: usize,
+    /// Rank of the planned grasp (0 = g*); `None` when no tried grasp is reachable.
+    pub planned_rank: Option<usize>,
+    /// Archive index of the planned grasp.
+    pub planned_archive_index: Option<usize>,
+    /// Duration of the planned motion (s).
+    pub duration_s: Option<f64>,
+    /// The grasps before the planned one (or all tried) that cannot be reached, and why.
+    pub unreachable: Vec<UnreachableGrasp>,
+}
+
 /// What `tagrasp run --json` prints (format `tagrasp-run/1`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunSummary {
@@ -222,6 +250,9 @@ pub struct RunSummary {
     pub control_group: Vec<usize>,
     /// The score's configuration.
     pub score: Option<ScoreConfig>,
+    /// The plan stage's outcome (when planned).
+    #[serde(default)]
+    pub plan: Option<PlanSummary>,
     /// Per-stage wall times.
     pub timings: Vec<StageTiming>,
     /// Files written, relative to the output folder, sorted.
@@ -243,6 +274,7 @@ impl RunSummary {
             best: None,
             control_group: Vec::new(),
             score: None,
+            plan: None,
             timings: Vec::new(),
             files: Vec::new(),
         }
@@ -294,6 +326,8 @@ pub struct RunConfig {
     pub top_n_drawn: usize,
     /// Plan the arm's motion to g* (only with `until` = [`Stage::Plan`]).
     pub plan: bool,
+    /// At most this many grasps on L_grasp are tried, in rank order, until one is reachable.
+    pub plan_tries: usize,
 }
 
 impl RunConfig {
@@ -308,6 +342,7 @@ impl RunConfig {
             seed: 0,
             top_n_drawn: 10,
             plan: false,
+            plan_tries: 10,
         }
     }
 }
@@ -319,8 +354,82 @@ pub type SegmentFn<'a> =
     &'a dyn Fn(&Object, &[ViewImage], &Path) -> Result<(Vocabulary, Vec<PathBuf>), String>;
 /// The QD stage's function: the archive (generated or loaded) and the files written.
 pub type ArchiveFn<'a> = &'a dyn Fn(&Object, &Path) -> Result<(Archive, Vec<PathBuf>), String>;
-/// The plan stage's function: plans to the grasp of the given archive index, returns its files.
-pub type PlanFn<'a> = &'a dyn Fn(&Object, &Archive, usize, &Path) -> Result<Vec<PathBuf>, String>;
+/// The plan stage's function: given archive indices in rank order, plans the first reachable one
+/// (writing `plan.json`); returns the outcome and the files written. [`plan_stage`] is the one the
+/// CLI uses.
+pub type PlanFn<'a> =
+    &'a dyn Fn(&Object, &Archive, &[usize], &Path) -> Result<(PlanSummary, Vec<PathBuf>), String>;
+
+/// The plan stage: plans the grasps `ranked` (archive indices, best first) in order until one is
+/// reachable, writes its plan to `out/plan.json`, and logs each unreachable grasp with its reason.
+/// No file is written when none is reachable (the summary says why for each).
+pub fn plan_stage(
+    object: &Object,
+    archive: &Archive,
+    ranked: &[usize],
+    cfg: &PlanConfig,
+    out: &Path,
+) -> Result<(PlanSummary, Vec<PathBuf>), RunError> {
+    let candidates = ranked
+        .iter()
+        .map(|&i| {
+            archive
+                .grasps
+                .get(i)
+                .map(|g| GraspCandidate {
+                    index: i,
+                    object_from_hand: g.object_from_hand,
+                    width_m: g.width,
+                })
+                .ok_or_else(|| RunError::Stage {
+                    stage: "plan",
+                    message: format!(
+                        "grasp {i} is not in the archive ({} grasps)",
+                        archive.grasps.len()
+                    ),
+                })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let (planned, failures) = plan_first_reachable(object, &candidates, cfg);
+    let rank_of = |index: usize| ranked.iter().position(|&i| i == index).unwrap_or(0);
+    let unreachable: Vec<UnreachableGrasp> = failures
+        .into_iter()
+        .map(|(index, error)| {
+            let grasp = UnreachableGrasp {
+                rank: rank_of(index),
+                archive_index: index,
+                reason: error.to_string(),
+            };
+            tracing::warn!(
+                rank = grasp.rank,
+                archive_index = index,
+                reason = %grasp.reason,
+                "grasp unreachable"
+            );
+            grasp
+        })
+        .collect();
+    let mut summary = PlanSummary {
+        tried: unreachable.len() + usize::from(planned.is_some()),
+        planned_rank: None,
+        planned_archive_index: None,
+        duration_s: None,
+        unreachable,
+    };
+    let mut files = Vec::new();
+    if let Some((index, plan)) = planned {
+        let path = out.join("plan.json");
+        write_plan(&path, &plan).map_err(|e| RunError::Stage {
+            stage: "plan",
+            message: e.to_string(),
+        })?;
+        summary.planned_rank = Some(rank_of(index));
+        summary.planned_archive_index = Some(index);
+        summary.duration_s = Some(plan.duration_s());
+        files.push(path);
+    }
+    Ok((summary, files))
+}
 
 /// The stages a run delegates: each returns its output and the files it wrote (in `out`).
 /// Errors are messages (each stage has its own error type; the run names the stage).
@@ -446,16 +555,27 @@ pub fn run_pipeline(
         summary.add_files(out, &files);
         summary.set_ranking(&archive, &ranking, &control);
         summary.until = Stage::Score;
-        if config.plan
-            && config.until >= Stage::Plan
-            && let (Some(plan), Some(best)) = (stages.plan, ranking.best())
-        {
-            let files = timer.time(
+        if let (true, Some(plan)) = (config.plan && config.until >= Stage::Plan, stages.plan) {
+            let ranked: Vec<usize> = ranking
+                .entries
+                .iter()
+                .filter(|e| e.score > 0.0)
+                .take(config.plan_tries)
+                .map(|e| e.archive_index)
+                .collect();
+            let (plan_summary, files) = timer.time(
                 "plan",
-                || plan(object, &archive, best.archive_index, out).map_err(stage_err("plan")),
-                |f| format!("{} files", f.len()),
+                || plan(object, &archive, &ranked, out).map_err(stage_err("plan")),
+                |(p, _)| match p.planned_rank {
+                    Some(rank) => format!(
+                        "grasp of rank {rank} planned, {} unreachable before it",
+                        p.unreachable.len()
+                    ),
+                    None => format!("none of {} grasps reachable", p.tried),
+                },
             )?;
             summary.add_files(out, &files);
+            summary.plan = Some(plan_summary);
             summary.until = Stage::Plan;
         }
         outputs.archive = Some(archive);

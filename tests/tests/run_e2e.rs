@@ -1,5 +1,6 @@
 //! The full run on a bundled object: input, wgpu views (software adapter), default segmentation, offline reasoner,
-//! a small QD archive written to and read back from `archive.json`, score and every export file.
+//! a small QD archive written to and read back from `archive.json`, score, the plan stage
+//! (`plan.json`) and every export file.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -8,17 +9,18 @@ use tagrasp_pipeline::export::run::{RankingFile, TaskFile};
 use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::label::offline::OfflineLabeler;
+use tagrasp_pipeline::plan::{PlanConfig, read_plan};
 use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::qd::{QdConfig, generate_archive};
 use tagrasp_pipeline::reason::offline::OfflineReasoner;
-use tagrasp_pipeline::run::{RunConfig, Stage, StageFns, run_pipeline};
+use tagrasp_pipeline::run::{PlanSummary, RunConfig, Stage, StageFns, plan_stage, run_pipeline};
 use tagrasp_pipeline::segment::GeometricSegmenter;
 use tagrasp_pipeline::views::{ViewOptions, render_views};
 use tagrasp_pipeline::{Archive, Object, PcaFrame, ViewImage, Vocabulary};
 use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
 
 #[test]
-fn hammer_run_end_to_end_with_a_given_archive() {
+fn hammer_run_end_to_end_with_a_given_archive_and_a_plan() {
     let opts = LoadOptions {
         num_points: 8_000,
         ..LoadOptions::default()
@@ -77,22 +79,27 @@ fn hammer_run_end_to_end_with_a_given_archive() {
             Vec::new(),
         ))
     };
+    let plan_config = PlanConfig::default();
+    let plan = |o: &Object,
+                a: &Archive,
+                ranked: &[usize],
+                out: &Path|
+     -> Result<(PlanSummary, Vec<PathBuf>), String> {
+        plan_stage(o, a, ranked, &plan_config, out).map_err(|e| e.to_string())
+    };
     let stages = StageFns {
         render: &render,
         segment: &segment,
         archive: &load,
-        plan: None,
+        plan: Some(&plan),
     };
     let out = dir.path().join("run");
-    let (outputs, summary) = run_pipeline(
-        &object,
-        &OfflineReasoner,
-        &stages,
-        &RunConfig::new("hammer"),
-        &out,
-    )
-    .unwrap();
-    assert_eq!(summary.until, Stage::Score);
+    let mut config = RunConfig::new("hammer");
+    config.until = Stage::Plan;
+    config.plan = true;
+    let (outputs, summary) =
+        run_pipeline(&object, &OfflineReasoner, &stages, &config, &out).unwrap();
+    assert_eq!(summary.until, Stage::Plan);
     assert_eq!(summary.labels, vec!["handle", "head"]);
     let parts = summary.task_parts.as_ref().unwrap();
     assert_eq!(
@@ -123,5 +130,82 @@ fn hammer_run_end_to_end_with_a_given_archive() {
     assert_eq!(ranking.ranking[0].grasped_label, "handle");
     assert!(ranking.ranking[0].score > 0.0);
     assert_eq!(outputs.ranking.unwrap().entries.len(), archive.grasps.len());
-    assert_eq!(summary.timings.len(), 5);
+    assert_eq!(summary.timings.len(), 6);
+
+    // The plan stage: the small archive's grasps on the handle all come from below or beside the
+    // hammer lying on the table; each is reported unreachable with the planner's reason, in rank
+    // order, and no plan.json is written.
+    let plan_summary = summary.plan.as_ref().expect("no plan summary");
+    let on_handle = ranking.ranking.iter().filter(|r| r.score > 0.0).count();
+    assert_eq!(plan_summary.tried, on_handle.min(config.plan_tries));
+    assert_eq!(plan_summary.planned_rank, None);
+    assert_eq!(plan_summary.unreachable.len(), plan_summary.tried);
+    for (i, u) in plan_summary.unreachable.iter().enumerate() {
+        assert_eq!(u.rank, i);
+        assert_eq!(u.archive_index, ranking.ranking[i].archive_index);
+        assert!(!u.reason.is_empty());
+    }
+    assert!(!out.join("plan.json").exists());
+
+    // The next grasp in rank is planned when g* is unreachable: g* first, then a top-down grasp
+    // across the middle of the handle (closing across the long axis, at the slice's width).
+    let vocabulary = outputs.vocabulary.as_ref().unwrap();
+    let handle = vocabulary.index_of("handle").unwrap();
+    let handle_points: Vec<_> = object
+        .points
+        .iter()
+        .zip(&vocabulary.point_label)
+        .filter(|(_, l)| **l == handle)
+        .map(|(p, _)| *p)
+        .collect();
+    let centre = handle_points
+        .iter()
+        .fold(nalgebra::Vector3::zeros(), |a, p| a + p.coords)
+        / handle_points.len() as f32;
+    let long_axis = frame.object_from_pca.rotation * nalgebra::Vector3::x();
+    let closing = nalgebra::Vector3::z().cross(&long_axis).normalize();
+    let slice: Vec<f32> = handle_points
+        .iter()
+        .filter(|p| (p.coords - centre).dot(&long_axis).abs() < 0.01)
+        .map(|p| (p.coords - centre).dot(&closing))
+        .collect();
+    let width_m = slice.iter().cloned().fold(f32::MIN, f32::max)
+        - slice.iter().cloned().fold(f32::MAX, f32::min);
+    let approach = -nalgebra::Vector3::z();
+    let rotation = nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::from_columns(&[
+        closing.cross(&approach),
+        closing,
+        approach,
+    ]));
+    let mut with_top_down = archive.clone();
+    let mut top_down = with_top_down.grasps[best].clone();
+    top_down.object_from_hand = nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::from(centre),
+        nalgebra::UnitQuaternion::from_rotation_matrix(&rotation),
+    );
+    top_down.width = width_m;
+    with_top_down.grasps.push(top_down);
+    let top_down_index = with_top_down.grasps.len() - 1;
+    let plan_dir = dir.path().join("plan");
+    std::fs::create_dir_all(&plan_dir).unwrap();
+    let (plan_summary, files) = plan_stage(
+        &object,
+        &with_top_down,
+        &[best, top_down_index],
+        &PlanConfig::default(),
+        &plan_dir,
+    )
+    .unwrap();
+    assert_eq!(plan_summary.planned_rank, Some(1), "{plan_summary:?}");
+    assert_eq!(plan_summary.planned_archive_index, Some(top_down_index));
+    assert_eq!(plan_summary.unreachable.len(), 1);
+    assert_eq!(plan_summary.unreachable[0].archive_index, best);
+    assert_eq!(files, vec![plan_dir.join("plan.json")]);
+    let plan = read_plan(&plan_dir.join("plan.json")).unwrap();
+    assert_eq!(
+        plan.object_from_hand,
+        with_top_down.grasps[top_down_index].object_from_hand
+    );
+    assert!(plan.waypoints.len() >= 2);
+    assert!((plan.duration_s() - plan_summary.duration_s.unwrap()).abs() < 1e-9);
 }

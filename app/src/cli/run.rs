@@ -8,10 +8,11 @@ use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmen
 use tagrasp_pipeline::label::Labeler;
 use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::label::openai::OpenAiLabeler;
+use tagrasp_pipeline::plan::PlanConfig;
 use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::qd::QdConfig;
 use tagrasp_pipeline::reason::ReasonerSpec;
-use tagrasp_pipeline::run::{RunConfig, Stage, StageFns, run_pipeline};
+use tagrasp_pipeline::run::{PlanSummary, RunConfig, Stage, StageFns, plan_stage, run_pipeline};
 use tagrasp_pipeline::score::ScoreConfig;
 use tagrasp_pipeline::segment::GeometricSegmenter;
 use tagrasp_pipeline::{Archive, Object, PcaFrame, ViewImage, Vocabulary};
@@ -78,6 +79,13 @@ pub struct Args {
     /// Side of the views in pixels.
     #[arg(long, default_value_t = 512)]
     pub view_size: u32,
+    /// Plan the arm's motion to g* (the next grasp in rank when g* is unreachable), writing
+    /// `plan.json`; needs every stage up to score.
+    #[arg(long)]
+    pub plan: bool,
+    /// With --plan: try at most this many grasps on L_grasp, best first.
+    #[arg(long, default_value_t = 10, value_name = "N")]
+    pub plan_tries: usize,
     /// Print the run summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -146,11 +154,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         tagrasp_pipeline::archive::json::write(&archive, &path).map_err(|e| e.to_string())?;
         Ok((archive, vec![path]))
     };
+    if args.plan && args.until != Until::Score {
+        anyhow::bail!("--plan needs every stage up to score (drop --until)");
+    }
+    let plan_config = PlanConfig {
+        seed,
+        ..PlanConfig::default()
+    };
+    let plan = |o: &Object,
+                archive: &Archive,
+                ranked: &[usize],
+                out: &Path|
+     -> Result<(PlanSummary, Vec<PathBuf>), String> {
+        plan_stage(o, archive, ranked, &plan_config, out).map_err(|e| e.to_string())
+    };
     let stages = StageFns {
         render: &render,
         segment: &segment,
         archive: &archive,
-        plan: None,
+        plan: Some(&plan),
     };
     let mut config = RunConfig::new(&args.task);
     config.until = match args.until {
@@ -159,6 +181,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Until::Reason => Stage::Reason,
         Until::Score => Stage::Score,
     };
+    if args.plan {
+        config.until = Stage::Plan;
+        config.plan = true;
+        config.plan_tries = args.plan_tries;
+    }
     config.seed = seed;
     config.score = ScoreConfig {
         k_force: args.k_force,
@@ -174,5 +201,34 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             eprintln!("wrote {}", args.out.join(f).display());
         }
     }
+    if let Some(plan) = &summary.plan {
+        report_plan(plan, &args.out)?;
+    }
     Ok(())
+}
+
+/// Prints the plan stage's outcome on stderr: each unreachable grasp and why, then the planned
+/// one; an error when no tried grasp is reachable.
+fn report_plan(plan: &PlanSummary, out: &Path) -> anyhow::Result<()> {
+    for u in &plan.unreachable {
+        eprintln!(
+            "grasp of rank {} (archive #{}) unreachable: {}",
+            u.rank, u.archive_index, u.reason
+        );
+    }
+    match (plan.planned_rank, plan.planned_archive_index) {
+        (Some(rank), Some(index)) => {
+            eprintln!(
+                "planned grasp of rank {rank} (archive #{index}), {:.2} s of motion: {}",
+                plan.duration_s.unwrap_or(0.0),
+                out.join("plan.json").display()
+            );
+            Ok(())
+        }
+        _ if plan.tried == 0 => anyhow::bail!("no grasp on L_grasp to plan (no g*)"),
+        _ => anyhow::bail!(
+            "none of the {} best grasps on L_grasp is reachable (see above); no plan.json",
+            plan.tried
+        ),
+    }
 }
