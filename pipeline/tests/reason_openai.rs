@@ -4,7 +4,8 @@
 
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
-use tagrasp_pipeline::reason::openai::{HttpChatClient, OpenAiReasoner};
+use tagrasp_pipeline::llm::{LlmClient, LlmConfig};
+use tagrasp_pipeline::reason::openai::OpenAiReasoner;
 use tagrasp_pipeline::reason::{ReasonError, Reasoner as _};
 
 /// A server that answers the queued (status, body) pairs in order (the last one repeats) and
@@ -39,11 +40,18 @@ fn serve(replies: Vec<(u16, String)>) -> Replay {
     Replay { url, requests }
 }
 
-fn client(url: &str) -> HttpChatClient {
-    let mut c = HttpChatClient::new(url, "replay-model", "TAGRASP_TEST_NO_SUCH_KEY");
-    c.backoff = Duration::from_millis(1);
-    c.timeout = Duration::from_secs(5);
-    c
+fn config(url: &str) -> LlmConfig {
+    LlmConfig {
+        base_url: url.to_owned(),
+        model: "replay-model".to_owned(),
+        initial_backoff: Duration::from_millis(1),
+        timeout: Duration::from_secs(5),
+        ..LlmConfig::default()
+    }
+}
+
+fn client(config: LlmConfig) -> LlmClient {
+    LlmClient::with_key(config, "replay-key".to_owned()).unwrap()
 }
 
 fn labels() -> Vec<String> {
@@ -67,7 +75,7 @@ fn retries_faults_and_unknown_labels() {
             ),
         ),
     ]);
-    let reasoner = OpenAiReasoner::new(Box::new(client(&replay.url)));
+    let reasoner = OpenAiReasoner::new(client(config(&replay.url)));
     let answer = reasoner.reason("mug", "pour", &labels()).unwrap();
     assert_eq!(answer.grasp_label, "handle");
     assert_eq!(answer.task_label, "rim");
@@ -96,7 +104,7 @@ fn a_model_that_never_answers_validly_fails_clearly() {
         200,
         chat_body(r#"{"grasp_label": "lid", "task_label": "rim"}"#),
     )]);
-    let reasoner = OpenAiReasoner::new(Box::new(client(&replay.url)));
+    let reasoner = OpenAiReasoner::new(client(config(&replay.url)));
     let err = reasoner.reason("mug", "pour", &labels()).unwrap_err();
     match &err {
         ReasonError::InvalidAnswer {
@@ -114,7 +122,7 @@ fn a_model_that_never_answers_validly_fails_clearly() {
 #[test]
 fn client_errors_are_not_retried_and_are_reported() {
     let replay = serve(vec![(401, r#"{"error": "bad key"}"#.into())]);
-    let reasoner = OpenAiReasoner::new(Box::new(client(&replay.url)));
+    let reasoner = OpenAiReasoner::new(client(config(&replay.url)));
     let err = reasoner
         .reason("mug", "pour", &labels())
         .unwrap_err()
@@ -123,9 +131,9 @@ fn client_errors_are_not_retried_and_are_reported() {
     assert_eq!(replay.requests.lock().unwrap().len(), 1);
     // Persistent 5xx: retried, then reported.
     let replay = serve(vec![(500, "oops".into())]);
-    let mut c = client(&replay.url);
-    c.max_retries = 2;
-    let err = OpenAiReasoner::new(Box::new(c))
+    let mut c = config(&replay.url);
+    c.max_http_attempts = 3;
+    let err = OpenAiReasoner::new(client(c))
         .reason("mug", "pour", &labels())
         .unwrap_err()
         .to_string();
@@ -140,16 +148,16 @@ fn replies_are_cached_and_replayed() {
         200,
         chat_body(r#"{"grasp_label": "body", "task_label": "handle", "rationale": "r"}"#),
     )]);
-    let mut c = client(&replay.url);
+    let mut c = config(&replay.url);
     c.cache_dir = Some(dir.path().to_path_buf());
-    let first = OpenAiReasoner::new(Box::new(c))
+    let first = OpenAiReasoner::new(client(c))
         .reason("mug", "hang", &labels())
         .unwrap();
     // A client for a server that does not exist answers from the cache.
-    let mut offline = client("http://127.0.0.1:9/v1");
+    let mut offline = config("http://127.0.0.1:9/v1");
     offline.cache_dir = Some(dir.path().to_path_buf());
-    offline.max_retries = 0;
-    let again = OpenAiReasoner::new(Box::new(offline))
+    offline.max_http_attempts = 1;
+    let again = OpenAiReasoner::new(client(offline))
         .reason("mug", "hang", &labels())
         .unwrap();
     assert_eq!(first, again);

@@ -105,7 +105,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let parts = PartRegions::load(&gt.join("parts.json"))?;
     let tasks = TaskRegions::load(&gt.join("tasks.json"))?;
     let spec = ReasonerSpec::parse(&args.reasoner, args.cache.clone())?;
-    let reasoner = spec.build();
+    let reasoner = spec.build()?;
     let load = LoadOptions {
         num_points: args.points,
         seed: args.seed,

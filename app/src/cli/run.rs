@@ -98,7 +98,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         LabelerKind::Offline => Box::new(OfflineLabeler),
         LabelerKind::Openai => Box::new(OpenAiLabeler::from_env().context("the openai labeler")?),
     };
-    let reasoner = ReasonerSpec::parse(&args.reasoner, Some(args.out.join("cache")))?.build();
+    let reasoner = ReasonerSpec::parse(&args.reasoner, Some(args.out.join("cache")))?.build()?;
     let frame = PcaFrame::from_points(&object.points).with_context(|| {
         format!(
             "object {:?}: its points have no principal axes",

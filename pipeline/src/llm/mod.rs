@@ -483,8 +483,9 @@ impl LlmClient {
                 reason,
             })
         };
-        let v: Value =
-            serde_json::from_str(&text).map_err(|e| malformed(format!("not JSON: {e}")))?;
+        // A body that is not JSON is a transport fault (a truncated or proxied reply): retried.
+        let v: Value = serde_json::from_str(&text)
+            .map_err(|e| Attempt::Retry(None, format!("the response is not JSON ({e})")))?;
         v["choices"][0]["message"]["content"]
             .as_str()
             .map(str::to_owned)

@@ -152,7 +152,7 @@ pub fn reason_runs(
 pub enum ReasonerSpec {
     /// [`offline::OfflineReasoner`].
     Offline,
-    /// [`openai::OpenAiReasoner`] over [`openai::HttpChatClient`].
+    /// [`openai::OpenAiReasoner`] over [`crate::llm::LlmClient`].
     OpenAi {
         /// Base URL up to `/v1`.
         base_url: String,
@@ -191,19 +191,27 @@ impl ReasonerSpec {
         }
     }
 
-    /// Builds the reasoner.
-    pub fn build(&self) -> Box<dyn Reasoner> {
+    /// Builds the reasoner; the openai one needs its API key in the environment (any non-empty
+    /// value for a local server without keys).
+    pub fn build(&self) -> Result<Box<dyn Reasoner>, ReasonError> {
         match self {
-            Self::Offline => Box::new(offline::OfflineReasoner),
+            Self::Offline => Ok(Box::new(offline::OfflineReasoner)),
             Self::OpenAi {
                 base_url,
                 model,
                 api_key_env,
                 cache_dir,
             } => {
-                let mut client = openai::HttpChatClient::new(base_url, model, api_key_env);
-                client.cache_dir = cache_dir.clone();
-                Box::new(openai::OpenAiReasoner::new(Box::new(client)))
+                let config = crate::llm::LlmConfig {
+                    base_url: base_url.clone(),
+                    model: model.clone(),
+                    api_key_var: api_key_env.clone(),
+                    cache_dir: cache_dir.clone(),
+                    ..crate::llm::LlmConfig::default()
+                };
+                let client = crate::llm::LlmClient::from_env(config)
+                    .map_err(|e| ReasonError::Backend(e.to_string()))?;
+                Ok(Box::new(openai::OpenAiReasoner::new(client)))
             }
         }
     }
@@ -254,6 +262,6 @@ mod tests {
             other => panic!("{other:?}"),
         }
         assert!(ReasonerSpec::parse("oracle", None).is_err());
-        assert_eq!(ReasonerSpec::Offline.build().name(), "offline");
+        assert_eq!(ReasonerSpec::Offline.build().unwrap().name(), "offline");
     }
 }
