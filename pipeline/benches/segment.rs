@@ -6,10 +6,10 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::path::PathBuf;
+use tagrasp_pipeline::eval::{PartRegions, part_ious};
 use tagrasp_pipeline::input::{LoadOptions, load_object};
 use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::project::segment_and_label;
-use tagrasp_pipeline::segment::gt_parts::{GtParts, part_scores};
 use tagrasp_pipeline::segment::{GeometricSegmenter, Segmenter};
 use tagrasp_pipeline::views::{ViewOptions, render_views};
 use tagrasp_pipeline::{Object, PcaFrame};
@@ -36,8 +36,8 @@ fn object(name: &str, mesh: &str) -> Object {
 
 fn print_dev_iou(objects: &[Object]) {
     let gt_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/gt/parts.json");
-    let Ok(gt) = GtParts::read(&gt_path)
-        .or_else(|_| GtParts::read(std::path::Path::new("/work/shared/gt/parts.json")))
+    let Ok(gt) = PartRegions::load(&gt_path)
+        .or_else(|_| PartRegions::load(std::path::Path::new("/work/shared/gt/parts.json")))
     else {
         eprintln!("gt/parts.json not found: no part IoU");
         return;
@@ -60,15 +60,15 @@ fn print_dev_iou(objects: &[Object]) {
         )
         .expect("segment");
         let gt_part = g.label_points(&o.points);
-        for s in part_scores(
-            g,
+        for s in part_ious(
+            &g.parts.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
             &gt_part,
             &out.vocabulary.labels,
             &out.vocabulary.point_label,
         ) {
             eprintln!(
                 "part IoU {} {} -> {:?} {:.3}",
-                o.name, s.gt_name, s.best_label, s.iou
+                o.name, s.gt_part, s.best_label, s.iou
             );
             ious.push(s.iou);
         }

@@ -4,11 +4,11 @@
 mod segment_support;
 
 use segment_support::*;
+use tagrasp_pipeline::eval::{PartRegions, part_ious};
 use tagrasp_pipeline::label::lexicon::same_part;
 use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::label::{LabelInput, Labeler};
 use tagrasp_pipeline::project::project;
-use tagrasp_pipeline::segment::gt_parts::{GtParts, part_scores};
 use tagrasp_pipeline::segment::{GeometricSegmenter, Segmenter, segment_masks};
 use tagrasp_pipeline::{Object, PcaFrame, Vocabulary};
 
@@ -41,8 +41,8 @@ fn vocabulary_of(object: &Object) -> Vocabulary {
 
 #[test]
 fn dev_set_part_iou_and_names() {
-    let gt = GtParts::read(&repo_root().join("../shared/gt/parts.json"))
-        .or_else(|_| GtParts::read(std::path::Path::new("/work/shared/gt/parts.json")))
+    let gt = PartRegions::load(&repo_root().join("../shared/gt/parts.json"))
+        .or_else(|_| PartRegions::load(std::path::Path::new("/work/shared/gt/parts.json")))
         .expect("gt/parts.json");
     let mut ious = Vec::new();
     let mut named = 0usize;
@@ -51,16 +51,20 @@ fn dev_set_part_iou_and_names() {
         let vocabulary = vocabulary_of(&object);
         vocabulary.validate(object.points.len()).unwrap();
         let gt_part = gt_object.label_points(&object.points);
-        for s in part_scores(
-            gt_object,
+        for s in part_ious(
+            &gt_object
+                .parts
+                .iter()
+                .map(|p| p.name.clone())
+                .collect::<Vec<_>>(),
             &gt_part,
             &vocabulary.labels,
             &vocabulary.point_label,
         ) {
             let label = s.best_label.clone().unwrap_or_default();
-            println!("{name}: gt {} -> {label} IoU {:.3}", s.gt_name, s.iou);
+            println!("{name}: gt {} -> {label} IoU {:.3}", s.gt_part, s.iou);
             ious.push(s.iou);
-            named += usize::from(same_part(&label, &s.gt_name));
+            named += usize::from(same_part(&label, &s.gt_part));
         }
     }
     let mean = ious.iter().sum::<f64>() / ious.len() as f64;

@@ -5,7 +5,6 @@
 //! 3D the same way ([`crate::project`]).
 
 pub mod geometric;
-pub mod gt_parts;
 
 use crate::{Object, PcaFrame, ViewImage};
 
