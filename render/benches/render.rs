@@ -3,6 +3,8 @@
 //! 100k points at 1024 x 1024 with readback, and four single-view calls as the baseline that
 //! `render_many` is compared with, and the same with back-face culling (the path for meshes).
 
+#![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
+
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Duration;

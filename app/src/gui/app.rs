@@ -250,10 +250,10 @@ impl GuiApp {
 
     fn after_vocabulary_change(&mut self) {
         if let Some(v) = &self.document.vocabulary {
-            if let Some(PaintTarget::Existing(l)) = &self.panels.paint_target {
-                if v.index_of(l).is_none() {
-                    self.panels.paint_target = None;
-                }
+            if let Some(PaintTarget::Existing(l)) = &self.panels.paint_target
+                && v.index_of(l).is_none()
+            {
+                self.panels.paint_target = None;
             }
             self.panels
                 .merge_selection
@@ -546,14 +546,15 @@ impl GuiApp {
             self.close_dialog(&ctx);
         }
 
-        if let (Some(opened), Some(first)) = (self.opened_at, self.viewport.first_coloured_frame) {
-            if self.open_to_first_frame.is_none() && first >= opened {
-                self.open_to_first_frame = Some(first - opened);
-                tracing::info!(
-                    ms = (first - opened).as_secs_f64() * 1e3,
-                    "open to first coloured frame"
-                );
-            }
+        if let (Some(opened), Some(first)) = (self.opened_at, self.viewport.first_coloured_frame)
+            && self.open_to_first_frame.is_none()
+            && first >= opened
+        {
+            self.open_to_first_frame = Some(first - opened);
+            tracing::info!(
+                ms = (first - opened).as_secs_f64() * 1e3,
+                "open to first coloured frame"
+            );
         }
         let title = self.title();
         if title != self.title {

@@ -105,10 +105,10 @@ impl egui_wgpu::CallbackTrait for ViewportCallback {
             {
                 tracing::error!(%err, "uploading points");
             }
-        } else if previous.map(|p| p[1]) != Some(versions[1]) {
-            if let Err(err) = resources.renderer.set_point_colours(queue, &scene.colours) {
-                tracing::error!(%err, "uploading colours");
-            }
+        } else if previous.map(|p| p[1]) != Some(versions[1])
+            && let Err(err) = resources.renderer.set_point_colours(queue, &scene.colours)
+        {
+            tracing::error!(%err, "uploading colours");
         }
         if previous.map(|p| p[2]) != Some(versions[2]) {
             resources.renderer.set_lines(device, queue, &scene.lines);

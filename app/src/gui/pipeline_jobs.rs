@@ -98,7 +98,7 @@ fn load_stl(path: &Path, name: &str) -> anyhow::Result<Object> {
         .map(|t| f64::from(mesh.triangle_area(t)))
         .collect();
     let total: f64 = areas.iter().sum();
-    if mesh.triangles.is_empty() || !(total > 0.0) {
+    if mesh.triangles.is_empty() || total.is_nan() || total <= 0.0 {
         bail!("the mesh has no surface area");
     }
     let mut cumulative = Vec::with_capacity(areas.len());

@@ -109,17 +109,17 @@ pub fn point_colours(document: &Document, style: &SceneStyle) -> Vec<[u8; 4]> {
             .map(palette::weight_colour)
             .collect(),
     };
-    if style.emphasise_task_parts {
-        if let (Some(v), Some(parts)) = (&document.vocabulary, &document.task_parts) {
-            let keep = [
-                v.index_of(&parts.grasp_label),
-                v.index_of(&parts.task_label),
-            ];
-            if v.point_label.len() == n {
-                for (c, l) in colours.iter_mut().zip(&v.point_label) {
-                    if !keep.contains(&Some(*l)) {
-                        *c = palette::dim(*c, 0.45);
-                    }
+    if style.emphasise_task_parts
+        && let (Some(v), Some(parts)) = (&document.vocabulary, &document.task_parts)
+    {
+        let keep = [
+            v.index_of(&parts.grasp_label),
+            v.index_of(&parts.task_label),
+        ];
+        if v.point_label.len() == n {
+            for (c, l) in colours.iter_mut().zip(&v.point_label) {
+                if !keep.contains(&Some(*l)) {
+                    *c = palette::dim(*c, 0.45);
                 }
             }
         }

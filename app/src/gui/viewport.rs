@@ -259,22 +259,20 @@ impl ViewportState {
         }
         match self.tool {
             Tool::Brush => {
-                if primary_drag {
-                    if let (Some(p), Some(object)) = (pointer, &document.object) {
-                        let local = to_local(p);
-                        let eye = self.camera.eye();
-                        for (i, q) in positions.iter().enumerate() {
-                            let q = Point3::from(*q);
-                            let Some((x, y, _)) =
-                                project(&clip_from_world, &q, rect.width(), rect.height())
-                            else {
-                                continue;
-                            };
-                            if (x - local.x).hypot(y - local.y) <= self.brush_radius
-                                && (!self.front_only || object.normals[i].dot(&(eye - q)) > 0.0)
-                            {
-                                self.stroke.insert(i as u32);
-                            }
+                if primary_drag && let (Some(p), Some(object)) = (pointer, &document.object) {
+                    let local = to_local(p);
+                    let eye = self.camera.eye();
+                    for (i, q) in positions.iter().enumerate() {
+                        let q = Point3::from(*q);
+                        let Some((x, y, _)) =
+                            project(&clip_from_world, &q, rect.width(), rect.height())
+                        else {
+                            continue;
+                        };
+                        if (x - local.x).hypot(y - local.y) <= self.brush_radius
+                            && (!self.front_only || object.normals[i].dot(&(eye - q)) > 0.0)
+                        {
+                            self.stroke.insert(i as u32);
                         }
                     }
                 }
@@ -286,10 +284,8 @@ impl ViewportState {
                 }
             }
             Tool::Lasso => {
-                if primary_drag {
-                    if let Some(p) = pointer {
-                        self.lasso.push(p);
-                    }
+                if primary_drag && let Some(p) = pointer {
+                    self.lasso.push(p);
                 }
                 if response.drag_stopped_by(egui::PointerButton::Primary) {
                     let polygon: Vec<Pos2> = std::mem::take(&mut self.lasso)
@@ -362,19 +358,19 @@ impl ViewportState {
         if let (Tool::Brush, Some(p)) = (self.tool, pointer) {
             painter.circle_stroke(p, self.brush_radius, Stroke::new(1.0, Color32::WHITE));
         }
-        if let (Some(i), Some(p)) = (self.hovered, pointer) {
-            if let Some(label) = document.label_of_point(i) {
-                let text = format!("{label} (point {i})");
-                let galley =
-                    painter.layout_no_wrap(text, egui::FontId::proportional(13.0), Color32::WHITE);
-                let at = p + Vec2::new(12.0, 12.0);
-                painter.rect_filled(
-                    egui::Rect::from_min_size(at, galley.size()).expand(3.0),
-                    3.0,
-                    Color32::from_black_alpha(200),
-                );
-                painter.galley(at, galley, Color32::WHITE);
-            }
+        if let (Some(i), Some(p)) = (self.hovered, pointer)
+            && let Some(label) = document.label_of_point(i)
+        {
+            let text = format!("{label} (point {i})");
+            let galley =
+                painter.layout_no_wrap(text, egui::FontId::proportional(13.0), Color32::WHITE);
+            let at = p + Vec2::new(12.0, 12.0);
+            painter.rect_filled(
+                egui::Rect::from_min_size(at, galley.size()).expand(3.0),
+                3.0,
+                Color32::from_black_alpha(200),
+            );
+            painter.galley(at, galley, Color32::WHITE);
         }
         self.legend(ui, rect, document);
         finished

@@ -10,13 +10,12 @@ impl GuiApp {
                 if ui.button("Open object...").clicked() {
                     self.pick_object_file();
                 }
-                if ui.button("Open project...").clicked() {
-                    if let Some(path) = rfd::FileDialog::new()
+                if ui.button("Open project...").clicked()
+                    && let Some(path) = rfd::FileDialog::new()
                         .add_filter("tagrasp project", &["json"])
                         .pick_file()
-                    {
-                        self.open_project(&path);
-                    }
+                {
+                    self.open_project(&path);
                 }
                 if ui.button("Save project").clicked() {
                     let path = self
@@ -32,15 +31,13 @@ impl GuiApp {
                         self.error(format!("{err:#}"));
                     }
                 }
-                if ui.button("Save project as...").clicked() {
-                    if let Some(path) = rfd::FileDialog::new()
+                if ui.button("Save project as...").clicked()
+                    && let Some(path) = rfd::FileDialog::new()
                         .set_file_name("project.tagrasp.json")
                         .save_file()
-                    {
-                        if let Err(err) = self.save_project(&path) {
-                            self.error(format!("{err:#}"));
-                        }
-                    }
+                    && let Err(err) = self.save_project(&path)
+                {
+                    self.error(format!("{err:#}"));
                 }
             });
             ui.menu_button("Edit", |ui| {
