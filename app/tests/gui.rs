@@ -398,7 +398,9 @@ fn applying_a_task_reruns_the_reasoner_and_changes_the_ranking() {
     );
     // Two Table I tasks of the mug whose offline answers grasp different parts.
     let v = h.state().document.vocabulary.clone().unwrap();
-    let reasoner = tagrasp_pipeline::reason::ReasonerSpec::Offline.build();
+    let reasoner = tagrasp_pipeline::reason::ReasonerSpec::Offline
+        .build()
+        .expect("the offline reasoner needs nothing");
     let tasks = h.state().document.catalogue_tasks.clone();
     let answers: Vec<(String, String)> = tasks
         .iter()

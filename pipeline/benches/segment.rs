@@ -2,18 +2,18 @@
 //! baseline measured in the same run (the PCA frame of the same points), and the dev set's mean
 //! part IoU (printed once).
 
-// `criterion_group!` generates an undocumented function.
-#![allow(missing_docs)]
+#![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::path::PathBuf;
+use tagrasp_pipeline::eval::{PartRegions, part_ious};
 use tagrasp_pipeline::input::{LoadOptions, load_object};
 use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::project::segment_and_label;
-use tagrasp_pipeline::segment::gt_parts::{GtParts, part_scores};
-use tagrasp_pipeline::segment::splat::splat_views;
 use tagrasp_pipeline::segment::{GeometricSegmenter, Segmenter};
+use tagrasp_pipeline::views::{ViewOptions, render_views};
 use tagrasp_pipeline::{Object, PcaFrame};
+use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
 
 const DEV: [(&str, &str); 4] = [
     ("mug", "025_mug.stl"),
@@ -36,19 +36,21 @@ fn object(name: &str, mesh: &str) -> Object {
 
 fn print_dev_iou(objects: &[Object]) {
     let gt_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/gt/parts.json");
-    let Ok(gt) = GtParts::read(&gt_path)
-        .or_else(|_| GtParts::read(std::path::Path::new("/work/shared/gt/parts.json")))
+    let Ok(gt) = PartRegions::load(&gt_path)
+        .or_else(|_| PartRegions::load(std::path::Path::new("/work/shared/gt/parts.json")))
     else {
         eprintln!("gt/parts.json not found: no part IoU");
         return;
     };
+    let context = create_headless_context(AdapterPreference::Cpu).expect("an adapter");
+    let renderer = HeadlessRenderer::new(&context).expect("renderer");
     let mut ious = Vec::new();
     for o in objects {
         let Some(g) = gt.objects.get(&o.name) else {
             continue;
         };
-        let frame = PcaFrame::from_points(&o.points).expect("frame");
-        let views = splat_views(o, &frame, 256);
+        let (frame, views) =
+            render_views(o, &ViewOptions::with_size(256), &renderer).expect("views");
         let out = segment_and_label(
             o,
             &frame,
@@ -58,15 +60,15 @@ fn print_dev_iou(objects: &[Object]) {
         )
         .expect("segment");
         let gt_part = g.label_points(&o.points);
-        for s in part_scores(
-            g,
+        for s in part_ious(
+            &g.parts.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
             &gt_part,
             &out.vocabulary.labels,
             &out.vocabulary.point_label,
         ) {
             eprintln!(
                 "part IoU {} {} -> {:?} {:.3}",
-                o.name, s.gt_name, s.best_label, s.iou
+                o.name, s.gt_part, s.best_label, s.iou
             );
             ious.push(s.iou);
         }

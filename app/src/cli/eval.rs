@@ -1,17 +1,25 @@
 //! `tagrasp eval`: the paper's evaluation against ground truth in the formats of `gt/README.md`.
 
+use super::common::ViewRenderer;
 use anyhow::{Context as _, bail};
 use std::path::{Path, PathBuf};
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::eval::{self, PartRegions, Preferences, TaskRegions};
 use tagrasp_pipeline::input::{LoadOptions, load_object};
+use tagrasp_pipeline::label::offline::OfflineLabeler;
+use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::reason::ReasonerSpec;
+use tagrasp_pipeline::segment::GeometricSegmenter;
+use tagrasp_pipeline::{Object, Vocabulary};
 
 /// Which segmentation the predicted grasp regions come from.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum SegmentationSource {
-    /// The ground-truth parts themselves: measures the reasoner alone.
+    /// The pipeline's default segment stage (geometric segmenter, offline labeler, projection
+    /// of the wgpu renderer's views), as `tagrasp segment` does.
     #[default]
+    Pipeline,
+    /// The ground-truth parts themselves: measures the reasoner alone.
     Gt,
 }
 
@@ -30,7 +38,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',')]
     pub objects: Vec<String>,
     /// Where the segmentation comes from.
-    #[arg(long, value_enum, default_value_t = SegmentationSource::Gt)]
+    #[arg(long, value_enum, default_value_t = SegmentationSource::Pipeline)]
     pub segmentation: SegmentationSource,
     /// The reasoner: `offline` or `openai[:model]`.
     #[arg(long, default_value = "offline")]
@@ -77,13 +85,27 @@ pub fn gt_dir(given: Option<&Path>) -> anyhow::Result<PathBuf> {
         .with_context(|| format!("no ground truth found (looked in {candidates:?}); give --gt DIR"))
 }
 
+/// The default segment stage on the wgpu renderer's views.
+fn segment_default(object: &Object, renderer: &ViewRenderer) -> Result<Vocabulary, String> {
+    let (frame, views) = renderer.render(object, 512).map_err(|e| e.to_string())?;
+    segment_and_label(
+        object,
+        &frame,
+        &views,
+        &GeometricSegmenter::default(),
+        &OfflineLabeler,
+    )
+    .map(|s| s.vocabulary)
+    .map_err(|e| e.to_string())
+}
+
 /// Runs `tagrasp eval`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let gt = gt_dir(args.gt.as_deref())?;
     let parts = PartRegions::load(&gt.join("parts.json"))?;
     let tasks = TaskRegions::load(&gt.join("tasks.json"))?;
     let spec = ReasonerSpec::parse(&args.reasoner, args.cache.clone())?;
-    let reasoner = spec.build();
+    let reasoner = spec.build()?;
     let load = LoadOptions {
         num_points: args.points,
         seed: args.seed,
@@ -95,6 +117,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let segmentation = match args.segmentation {
         SegmentationSource::Gt => "ground truth",
+        SegmentationSource::Pipeline => "pipeline (geometric segmenter, offline labeler)",
+    };
+    let renderer = match args.segmentation {
+        SegmentationSource::Gt => None,
+        SegmentationSource::Pipeline => Some(ViewRenderer::new()?),
     };
     let mut report = eval::run_eval(
         &parts,
@@ -108,6 +135,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             let object = load_object(&mesh, name, &load).map_err(|e| e.to_string())?;
             let vocabulary = match args.segmentation {
                 SegmentationSource::Gt => eval::gt_vocabulary(gt_object, &object.points),
+                SegmentationSource::Pipeline => match &renderer {
+                    Some(r) => segment_default(&object, r)?,
+                    None => return Err("no renderer for the pipeline segmentation".to_owned()),
+                },
             };
             tracing::info!(
                 "{name}: {} labels {:?}",

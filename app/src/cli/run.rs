@@ -1,10 +1,234 @@
-//! `tagrasp run`.
+//! `tagrasp run`: render, segment, label, reason, QD (or a given archive), score, export.
+
+use super::common::{ObjectArgs, ViewRenderer};
+use anyhow::Context as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
+use tagrasp_pipeline::label::Labeler;
+use tagrasp_pipeline::label::offline::OfflineLabeler;
+use tagrasp_pipeline::label::openai::OpenAiLabeler;
+use tagrasp_pipeline::plan::PlanConfig;
+use tagrasp_pipeline::project::segment_and_label;
+use tagrasp_pipeline::qd::QdConfig;
+use tagrasp_pipeline::reason::ReasonerSpec;
+use tagrasp_pipeline::run::{PlanSummary, RunConfig, Stage, StageFns, plan_stage, run_pipeline};
+use tagrasp_pipeline::score::ScoreConfig;
+use tagrasp_pipeline::segment::GeometricSegmenter;
+use tagrasp_pipeline::{Archive, Object, PcaFrame, ViewImage, Vocabulary};
+
+/// The labeler backends.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LabelerKind {
+    /// Deterministic, no network.
+    #[default]
+    Offline,
+    /// An OpenAI-compatible chat server with images.
+    Openai,
+}
+
+/// The last stage to run.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Until {
+    /// Views only.
+    Render,
+    /// Up to the vocabulary.
+    Segment,
+    /// Up to L_grasp / L_task.
+    Reason,
+    /// Up to the ranking and g*.
+    Score,
+}
 
 /// Arguments of `tagrasp run`.
-#[derive(clap::Args, Debug, Default)]
-pub struct Args {}
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The object.
+    #[command(flatten)]
+    pub object: ObjectArgs,
+    /// The task, e.g. "pour" or "hand over".
+    #[arg(long)]
+    pub task: String,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// A grasp archive (`archive.json`) instead of generating one.
+    #[arg(long, conflicts_with = "evals")]
+    pub archive: Option<PathBuf>,
+    /// QD evaluations when generating the archive.
+    #[arg(long, default_value_t = 20_000)]
+    pub evals: u64,
+    /// The labeler.
+    #[arg(long, value_enum, default_value_t = LabelerKind::Offline)]
+    pub labeler: LabelerKind,
+    /// The reasoner: `offline` or `openai[:model]`.
+    #[arg(long, default_value = "offline")]
+    pub reasoner: String,
+    /// K_force.
+    #[arg(long, default_value_t = 10.0)]
+    pub k_force: f32,
+    /// K_dist.
+    #[arg(long, default_value_t = 1.0)]
+    pub k_dist: f32,
+    /// Use the normalised score (F / max F, d_task / object diagonal).
+    #[arg(long)]
+    pub normalize: bool,
+    /// Stop after this stage.
+    #[arg(long, value_enum, default_value_t = Until::Score)]
+    pub until: Until,
+    /// Side of the views in pixels.
+    #[arg(long, default_value_t = 512)]
+    pub view_size: u32,
+    /// Plan the arm's motion to g* (the next grasp in rank when g* is unreachable), writing
+    /// `plan.json`; needs every stage up to score.
+    #[arg(long)]
+    pub plan: bool,
+    /// With --plan: try at most this many grasps on L_grasp, best first.
+    #[arg(long, default_value_t = 10, value_name = "N")]
+    pub plan_tries: usize,
+    /// Print the run summary as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
 
 /// Runs `tagrasp run`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`tagrasp run` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let object = args.object.load()?;
+    let labeler: Box<dyn Labeler> = match args.labeler {
+        LabelerKind::Offline => Box::new(OfflineLabeler),
+        LabelerKind::Openai => Box::new(OpenAiLabeler::from_env().context("the openai labeler")?),
+    };
+    let reasoner = ReasonerSpec::parse(&args.reasoner, Some(args.out.join("cache")))?.build()?;
+    let frame = PcaFrame::from_points(&object.points).with_context(|| {
+        format!(
+            "object {:?}: its points have no principal axes",
+            object.name
+        )
+    })?;
+    let view_size = args.view_size;
+    let renderer = ViewRenderer::new()?;
+    let render = |o: &Object| -> Result<Vec<ViewImage>, String> {
+        // The wgpu renderer's views along the principal axes (the same frame as `frame`).
+        let (_, views) = renderer.render(o, view_size).map_err(|e| e.to_string())?;
+        Ok(views)
+    };
+    let segment = |o: &Object,
+                   views: &[ViewImage],
+                   out: &Path|
+     -> Result<(Vocabulary, Vec<PathBuf>), String> {
+        let segmented = segment_and_label(
+            o,
+            &frame,
+            views,
+            &GeometricSegmenter::default(),
+            labeler.as_ref(),
+        )
+        .map_err(|e| e.to_string())?;
+        let files = write_annotated_segmentation(
+            out,
+            o,
+            &segmented.vocabulary,
+            views,
+            PlyEncoding::BinaryLittleEndian,
+        )
+        .map_err(|e| e.to_string())?;
+        Ok((segmented.vocabulary, files))
+    };
+    let seed = args.object.seed;
+    let evals = args.evals;
+    let archive_file = args.archive.clone();
+    let archive = |o: &Object, out: &Path| -> Result<(Archive, Vec<PathBuf>), String> {
+        if let Some(path) = &archive_file {
+            let archive = tagrasp_pipeline::archive::json::read(path).map_err(|e| e.to_string())?;
+            return Ok((archive, Vec::new()));
+        }
+        let cfg = QdConfig {
+            evaluations: evals,
+            seed,
+            ..QdConfig::default()
+        };
+        let cancel = AtomicBool::new(false);
+        let archive = tagrasp_pipeline::qd::search::generate_archive(o, &cfg, &|_| {}, &cancel)
+            .map_err(|e| e.to_string())?;
+        let path = out.join("archive.json");
+        tagrasp_pipeline::archive::json::write(&archive, &path).map_err(|e| e.to_string())?;
+        Ok((archive, vec![path]))
+    };
+    if args.plan && args.until != Until::Score {
+        anyhow::bail!("--plan needs every stage up to score (drop --until)");
+    }
+    let plan_config = PlanConfig {
+        seed,
+        ..PlanConfig::default()
+    };
+    let plan = |o: &Object,
+                archive: &Archive,
+                ranked: &[usize],
+                out: &Path|
+     -> Result<(PlanSummary, Vec<PathBuf>), String> {
+        plan_stage(o, archive, ranked, &plan_config, out).map_err(|e| e.to_string())
+    };
+    let stages = StageFns {
+        render: &render,
+        segment: &segment,
+        archive: &archive,
+        plan: Some(&plan),
+    };
+    let mut config = RunConfig::new(&args.task);
+    config.until = match args.until {
+        Until::Render => Stage::Render,
+        Until::Segment => Stage::Segment,
+        Until::Reason => Stage::Reason,
+        Until::Score => Stage::Score,
+    };
+    if args.plan {
+        config.until = Stage::Plan;
+        config.plan = true;
+        config.plan_tries = args.plan_tries;
+    }
+    config.seed = seed;
+    config.score = ScoreConfig {
+        k_force: args.k_force,
+        k_dist: args.k_dist,
+        normalized: args.normalize,
+    };
+    let (_, summary) = run_pipeline(&object, reasoner.as_ref(), &stages, &config, &args.out)
+        .with_context(|| format!("run of {:?} for {:?}", object.name, args.task))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        for f in &summary.files {
+            eprintln!("wrote {}", args.out.join(f).display());
+        }
+    }
+    if let Some(plan) = &summary.plan {
+        report_plan(plan, &args.out)?;
+    }
+    Ok(())
+}
+
+/// Prints the plan stage's outcome on stderr: each unreachable grasp and why, then the planned
+/// one; an error when no tried grasp is reachable.
+fn report_plan(plan: &PlanSummary, out: &Path) -> anyhow::Result<()> {
+    for u in &plan.unreachable {
+        eprintln!(
+            "grasp of rank {} (archive #{}) unreachable: {}",
+            u.rank, u.archive_index, u.reason
+        );
+    }
+    match (plan.planned_rank, plan.planned_archive_index) {
+        (Some(rank), Some(index)) => {
+            eprintln!(
+                "planned grasp of rank {rank} (archive #{index}), {:.2} s of motion: {}",
+                plan.duration_s.unwrap_or(0.0),
+                out.join("plan.json").display()
+            );
+            Ok(())
+        }
+        _ if plan.tried == 0 => anyhow::bail!("no grasp on L_grasp to plan (no g*)"),
+        _ => anyhow::bail!(
+            "none of the {} best grasps on L_grasp is reachable (see above); no plan.json",
+            plan.tried
+        ),
+    }
 }

@@ -74,23 +74,25 @@ pub fn load_object(source: &ObjectSource) -> anyhow::Result<(Object, Vec<String>
     }
 }
 
-/// Size in pixels of the CPU point-splat views the segment stage labels and exports (the CLI's
-/// default, so the GUI's segmentation equals `tagrasp segment`'s).
+/// Size in pixels of the views the segment stage labels and exports (the CLI's default, so the
+/// GUI's segmentation equals `tagrasp segment`'s).
 pub const VIEW_SIZE_PX: u32 = 512;
 
-/// The CPU point-splat views along the principal axes (exact point ids for back-projection).
-fn splat_views(object: &Object) -> anyhow::Result<Vec<tagrasp_pipeline::ViewImage>> {
-    let frame = PcaFrame::from_points(&object.points).with_context(|| {
-        format!(
-            "object {:?}: its points have no principal axes",
-            object.name
-        )
-    })?;
-    Ok(tagrasp_pipeline::segment::splat::splat_views(
+/// The PCA views of the object, rendered offscreen by wgpu (the pipeline's render stage) on a
+/// device of the job's own, so that the GUI thread's device is never blocked.
+fn render_views(object: &Object) -> anyhow::Result<Vec<tagrasp_pipeline::ViewImage>> {
+    use tagrasp_render::adapter::{AdapterPreference, create_headless_context};
+    let context = create_headless_context(AdapterPreference::Gpu)
+        .context("the render stage needs a wgpu adapter")?;
+    let renderer = tagrasp_render::headless::HeadlessRenderer::new(&context)
+        .with_context(|| format!("cannot build the renderer on {}", context.info))?;
+    let (_frame, views) = tagrasp_pipeline::views::render_views(
         object,
-        &frame,
-        VIEW_SIZE_PX,
-    ))
+        &tagrasp_pipeline::views::ViewOptions::with_size(VIEW_SIZE_PX),
+        &renderer,
+    )
+    .with_context(|| format!("cannot render the views of {:?}", object.name))?;
+    Ok(views)
 }
 
 /// Segments the object into a vocabulary with the pipeline's defaults: the geometric segmenter
@@ -105,7 +107,7 @@ pub fn segment(object: &Object) -> anyhow::Result<Vocabulary> {
             object.name
         )
     })?;
-    let views = splat_views(object)?;
+    let views = render_views(object)?;
     let outcome = tagrasp_pipeline::project::segment_and_label(
         object,
         &frame,
@@ -124,7 +126,9 @@ pub fn reason(
     task: &str,
     vocabulary: &Vocabulary,
 ) -> anyhow::Result<Option<TaskParts>> {
-    let reasoner = ReasonerSpec::Offline.build();
+    let reasoner = ReasonerSpec::Offline
+        .build()
+        .context("cannot build the offline reasoner")?;
     let parts = reasoner
         .reason_with_sizes(
             object_name,
@@ -521,7 +525,7 @@ pub fn export_segmentation(
         .validate(object.points.len())
         .context("the vocabulary is not a partition of the object's points")?;
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let views = splat_views(object)?;
+    let views = render_views(object)?;
     let written = write_annotated_segmentation(
         dir,
         object,

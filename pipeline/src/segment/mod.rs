@@ -6,10 +6,8 @@
 
 pub mod amg;
 pub mod geometric;
-pub mod gt_parts;
 #[cfg(feature = "sam")]
 pub mod sam;
-pub mod splat;
 
 use crate::{Object, PcaFrame, ViewImage};
 
