@@ -52,7 +52,8 @@ pub struct Args {
     /// Output folder.
     #[arg(long)]
     pub out: PathBuf,
-    /// A grasp archive (`archive.json`) instead of generating one.
+    /// A grasp archive instead of generating one: `archive.json`, or a QD-Grasp-6DoF success
+    /// archive (`.npz`, read for the Panda hand with 1 cm cells).
     #[arg(long, conflicts_with = "evals")]
     pub archive: Option<PathBuf>,
     /// QD evaluations when generating the archive.
@@ -139,7 +140,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let archive_file = args.archive.clone();
     let archive = |o: &Object, out: &Path| -> Result<(Archive, Vec<PathBuf>), String> {
         if let Some(path) = &archive_file {
-            let archive = tagrasp_pipeline::archive::json::read(path).map_err(|e| e.to_string())?;
+            let is_npz = path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("npz"));
+            let archive = if is_npz {
+                let gripper = tagrasp_pipeline::hand::PandaHand::default().spec();
+                tagrasp_pipeline::archive::npz::read(path, &gripper, 0.01)
+            } else {
+                tagrasp_pipeline::archive::json::read(path)
+            }
+            .map_err(|e| e.to_string())?;
             return Ok((archive, Vec::new()));
         }
         let cfg = QdConfig {
