@@ -2,37 +2,19 @@
 //! candle VarMap): shapes, mask counts, NMS and errors. No download.
 #![cfg(feature = "sam")]
 
-use candle_core::{DType, Device, Tensor};
-use candle_nn::{VarBuilder, VarMap};
-use candle_transformers::models::segment_anything::sam::Sam;
-use rand::SeedableRng as _;
-use rand_distr::{Distribution as _, Normal};
 use tagrasp_pipeline::segment::amg::mask_iou;
-use tagrasp_pipeline::segment::sam::{SamOptions, SamSegmenter, SamVariant};
+use tagrasp_pipeline::segment::sam::{SamOptions, SamSegmenter, SamVariant, random_var_map};
 use tagrasp_pipeline::segment::{SegmentError, SegmentRegion, Segmenter};
 use tagrasp_pipeline::view::NO_POINT;
 use tagrasp_pipeline::{Object, OrthoCamera, PcaFrame, ViewImage};
 
-/// MobileSAM weights with seeded random values, saved as safetensors.
+/// MobileSAM weights with seeded random values, saved as safetensors (so that the test goes
+/// through the file loader).
 fn random_weights(path: &std::path::Path) {
-    let varmap = VarMap::new();
-    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
-    Sam::new_tiny(vb).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-    let normal = Normal::new(0.0f32, 0.05).unwrap();
-    let data = varmap.data().lock().unwrap();
-    let mut names: Vec<&String> = data.keys().collect();
-    names.sort();
-    for name in names {
-        let var = &data[name];
-        let values: Vec<f32> = (0..var.elem_count())
-            .map(|_| normal.sample(&mut rng))
-            .collect();
-        var.set(&Tensor::from_vec(values, var.shape(), &Device::Cpu).unwrap())
-            .unwrap();
-    }
-    drop(data);
-    varmap.save(path).unwrap();
+    random_var_map(SamVariant::MobileSam, 5)
+        .unwrap()
+        .save(path)
+        .unwrap();
 }
 
 /// A 48x48 view of a bright disc and a darker bar, with point ids on them.
@@ -135,6 +117,10 @@ fn sam_path_runs_with_generated_weights() {
         };
         assert_eq!(v[0].pixels, m.pixels);
     }
+    // The in-memory random weights are the file's: the same masks.
+    let in_memory =
+        SamSegmenter::with_random_weights(SamVariant::MobileSam, 5, options.clone()).unwrap();
+    assert_eq!(in_memory.view_masks(&view).unwrap(), masks);
     // Without NMS there are at least as many masks.
     let loose = SamSegmenter::load(
         &weights,

@@ -11,8 +11,10 @@ use super::{Segment, SegmentError, SegmentRegion, Segmentation, Segmenter, ViewM
 use crate::view::NO_POINT;
 use crate::{Object, PcaFrame, ViewImage};
 use candle_core::{DType, Device, IndexOp as _, Tensor};
-use candle_nn::VarBuilder;
+use candle_nn::{VarBuilder, VarMap};
 use candle_transformers::models::segment_anything::sam::{IMAGE_SIZE, Sam};
+use rand::SeedableRng as _;
+use rand_distr::{Distribution as _, Normal};
 use std::path::Path;
 
 /// Which SAM model the weights are for.
@@ -77,6 +79,46 @@ fn model_error(e: impl std::fmt::Display) -> SegmentError {
     SegmentError::Model(format!("SAM: {e}"))
 }
 
+fn build_model(vb: VarBuilder, variant: SamVariant) -> Result<Sam, SegmentError> {
+    match variant {
+        SamVariant::MobileSam => Sam::new_tiny(vb),
+        SamVariant::VitB => Sam::new(768, 12, 12, &[2, 5, 8, 11], vb),
+    }
+    .map_err(|e| SegmentError::Model(format!("the weights do not fit {variant:?}: {e}")))
+}
+
+/// Every weight of `variant` filled with seeded random values (normal, mean 0, standard
+/// deviation 0.05; the same seed gives the same weights). **For tests and benchmarks only**: the
+/// masks mean nothing, but the shapes, and so the cost of a forward pass, are the real model's.
+/// Save it with [`VarMap::save`] to get a `.safetensors` file that [`SamSegmenter::load`] reads.
+pub fn random_var_map(variant: SamVariant, seed: u64) -> Result<VarMap, SegmentError> {
+    let varmap = VarMap::new();
+    build_model(
+        VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu),
+        variant,
+    )?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let normal = Normal::new(0.0f32, 0.05).map_err(model_error)?;
+    {
+        let data = varmap
+            .data()
+            .lock()
+            .map_err(|_| SegmentError::Model("SAM: poisoned weight map".to_owned()))?;
+        let mut names: Vec<&String> = data.keys().collect();
+        names.sort();
+        for name in names {
+            let var = &data[name];
+            let values: Vec<f32> = (0..var.elem_count())
+                .map(|_| normal.sample(&mut rng))
+                .collect();
+            Tensor::from_vec(values, var.shape(), &Device::Cpu)
+                .and_then(|t| var.set(&t))
+                .map_err(model_error)?;
+        }
+    }
+    Ok(varmap)
+}
+
 impl SamSegmenter {
     /// Loads weights from a `.safetensors` file; the error names the file.
     pub fn load(
@@ -108,20 +150,31 @@ impl SamSegmenter {
         variant: SamVariant,
         options: SamOptions,
     ) -> Result<Self, SegmentError> {
-        let model = match variant {
-            SamVariant::MobileSam => Sam::new_tiny(vb),
-            SamVariant::VitB => Sam::new(768, 12, 12, &[2, 5, 8, 11], vb),
-        }
-        .map_err(|e| SegmentError::Model(format!("the weights do not fit {variant:?}: {e}")))?;
         Ok(Self {
-            model,
+            model: build_model(vb, variant)?,
             device: Device::Cpu,
             options,
         })
     }
 
-    /// The masks of one view after filtering and NMS.
-    pub fn view_masks(&self, view: &ViewImage) -> Result<Vec<MaskProposal>, SegmentError> {
+    /// A segmenter with seeded random weights ([`random_var_map`]). **For tests and benchmarks
+    /// only**: its masks mean nothing, but a forward pass costs what the real model's does.
+    pub fn with_random_weights(
+        variant: SamVariant,
+        seed: u64,
+        options: SamOptions,
+    ) -> Result<Self, SegmentError> {
+        let varmap = random_var_map(variant, seed)?;
+        Self::from_var_builder(
+            VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu),
+            variant,
+            options,
+        )
+    }
+
+    /// The image encoder's output for one view (the first stage of [`Self::view_masks`], public
+    /// so that it can be timed on its own). The view must be at most SAM's 1024 x 1024 input.
+    pub fn image_embeddings(&self, view: &ViewImage) -> Result<Tensor, SegmentError> {
         check_view(view)?;
         let (w, h) = (view.width() as usize, view.height() as usize);
         if w > IMAGE_SIZE || h > IMAGE_SIZE {
@@ -138,7 +191,13 @@ impl SamSegmenter {
         let image = Tensor::from_vec(rgb, (h, w, 3), &self.device)
             .and_then(|t| t.permute((2, 0, 1)))
             .map_err(model_error)?;
-        let embeddings = self.model.embeddings(&image).map_err(model_error)?;
+        self.model.embeddings(&image).map_err(model_error)
+    }
+
+    /// The masks of one view after filtering and NMS.
+    pub fn view_masks(&self, view: &ViewImage) -> Result<Vec<MaskProposal>, SegmentError> {
+        let embeddings = self.image_embeddings(view)?;
+        let (w, h) = (view.width() as usize, view.height() as usize);
         let shows = |x: usize, y: usize| view.point_id[y * w + x] != NO_POINT;
         let object_pixels = view.point_id.iter().filter(|&&id| id != NO_POINT).count();
         let min_area =
