@@ -1,22 +1,22 @@
 //! The QD search on bundled YCB objects: enough successful grasps, on every part.
 //!
-//! Ignored by default: 20,000 evaluations take several minutes in the dev profile on two
-//! cores (run with `cargo test -p tagrasp-pipeline --test qd_ycb -- --ignored`;
-//! `QD_EVALS` overrides the budget).
+//! The issue asks for at least 200 successes from 20,000 evaluations; these tests ask for 200
+//! from 2,000 (ten times the success rate), so that they run in the test profile in seconds.
+//! `QD_EVALS=20000` runs the full budget.
 
 mod qd_common;
 
-use qd_common::{knife_blade, mug_handle, ycb};
+use qd_common::{bundled, knife_blade, mug_handle};
 use std::sync::atomic::AtomicBool;
 use tagrasp_pipeline::qd::{QdConfig, run_search};
 
-fn run(name: &str, file: &str) -> tagrasp_pipeline::qd::QdRun {
-    let object = ycb(name, file);
+fn run(name: &str) -> tagrasp_pipeline::qd::QdRun {
+    let object = bundled(name);
     let cfg = QdConfig {
         evaluations: std::env::var("QD_EVALS")
             .ok()
             .and_then(|v| v.parse().ok())
-            .unwrap_or(20_000),
+            .unwrap_or(2_000),
         seed: 0,
         ..QdConfig::default()
     };
@@ -45,9 +45,8 @@ fn run(name: &str, file: &str) -> tagrasp_pipeline::qd::QdRun {
 }
 
 #[test]
-#[ignore = "minutes in the dev profile"]
 fn mug_grasps_cover_handle_and_body() {
-    let run = run("mug", "025_mug.stl");
+    let run = run("mug");
     assert!(run.stats.successes >= 200, "{}", run.stats.successes);
     let on_handle = run
         .archive
@@ -64,9 +63,8 @@ fn mug_grasps_cover_handle_and_body() {
 }
 
 #[test]
-#[ignore = "minutes in the dev profile"]
 fn knife_grasps_cover_handle_and_blade() {
-    let run = run("knife", "032_knife.stl");
+    let run = run("knife");
     assert!(run.stats.successes >= 200, "{}", run.stats.successes);
     let on_blade = run
         .archive
@@ -83,8 +81,7 @@ fn knife_grasps_cover_handle_and_blade() {
 }
 
 #[test]
-#[ignore = "minutes in the dev profile"]
 fn power_drill_has_enough_grasps() {
-    let run = run("powerdrill", "035_power_drill.stl");
+    let run = run("powerdrill");
     assert!(run.stats.successes >= 200, "{}", run.stats.successes);
 }

@@ -18,6 +18,8 @@ pub struct PhysicsConfig {
     pub dt: f32,
     /// Solver substeps per step.
     pub substeps: usize,
+    /// The closing phase steps `dt / closing_step_divisor` with as many fewer substeps.
+    pub closing_step_divisor: u32,
     /// Natural frequency of the contact constraints (Hz); stiff so that 70 N fingers do not
     /// pass through thin walls.
     pub contact_hz: f32,
@@ -25,15 +27,23 @@ pub struct PhysicsConfig {
     pub contact_damping: f32,
     /// Object density (kg/m³).
     pub density: f32,
+    /// Least mass the simulated object gets (kg): a lighter object is simulated with this
+    /// mass (same centre of mass, inertia scaled alike). Rapier's contacts are soft in
+    /// proportion to the mass, and 70 N fingers squeezed through a few grams of thin plate;
+    /// the heavier object only makes the shake harder to survive.
+    pub min_mass: f32,
     /// Gravity in the object's input frame (m/s²), switched on after closing.
     pub gravity: [f32; 3],
     /// Longest closing phase (s).
     pub close_time_s: f32,
-    /// Gain of the finger coupling (1/s): the software mimic joint that keeps both fingers
-    /// symmetric about the TCP, as the Panda's mechanism does.
-    pub coupling_gain: f32,
+    /// Linear and angular damping of the object while the fingers close (1/s): the support it
+    /// rests on, so that a finger touching first pushes it only while it pushes (quasi-static
+    /// closing) instead of sending it drifting in zero gravity. Off for the shake.
+    pub closing_damping: f32,
     /// Lift distance along -gravity before the shake (m).
     pub lift: f32,
+    /// Duration of the lift (s).
+    pub lift_time_s: f32,
     /// Amplitude of the translational shake along each world axis (m).
     pub shake_translation: f32,
     /// Duration of one translational shake (s).
@@ -50,6 +60,11 @@ pub struct PhysicsConfig {
     pub contact_recycle_distance: f32,
     /// Steps without any finger contact after which the object counts as lost.
     pub lost_steps: u32,
+    /// Whether the object stands on a table (off by default, as in QD-Grasp-6DoF, whose object
+    /// floats): a plane through its lowest point (along gravity)
+    /// that the open hand must stay above, so that every grasp can be reached by an arm
+    /// (grasps from below the object are rejected as [`GraspStatus::Table`]).
+    pub table: bool,
     /// Deepest finger-object penetration still trusted (m); deeper contacts mark the episode
     /// as an anomaly (not a success).
     pub max_penetration: f32,
@@ -58,23 +73,27 @@ pub struct PhysicsConfig {
 impl Default for PhysicsConfig {
     fn default() -> Self {
         Self {
-            dt: 1.0 / 240.0,
-            substeps: 4,
-            contact_hz: 1000.0,
+            dt: 1.0 / 120.0,
+            substeps: 8,
+            closing_step_divisor: 1,
+            contact_hz: 300.0,
             contact_damping: 1.0,
             density: 700.0,
+            min_mass: 0.1,
             gravity: [0.0, 0.0, -9.81],
             close_time_s: 0.6,
-            coupling_gain: 40.0,
+            closing_damping: 20.0,
             lift: 0.05,
-            shake_translation: 0.015,
-            shake_translation_period_s: 0.2,
-            shake_rotation: 0.26,
-            shake_rotation_period_s: 0.3,
-            prediction_distance: 0.002,
+            lift_time_s: 0.1,
+            shake_translation: 0.005,
+            shake_translation_period_s: 0.1,
+            shake_rotation: 0.1,
+            shake_rotation_period_s: 0.15,
+            prediction_distance: 0.0005,
             contact_recycle_distance: 0.0,
             lost_steps: 10,
-            max_penetration: 0.003,
+            table: false,
+            max_penetration: 0.0015,
         }
     }
 }
@@ -86,6 +105,8 @@ pub enum GraspStatus {
     Collision,
     /// The hand starts inside the object: rejected before simulation.
     Inside,
+    /// The open hand reaches below the table the object stands on: rejected before simulation.
+    Table,
     /// Nothing of the object lies between the fingers, or in the volume they sweep when
     /// closing: rejected before simulation.
     Miss,
@@ -163,20 +184,6 @@ pub fn precheck(
     world_from_hand: &Isometry3<f32>,
 ) -> Option<GraspStatus> {
     let object_pose = pose_from_isometry(world_from_object);
-    let shape = model.shape.as_ref();
-    for b in hand.boxes(hand.max_width) {
-        let hit = query::intersection_test(
-            &box_pose(world_from_hand, &b),
-            &cuboid(&b),
-            &object_pose,
-            shape,
-        )
-        .map(|r| r.intersecting)
-        .unwrap_or(true);
-        if hit {
-            return Some(GraspStatus::Collision);
-        }
-    }
     let object_from_hand = world_from_object.inverse() * world_from_hand;
     if model.solid {
         // The TCP lies inside the object in a grasp; the hand's own parts must not.
@@ -191,6 +198,23 @@ pub fn precheck(
                 .contains_local_point(vec_from_point(&(object_from_hand * p)))
         }) {
             return Some(GraspStatus::Inside);
+        }
+    }
+    let shape = model.shape.as_ref();
+    let [palm, fingers @ ..] = hand.boxes(hand.max_width);
+    let checks =
+        std::iter::once((palm, model.hull.as_ref())).chain(fingers.into_iter().map(|b| (b, shape)));
+    for (b, against) in checks {
+        let hit = query::intersection_test(
+            &box_pose(world_from_hand, &b),
+            &cuboid(&b),
+            &object_pose,
+            against,
+        )
+        .map(|r| r.intersecting)
+        .unwrap_or(true);
+        if hit {
+            return Some(GraspStatus::Collision);
         }
     }
     let region = hand.closing_region(hand.max_width);
@@ -213,6 +237,36 @@ pub fn precheck(
         }
     }
     None
+}
+
+/// Whether any corner of the open hand (`object_from_hand`, nominal object frame) lies below
+/// the table: the plane through the object's lowest bounding-box corner along gravity.
+pub fn below_table(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    object_from_hand: &Isometry3<f32>,
+) -> bool {
+    let g = Vector3::from(physics.gravity);
+    let Some(down) = g.try_normalize(1e-9) else {
+        return false;
+    };
+    let (lo, hi) = model.bounds;
+    let floor = (0..8)
+        .map(|i| {
+            let c = Vector3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            );
+            c.dot(&down)
+        })
+        .fold(f32::MIN, f32::max);
+    hand.boxes(hand.max_width).iter().any(|b| {
+        b.corners()
+            .iter()
+            .any(|c| (object_from_hand * c).coords.dot(&down) > floor)
+    })
 }
 
 /// The exact sweep of the closing fingers: how far (m) each finger (+y, -y) travels from the
@@ -250,6 +304,9 @@ pub fn finger_sweep(
     })
 }
 
+/// Narrowest opening that still holds something between the pads (m).
+const MIN_WIDTH: f32 = 2e-4;
+
 /// Clearance kept when the fingers are started at their first contact (m).
 const SWEEP_MARGIN: f32 = 0.001;
 
@@ -260,7 +317,6 @@ struct Scene {
     palm: RigidBodyHandle,
     fingers: [RigidBodyHandle; 2],
     finger_colliders: [ColliderHandle; 2],
-    joints: [ImpulseJointHandle; 2],
 }
 
 const SIDES: [f32; 2] = [1.0, -1.0];
@@ -287,25 +343,41 @@ impl Scene {
         p.contact_recycling = physics.contact_recycle_distance > 0.0;
         p.normalized_contact_recycle_distance = physics.contact_recycle_distance;
         p.normalized_allowed_linear_error = 0.001;
-        // Clustering merges the manifolds of the object's convex pieces; its impulse bookkeeping
-        // read 1.46x the motor force on a test box, so the plain manifolds are solved.
+        // Clustering merges manifolds of nearly parallel normals; on a thin blade it merged the
+        // two faces' contacts and let the fingers through, so the plain manifolds are solved.
         p.contact_clustering = false;
 
-        let hand_groups =
-            InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
-        let object_groups =
-            InteractionGroups::new(Group::GROUP_2, Group::GROUP_1, InteractionTestMode::And);
+        // Fingers (group 1) meet the object's collision mesh (group 2); the palm (group 3)
+        // meets its convex hull (group 4).
+        let groups =
+            |member, filter| InteractionGroups::new(member, filter, InteractionTestMode::And);
+        let finger_groups = groups(Group::GROUP_1, Group::GROUP_2);
+        let object_groups = groups(Group::GROUP_2, Group::GROUP_1);
+        let palm_groups = groups(Group::GROUP_3, Group::GROUP_4);
+        let hull_groups = groups(Group::GROUP_4, Group::GROUP_3);
 
         let object_body = RigidBodyBuilder::dynamic()
             .pose(pose_from_isometry(world_from_object))
+            .linear_damping(physics.closing_damping)
+            .angular_damping(physics.closing_damping)
             .can_sleep(false)
             .build();
+        let mut mass_properties = model.mass_properties;
+        if mass_properties.mass() < physics.min_mass {
+            mass_properties.set_mass(physics.min_mass, true);
+        }
         let object_col = ColliderBuilder::new(model.shape.clone())
-            .mass_properties(model.mass_properties)
+            .mass_properties(mass_properties)
             .friction(friction)
             .collision_groups(object_groups)
             .build();
         let (object, object_collider) = world.insert(object_body, object_col);
+        let hull_col = ColliderBuilder::new(model.hull.clone())
+            .density(0.0)
+            .friction(friction)
+            .collision_groups(hull_groups)
+            .build();
+        world.insert_collider(hull_col, Some(object));
 
         let palm_box = hand.palm_box();
         let palm_body = RigidBodyBuilder::kinematic_position_based()
@@ -318,43 +390,52 @@ impl Scene {
         )
         .translation(vec_from_point(&palm_box.center))
         .friction(friction)
-        .collision_groups(hand_groups)
+        .collision_groups(palm_groups)
         .build();
         let (palm, _) = world.insert(palm_body, palm_col);
 
+        // The Panda's fingers are coupled by a rack and pinion: one opening, shared. Finger +y
+        // is a dynamic body on a prismatic joint whose motor closes at the hand's speed with
+        // at most the force limit; finger -y mirrors its opening kinematically every step. The
+        // squeeze is force-limited while the pair cannot slide sideways together, as with the
+        // real mechanism.
         let mut fingers = [palm; 2];
         let mut finger_colliders = [object_collider; 2];
-        let mut joints = Vec::with_capacity(2);
         for (k, side) in SIDES.into_iter().enumerate() {
             let b = hand.finger_box(width, side);
             let v = world_from_hand.rotation * Vector3::y() * (-side * hand.finger_speed);
-            let body = RigidBodyBuilder::dynamic()
-                .pose(pose_from_isometry(
-                    &(world_from_hand * Translation3::from(b.center.coords)),
-                ))
-                .linvel(Vector::new(v.x, v.y, v.z))
-                .gravity_scale(0.0)
-                .can_sleep(false)
-                .build();
+            let pose = pose_from_isometry(&(world_from_hand * Translation3::from(b.center.coords)));
+            let body = if k == 0 {
+                RigidBodyBuilder::dynamic()
+                    .linvel(Vector::new(v.x, v.y, v.z))
+                    .gravity_scale(0.0)
+            } else {
+                RigidBodyBuilder::kinematic_position_based()
+            }
+            .pose(pose)
+            .can_sleep(false)
+            .build();
             let col = ColliderBuilder::cuboid(b.half_extents.x, b.half_extents.y, b.half_extents.z)
                 .mass(hand.finger_mass)
                 .friction(friction)
-                .collision_groups(hand_groups)
+                .collision_groups(finger_groups)
                 .build();
             let (finger, finger_col) = world.insert(body, col);
             fingers[k] = finger;
             finger_colliders[k] = finger_col;
-            let closed = hand.finger_box(0.0, side);
-            let joint = PrismaticJointBuilder::new(Vector::Y * side)
-                .local_anchor1(vec_from_point(&closed.center))
-                .local_anchor2(Vector::ZERO)
-                .limits([0.0, hand.finger_travel()])
-                .motor_model(MotorModel::ForceBased)
-                .motor_velocity(-hand.finger_speed, 1.0e4)
-                .motor_max_force(hand.max_force)
-                .contacts_enabled(false)
-                .build();
-            joints.push(world.insert_impulse_joint(palm, finger, joint));
+            if k == 0 {
+                let closed = hand.finger_box(0.0, side);
+                let prismatic = PrismaticJointBuilder::new(Vector::Y * side)
+                    .local_anchor1(vec_from_point(&closed.center))
+                    .local_anchor2(Vector::ZERO)
+                    .limits([0.0, hand.finger_travel()])
+                    .motor_model(MotorModel::ForceBased)
+                    .motor_velocity(-hand.finger_speed, 1.0e4)
+                    .motor_max_force(hand.max_force)
+                    .contacts_enabled(false)
+                    .build();
+                world.insert_impulse_joint(palm, finger, prismatic);
+            }
         }
         Self {
             world,
@@ -363,7 +444,6 @@ impl Scene {
             palm,
             fingers,
             finger_colliders,
-            joints: [joints[0], joints[1]],
         }
     }
 
@@ -386,31 +466,14 @@ impl Scene {
         out
     }
 
-    fn finger_speeds(&self) -> [f32; 2] {
-        let palm = self.world.bodies[self.palm].position();
-        let palm_vel = self.world.bodies[self.palm].linvel();
-        let mut out = [0.0; 2];
-        for k in 0..2 {
-            let v = self.world.bodies[self.fingers[k]].linvel() - palm_vel;
-            out[k] = palm.rotation.inverse().mul_vec3(v).y.abs();
-        }
-        out
-    }
-
-    /// Drives both motors: closing at the hand's speed, plus the coupling that keeps the
-    /// fingers symmetric.
-    fn drive(&mut self, hand: &PandaHand, physics: &PhysicsConfig) {
-        let q = self.finger_openings(hand);
-        let asym = q[0] - q[1];
-        let targets = [
-            -hand.finger_speed - physics.coupling_gain * asym,
-            -hand.finger_speed + physics.coupling_gain * asym,
-        ];
-        for k in 0..2 {
-            if let Some(j) = self.world.impulse_joints.get_mut(self.joints[k], false) {
-                j.data
-                    .set_motor_velocity(JointAxis::LinX, targets[k], 1.0e4);
-            }
+    /// Moves the mirrored finger to the driven finger's opening, relative to where the palm
+    /// will be after the next step (`palm_target`).
+    fn drive(&mut self, hand: &PandaHand, palm_target: &Isometry3<f32>) {
+        let q = self.finger_openings(hand)[0].max(0.0);
+        let b = hand.finger_box(2.0 * q, SIDES[1]);
+        let target = palm_target * Translation3::from(b.center.coords);
+        if let Some(body) = self.world.bodies.get_mut(self.fingers[1]) {
+            body.set_next_kinematic_position(pose_from_isometry(&target));
         }
     }
 
@@ -491,15 +554,12 @@ impl Scene {
             ));
             let finger_pose = self.world.bodies[self.fingers[k]].position();
             let object_pose = self.world.bodies[self.object].position();
-            // Checked against the exact mesh, not the convex plates the solver used.
-            let overlap = query::intersection_test(
-                finger_pose,
-                &shrunk,
-                object_pose,
-                model.exact_shape.as_ref(),
-            )
-            .map(|r| r.intersecting)
-            .unwrap_or(false);
+            // Checked against the collision mesh the solver used: this guards against the
+            // solver and parry's geometry disagreeing, not against the decimation error.
+            let overlap =
+                query::intersection_test(finger_pose, &shrunk, object_pose, model.shape.as_ref())
+                    .map(|r| r.intersecting)
+                    .unwrap_or(false);
             if overlap {
                 return true;
             }
@@ -521,7 +581,7 @@ fn shake_pose(
     up: &Vector3<f32>,
     t: f32,
 ) -> Option<Isometry3<f32>> {
-    let lift_time = 0.25f32;
+    let lift_time = physics.lift_time_s.max(1e-3);
     let tt = physics.shake_translation_period_s;
     let tr = physics.shake_rotation_period_s;
     let tau = std::f32::consts::TAU;
@@ -565,6 +625,9 @@ pub fn simulate(
     friction: f32,
 ) -> GraspOutcome {
     let world_from_hand = *object_from_hand;
+    if physics.table && below_table(model, hand, physics, &world_from_hand) {
+        return GraspOutcome::rejected(GraspStatus::Table);
+    }
     if let Some(status) = precheck(model, hand, world_from_object, &world_from_hand) {
         return GraspOutcome::rejected(status);
     }
@@ -587,22 +650,35 @@ pub fn simulate(
         friction,
         width0,
     );
-    let dt = physics.dt;
+    // Closing runs at a finer step (same substep length), so that a pad moves a fraction of a
+    // thin wall per step and meets it gently.
+    let divisor = physics.closing_step_divisor.max(1);
+    let dt = physics.dt / divisor as f32;
+    scene.world.integration_parameters.dt = dt;
+    scene.world.integration_parameters.num_solver_iterations =
+        (physics.substeps / divisor as usize).max(1);
     let close_steps = (physics.close_time_s / dt).ceil() as u32;
     let mut steps = 0u32;
     let mut still = 0u32;
+    let mut last_width = width0;
     for i in 0..close_steps {
-        scene.drive(hand, physics);
+        scene.drive(hand, &world_from_hand);
         scene.world.step();
         steps += 1;
         let q = scene.finger_openings(hand);
-        if q[0] + q[1] < 5e-4 {
+        // Closed on nothing: the pads meet (a thin part squeezed at the impact can read a
+        // small width for a step or two, but then it is pressed).
+        if q[0] + q[1] < MIN_WIDTH && !(scene.pressing(0) && scene.pressing(1)) {
             break;
         }
-        let v = scene.finger_speeds();
-        if i > 4 && v[0] < 2e-3 && v[1] < 2e-3 && scene.pressing(0) && scene.pressing(1) {
+        // Stalled: the opening stopped shrinking while both fingers press (the pair may still
+        // sway sideways with the object).
+        let width = q[0] + q[1];
+        let closing_speed = (last_width - width) / dt;
+        last_width = width;
+        if i > 4 && closing_speed.abs() < 2e-3 && scene.pressing(0) && scene.pressing(1) {
             still += 1;
-            if still >= 4 {
+            if still >= 4 * divisor {
                 break;
             }
         } else {
@@ -619,7 +695,7 @@ pub fn simulate(
         slip: 0.0,
         steps,
     };
-    if width < 5e-4 || !(scene.pressing(0) && scene.pressing(1)) {
+    if width < MIN_WIDTH || !(scene.pressing(0) && scene.pressing(1)) {
         return outcome;
     }
     // p_g: the midpoint of the two fingers' mean contact points (so that a finger with more
@@ -641,7 +717,14 @@ pub fn simulate(
         return outcome;
     }
 
-    // Shake with gravity on.
+    // Shake with gravity on, the object free, at the full step.
+    scene.world.integration_parameters.dt = physics.dt;
+    scene.world.integration_parameters.num_solver_iterations = physics.substeps.max(1);
+    let dt = physics.dt;
+    if let Some(body) = scene.world.bodies.get_mut(scene.object) {
+        body.set_linear_damping(0.0);
+        body.set_angular_damping(0.0);
+    }
     let g = Vector3::from(physics.gravity);
     scene.world.gravity = Vector::new(g.x, g.y, g.z);
     let up = if g.norm() > 0.0 {
@@ -678,7 +761,7 @@ pub fn simulate(
             .get_mut(scene.palm)
             .expect("palm body exists")
             .set_next_kinematic_position(pose_from_isometry(&target));
-        scene.drive(hand, physics);
+        scene.drive(hand, &target);
         scene.world.step();
         steps += 1;
         let hand_from_object = scene.palm_pose().inverse() * scene.object_pose();
@@ -700,7 +783,7 @@ pub fn simulate(
     outcome.steps = steps;
     outcome.slip = slip;
     let q = scene.finger_openings(hand);
-    let held = scene.pressing(0) && scene.pressing(1) && q[0] + q[1] > 5e-4;
+    let held = scene.pressing(0) && scene.pressing(1) && q[0] + q[1] > MIN_WIDTH;
     if !held {
         outcome.status = GraspStatus::Dropped;
         return outcome;

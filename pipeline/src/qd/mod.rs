@@ -210,6 +210,23 @@ mod tests {
     }
 
     #[test]
+    fn thin_plate_is_held_across_its_faces() {
+        // A 1.5 mm wall, 100 mm long and 60 mm tall (a mug wall, a blade), closed across x.
+        let object = object_from_mesh("plate", box_mesh(0.00075, 0.05, 0.03), 3000);
+        let model = model_of(&object);
+        let hand = PandaHand::default();
+        let out = evaluate_grasp(
+            &model,
+            &hand,
+            &PhysicsConfig::default(),
+            &top_down(0.015, true),
+            1.0,
+        );
+        assert_eq!(out.status, GraspStatus::Held, "{out:?}");
+        assert!((out.width - 0.0015).abs() < 0.0005, "width {}", out.width);
+    }
+
+    #[test]
     fn box_too_wide_collides_before_simulation() {
         // Closing across the 100 mm side: the open fingers (80 mm) intersect the box.
         let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);

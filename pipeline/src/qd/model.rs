@@ -31,11 +31,15 @@ pub struct ObjectModel {
     /// Exact shape in the object frame: the triangle mesh itself, or the convex hull of the
     /// points when there is no mesh. Used for the "inside" test.
     pub exact_shape: SharedShape,
-    /// Collision shape of the simulation and the pre-checks: the mesh's surface patches as
-    /// thin convex plates (see [`surface_patches`]), or the hull when there is no mesh.
+    /// Collision shape of the simulation and the pre-checks: the mesh decimated to within
+    /// [`COLLISION_MESH_ERROR`] (see [`decimate`]), or the hull when there is no mesh.
     pub shape: SharedShape,
-    /// Number of convex pieces in [`Self::shape`].
+    /// Triangles of [`Self::shape`] (1 for a hull).
     pub pieces: usize,
+    /// Convex hull of the object: what the palm collides with (the palm is wide and never
+    /// reaches into the object's concavities, so the hull costs one convex pair instead of
+    /// hundreds of triangles per step, and can only reject more grasps, never fewer).
+    pub hull: SharedShape,
     /// Mass properties in the object frame.
     pub mass_properties: MassProperties,
     /// Mass (kg).
@@ -136,16 +140,40 @@ impl ObjectModel {
         let (collision, pieces) = match &object.mesh {
             Some(mesh) if mass_model != MassModel::PointHull => {
                 let (vertices, triangles) = weld(&mesh.vertices, &mesh.triangles);
-                surface_patches(
+                let (vertices, triangles) = decimate(
                     &vertices,
                     &triangles,
-                    PATCH_SIZE,
-                    PATCH_THICKNESS,
-                    Some(&shape),
-                )?
+                    COLLISION_MESH_TRIANGLES,
+                    COLLISION_MESH_ERROR,
+                );
+                let n = triangles.len();
+                let verts: Vec<Vector> = vertices.iter().map(vec_from_point).collect();
+                // Contacts on the edges between triangles keep the normals of the faces around
+                // them (no sideways "ghost" normals that squeeze a thin part out of the grip),
+                // from either side of an open shell.
+                let fixed = TriMeshFlags::FIX_INTERNAL_EDGES_TWO_SIDED
+                    | TriMeshFlags::DELETE_DEGENERATE_TRIANGLES;
+                let shape = match SharedShape::trimesh_with_flags(
+                    verts.clone(),
+                    triangles.clone(),
+                    fixed,
+                ) {
+                    Ok(shape) => shape,
+                    Err(_) => plain_trimesh(verts, triangles)?,
+                };
+                (shape, n)
             }
             _ => (shape.clone(), 1),
         };
+        let hull_points: Vec<Vector> = match &object.mesh {
+            Some(mesh) if !mesh.vertices.is_empty() => {
+                mesh.vertices.iter().map(vec_from_point).collect()
+            }
+            _ => object.points.iter().map(vec_from_point).collect(),
+        };
+        let hull = SharedShape::convex_hull(&hull_points).ok_or_else(|| {
+            QdError::BadObject("the convex hull of the object is degenerate".to_owned())
+        })?;
         let mut tree: KdTree<f32, 3> = KdTree::with_capacity(object.points.len());
         for (i, p) in object.points.iter().enumerate() {
             tree.add(&[p.x, p.y, p.z], i as u64);
@@ -154,6 +182,7 @@ impl ObjectModel {
             exact_shape: shape,
             shape: collision,
             pieces,
+            hull,
             mass_properties,
             mass,
             mass_model,
@@ -192,98 +221,51 @@ impl ObjectModel {
     }
 }
 
-/// Edge of the cells that cut the surface into patches (m).
-pub const PATCH_SIZE: f32 = 0.012;
-/// Least thickness of a patch plate, extruded inwards from the surface (m).
-pub const PATCH_THICKNESS: f32 = 0.0005;
-/// Greatest thickness of a patch plate (m).
-pub const PATCH_MAX_DEPTH: f32 = 0.006;
+/// Largest distance between the collision mesh and the input mesh (m): the decimation stops
+/// before any collapse would move the surface further.
+pub const COLLISION_MESH_ERROR: f32 = 0.0005;
+/// Triangles the collision mesh is decimated towards (fewer only where the error allows).
+pub const COLLISION_MESH_TRIANGLES: usize = 200;
 
-/// The surface as a compound of convex plates: the triangles are grouped by the cell of
-/// their centroid (edge `cell`) and by the dominant signed axis of their normal, and each group
-/// becomes the convex hull of its vertices and of the same vertices moved inwards by the local
-/// material depth (measured on `exact` with a ray; `thickness` at least).
-///
-/// This keeps thin walls thin (the two sides of a wall face opposite ways, so they never share
-/// a plate; a plate bulges by at most the sagitta of its patch, 0.3 mm for a 12 mm patch on a
-/// 60 mm radius), while a finger meets a few dozen convex pieces instead of hundreds of
-/// triangles. Adjacent plates share the vertices of the triangles that straddle them, so
-/// the surface has no gaps.
-pub fn surface_patches(
+/// The collision mesh: the input mesh decimated (meshoptimizer's quadric simplification,
+/// fold lines kept) until `target_triangles` or until a collapse would move the surface by more
+/// than `max_error` (m). The simulation meets a few triangles under each finger pad instead of
+/// dozens, while thin walls, blades and rims keep their shape to within `max_error`.
+pub fn decimate(
     vertices: &[Point3<f32>],
     triangles: &[[u32; 3]],
-    cell: f32,
-    thickness: f32,
-    exact: Option<&SharedShape>,
-) -> Result<(SharedShape, usize), QdError> {
-    let mut groups: std::collections::BTreeMap<([i32; 3], u8), Vec<usize>> = Default::default();
-    let mut normals = Vec::with_capacity(triangles.len());
-    for (i, t) in triangles.iter().enumerate() {
-        let [a, b, c] = t.map(|k| vertices[k as usize]);
-        let n = (b - a).cross(&(c - a));
-        let len = n.norm();
-        let n = if len > 0.0 { n / len } else { Vector3::z() };
-        normals.push(n);
-        let centroid = (a.coords + b.coords + c.coords) / 3.0;
-        let key = centroid.map(|v| (v / cell).floor() as i32);
-        let axis = n.iamax();
-        let dir = (axis as u8) * 2 + u8::from(n[axis] < 0.0);
-        groups
-            .entry(([key.x, key.y, key.z], dir))
-            .or_default()
-            .push(i);
+    target_triangles: usize,
+    max_error: f32,
+) -> (Vec<Point3<f32>>, Vec<[u32; 3]>) {
+    if triangles.len() <= target_triangles {
+        return (vertices.to_vec(), triangles.to_vec());
     }
-    let mut parts = Vec::with_capacity(groups.len());
-    for members in groups.values() {
-        // How deep the material goes under this patch: a ray from the patch's centre along the
-        // inward normal to the opposite surface. The plate fills 80 % of it (at most
-        // PATCH_MAX_DEPTH), so it is as thick as the wall allows and never pokes out of the
-        // other side; a thick plate keeps a fast finger from crossing it.
-        let mut centre = Vector3::zeros();
-        let mut mean_n = Vector3::zeros();
-        for &i in members {
-            let [a, b, c] = triangles[i].map(|k| vertices[k as usize].coords);
-            centre += (a + b + c) / 3.0;
-            mean_n += normals[i];
-        }
-        centre /= members.len() as f32;
-        let inward = mean_n.try_normalize(1e-6);
-        let depth = match (exact, inward) {
-            (Some(shape), Some(n)) => {
-                let origin = centre - n * 1e-4;
-                let ray = rapier3d::parry::query::Ray::new(
-                    Vector::new(origin.x, origin.y, origin.z),
-                    Vector::new(-n.x, -n.y, -n.z),
-                );
-                shape
-                    .cast_local_ray(&ray, PATCH_MAX_DEPTH / 0.8, false)
-                    .map(|t| (0.8 * t).clamp(thickness, PATCH_MAX_DEPTH))
-                    .unwrap_or(thickness)
+    let positions: Vec<[f32; 3]> = vertices.iter().map(|p| [p.x, p.y, p.z]).collect();
+    let indices: Vec<u32> = triangles.iter().flatten().copied().collect();
+    let kept = meshopt::simplify_decoder(
+        &indices,
+        &positions,
+        target_triangles * 3,
+        max_error,
+        meshopt::SimplifyOptions::ErrorAbsolute | meshopt::SimplifyOptions::PreserveFolds,
+        None,
+    );
+    // Compact the vertices the kept triangles use.
+    let mut remap = vec![u32::MAX; vertices.len()];
+    let mut out_vertices = Vec::new();
+    let mut out_triangles = Vec::with_capacity(kept.len() / 3);
+    for t in kept.chunks_exact(3) {
+        let tri = [t[0], t[1], t[2]].map(|i| {
+            let slot = &mut remap[i as usize];
+            if *slot == u32::MAX {
+                *slot = out_vertices.len() as u32;
+                out_vertices.push(vertices[i as usize]);
             }
-            _ => thickness,
-        };
-        let mut pts: Vec<Vector> = Vec::with_capacity(members.len() * 6);
-        for &i in members {
-            // Every vertex is pushed along the patch's mean normal, the direction the depth
-            // was measured in.
-            let n = inward.unwrap_or(normals[i]);
-            for k in triangles[i] {
-                let p = vertices[k as usize];
-                pts.push(vec_from_point(&p));
-                pts.push(vec_from_point(&(p - n * depth)));
-            }
-        }
-        if let Some(hull) = SharedShape::convex_hull(&pts) {
-            parts.push((rapier3d::math::Pose::IDENTITY, hull));
-        }
+            *slot
+        });
+        out_triangles.push(tri);
     }
-    if parts.is_empty() {
-        return Err(QdError::BadObject(
-            "no surface patch could be built".to_owned(),
-        ));
-    }
-    let n = parts.len();
-    Ok((SharedShape::compound(parts), n))
+    (out_vertices, out_triangles)
 }
 
 fn plain_trimesh(verts: Vec<Vector>, triangles: Vec<[u32; 3]>) -> Result<SharedShape, QdError> {

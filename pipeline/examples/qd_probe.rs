@@ -1,0 +1,97 @@
+//! Outcome counts and time per episode of the QD evaluation on a fixed set of random genomes
+//! of a bundled object: the check to rerun before trusting a change of the physics settings
+//! (same poses, before and after).
+//!
+//! `cargo run -p tagrasp-pipeline --example qd_probe -- knife 300`. Overrides, for trying
+//! settings without editing code: `PROBE_HZ` (steps per second), `PROBE_SUB` (substeps),
+//! `PROBE_CHZ` (contact stiffness, Hz), `PROBE_PRED` (prediction distance, m), `PROBE_SHAKE`
+//! (scale of the shake periods), `PROBE_XMAX` (only poses with the TCP at x <= this, m).
+
+use rand::{Rng as _, SeedableRng as _};
+use std::collections::BTreeMap;
+use std::time::Instant;
+use tagrasp_pipeline::catalogue::resolve_object;
+use tagrasp_pipeline::input::LoadOptions;
+use tagrasp_pipeline::qd::{Genome, ObjectModel, QdConfig, decode_genome, evaluate_grasp};
+
+fn env(key: &str) -> Option<f32> {
+    std::env::var(key).ok().and_then(|v| v.parse().ok())
+}
+
+fn main() {
+    let mut args = std::env::args().skip(1);
+    let name = args.next().unwrap_or_else(|| "mug".to_owned());
+    let n: usize = args.next().and_then(|v| v.parse().ok()).unwrap_or(300);
+    let object = match resolve_object(&name, None, &LoadOptions::default()) {
+        Ok(object) => object,
+        Err(e) => {
+            eprintln!("{name}: {e}");
+            std::process::exit(1);
+        }
+    };
+    let mut cfg = QdConfig::default();
+    if let Some(v) = env("PROBE_HZ") {
+        cfg.physics.dt = 1.0 / v;
+    }
+    if let Some(v) = env("PROBE_SUB") {
+        cfg.physics.substeps = v as usize;
+    }
+    if let Some(v) = env("PROBE_CHZ") {
+        cfg.physics.contact_hz = v;
+    }
+    if let Some(v) = env("PROBE_PRED") {
+        cfg.physics.prediction_distance = v;
+    }
+    if let Some(v) = env("PROBE_SHAKE") {
+        cfg.physics.shake_translation_period_s *= v;
+        cfg.physics.shake_rotation_period_s *= v;
+    }
+    let started = Instant::now();
+    let model = match ObjectModel::new(&object, cfg.physics.density) {
+        Ok(model) => model,
+        Err(e) => {
+            eprintln!("{name}: {e}");
+            std::process::exit(1);
+        }
+    };
+    println!(
+        "{name}: model {:.1} ms, {} collision triangles, mass {:.3} kg ({:?})",
+        started.elapsed().as_secs_f64() * 1e3,
+        model.pieces,
+        model.mass,
+        model.mass_model
+    );
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut counts: BTreeMap<String, (u64, u64, f64)> = BTreeMap::new();
+    let all = Instant::now();
+    for _ in 0..n {
+        let g: Genome = std::array::from_fn(|_| rng.random_range(-1.0f32..=1.0));
+        let pose = decode_genome(&model, &cfg, &g);
+        if env("PROBE_XMAX").is_some_and(|xmax| pose.translation.x > xmax) {
+            continue;
+        }
+        let t = Instant::now();
+        let out = evaluate_grasp(&model, &cfg.hand, &cfg.physics, &pose, cfg.friction);
+        let e = counts.entry(format!("{:?}", out.status)).or_default();
+        e.0 += 1;
+        e.1 += u64::from(out.steps);
+        e.2 += t.elapsed().as_secs_f64();
+    }
+    let total = all.elapsed().as_secs_f64();
+    for (status, (count, steps, secs)) in &counts {
+        println!(
+            "  {status:>10}: {count:5}  mean steps {:6.1}  mean {:7.2} ms  ({:5.1} us/step)",
+            *steps as f64 / *count as f64,
+            secs * 1e3 / *count as f64,
+            if *steps > 0 {
+                secs * 1e6 / *steps as f64
+            } else {
+                0.0
+            }
+        );
+    }
+    println!(
+        "  {n} genomes in {total:.2} s: {:.0} evals/s on one core",
+        n as f64 / total
+    );
+}
