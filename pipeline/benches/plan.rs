@@ -13,9 +13,20 @@ use std::collections::BTreeMap;
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use tagrasp_pipeline::Object;
+use tagrasp_pipeline::PcaFrame;
+use tagrasp_pipeline::catalogue::Catalogue;
+use tagrasp_pipeline::input::LoadOptions;
+use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::object::TriMesh;
 use tagrasp_pipeline::plan::kinematics as kin;
 use tagrasp_pipeline::plan::{self, GraspCandidate, IkConfig, PlanConfig, PlanError, ik};
+use tagrasp_pipeline::project::segment_and_label;
+use tagrasp_pipeline::reason::offline::OfflineReasoner;
+use tagrasp_pipeline::run::{reason_stage, score_stage};
+use tagrasp_pipeline::score::ScoreConfig;
+use tagrasp_pipeline::segment::GeometricSegmenter;
+use tagrasp_pipeline::views::{ViewOptions, render_views};
+use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
 
 fn assets() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets")
@@ -119,38 +130,82 @@ fn reason(e: &PlanError) -> String {
     }
 }
 
-/// The share of sampled grasps that can be planned, per Table I object (printed once).
+/// The share of the top 20 grasps (C(g,T) order, on L_grasp) of each Table I object's bundled
+/// archive (`assets/archives/`) that can be planned on the default table pose, for every task
+/// of the object, through the offline pipeline (views, geometric segmenter, offline labeler and
+/// reasoner, score). Printed once.
 fn reachability_table() {
-    let catalogue: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(assets().join("objects.json")).expect("objects.json"),
-    )
-    .expect("objects.json");
+    let catalogue = Catalogue::bundled().expect("catalogue");
+    let context = create_headless_context(AdapterPreference::Cpu).expect("wgpu adapter");
+    let renderer = HeadlessRenderer::new(&context).expect("renderer");
     let cfg = PlanConfig::default();
-    println!("\nreachable share of 20 sampled grasps per object (default table pose):");
+    println!("\nreachable share of the top 20 grasps per object and task (default table pose):");
+    println!("| object | task | L_grasp | on L_grasp | top 20 reachable | ms/grasp | failures |");
+    println!("|---|---|---|---|---|---|---|");
     let mut total = (0, 0);
-    for entry in catalogue["objects"].as_array().expect("objects") {
-        let name = entry["name"].as_str().unwrap_or("?");
-        let mesh = entry["mesh"].as_str().unwrap_or("");
-        let object = load_stl(&assets().join(mesh), name);
-        let grasps = sample_grasps(&object, 20, 0);
-        let mut reachable = 0;
-        let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
-        let start = std::time::Instant::now();
-        for g in &grasps {
-            match plan::plan_grasp(&object, &g.object_from_hand, g.width_m, &cfg) {
-                Ok(_) => reachable += 1,
-                Err(e) => *reasons.entry(reason(&e)).or_default() += 1,
+    for entry in &catalogue.entries {
+        let name = entry.name.as_str();
+        let object = catalogue
+            .load_object(name, &LoadOptions::default())
+            .expect("bundled object");
+        let archive = tagrasp_pipeline::archive::json::read(
+            &assets().join("archives").join(format!("{name}.json")),
+        )
+        .expect("bundled archive");
+        let frame = PcaFrame::from_points(&object.points).expect("frame");
+        let (_, views) =
+            render_views(&object, &ViewOptions::with_size(256), &renderer).expect("views");
+        let segmented = segment_and_label(
+            &object,
+            &frame,
+            &views,
+            &GeometricSegmenter::default(),
+            &OfflineLabeler,
+        )
+        .expect("segmentation");
+        let scene = plan::build_scene(&object, &cfg).expect("scene");
+        for task in &entry.tasks {
+            let parts = reason_stage(&OfflineReasoner, &object, &segmented.vocabulary, task)
+                .expect("reason");
+            let (ranking, _) = score_stage(
+                &object,
+                &segmented.vocabulary,
+                &archive,
+                &parts,
+                &ScoreConfig::default(),
+                0,
+                0,
+            )
+            .expect("score");
+            let top: Vec<usize> = ranking
+                .entries
+                .iter()
+                .filter(|e| e.score > 0.0)
+                .take(20)
+                .map(|e| e.archive_index)
+                .collect();
+            let mut reachable = 0;
+            let mut reasons: BTreeMap<String, usize> = BTreeMap::new();
+            let start = std::time::Instant::now();
+            for &i in &top {
+                let g = &archive.grasps[i];
+                match plan::plan_in_scene(&scene, &g.object_from_hand, g.width, &cfg) {
+                    Ok(_) => reachable += 1,
+                    Err(e) => *reasons.entry(reason(&e)).or_default() += 1,
+                }
             }
+            let per_grasp_ms = start.elapsed().as_secs_f64() * 1e3 / top.len().max(1) as f64;
+            total.0 += reachable;
+            total.1 += top.len();
+            println!(
+                "| {name} | {task} | {} | {} | {reachable}/{} | {per_grasp_ms:.1} | {reasons:?} |",
+                parts.grasp_label,
+                ranking.num_on_grasp_part(),
+                top.len()
+            );
         }
-        let per_grasp_ms = start.elapsed().as_secs_f64() * 1e3 / grasps.len().max(1) as f64;
-        total.0 += reachable;
-        total.1 += grasps.len();
-        println!(
-            "  {name:12} {reachable:2}/{:2} reachable, {per_grasp_ms:7.1} ms/grasp, failures {reasons:?}",
-            grasps.len()
-        );
     }
-    println!("  all          {}/{} reachable", total.0, total.1);
+    println!("| all | | | | {}/{} | | |", total.0, total.1);
 }
 
 fn box_object() -> Object {

@@ -41,6 +41,10 @@ pub struct Args {
     /// Object id written into the graspnet export.
     #[arg(long, default_value_t = 0)]
     pub object_id: u32,
+    /// The object stands on a table (a plane through its lowest point): grasps whose open hand
+    /// reaches below it are rejected, so that every grasp can be approached by an arm.
+    #[arg(long)]
+    pub table: bool,
 }
 
 static CANCEL: AtomicBool = AtomicBool::new(false);
@@ -57,6 +61,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ..QdConfig::default()
     };
     cfg.hand = cfg.hand.with_max_force(args.max_force);
+    cfg.physics.table = args.table;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     if let Err(e) = ctrlc::set_handler(|| CANCEL.store(true, Ordering::Relaxed)) {

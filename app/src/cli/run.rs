@@ -138,6 +138,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let seed = args.object.seed;
     let evals = args.evals;
     let archive_file = args.archive.clone();
+    let plan_on_table = args.plan;
     let archive = |o: &Object, out: &Path| -> Result<(Archive, Vec<PathBuf>), String> {
         if let Some(path) = &archive_file {
             let is_npz = path
@@ -152,11 +153,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .map_err(|e| e.to_string())?;
             return Ok((archive, Vec::new()));
         }
-        let cfg = QdConfig {
+        let mut cfg = QdConfig {
             evaluations: evals,
             seed,
             ..QdConfig::default()
         };
+        // A plan puts the object on a table: search only grasps the arm can approach.
+        cfg.physics.table = plan_on_table;
         let cancel = AtomicBool::new(false);
         let archive = tagrasp_pipeline::qd::search::generate_archive(o, &cfg, &|_| {}, &cancel)
             .map_err(|e| e.to_string())?;

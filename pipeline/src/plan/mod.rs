@@ -451,7 +451,9 @@ struct GraspPoses {
     lift: Isometry3<f64>,
 }
 
-fn plan_in_scene(
+/// Plans one grasp in a scene built once by [`build_scene`] (planning many grasps of one
+/// object this way skips rebuilding the object's collision shapes each time).
+pub fn plan_in_scene(
     scene: &CollisionScene,
     object_from_hand: &Isometry3<f32>,
     width_m: f32,

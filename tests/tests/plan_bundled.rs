@@ -1,0 +1,90 @@
+//! The arm plans g* of mug/pour and knife/cut from the bundled archives (`assets/archives/`,
+//! searched with the object on a table), through the offline pipeline: wgpu views, geometric
+//! segmenter, offline labeler and reasoner, C(g,T), then the plan stage.
+
+use std::path::Path;
+use tagrasp_pipeline::PcaFrame;
+use tagrasp_pipeline::catalogue::Catalogue;
+use tagrasp_pipeline::input::LoadOptions;
+use tagrasp_pipeline::label::offline::OfflineLabeler;
+use tagrasp_pipeline::plan::{PlanConfig, read_plan};
+use tagrasp_pipeline::project::segment_and_label;
+use tagrasp_pipeline::reason::offline::OfflineReasoner;
+use tagrasp_pipeline::run::{plan_stage, reason_stage, score_stage};
+use tagrasp_pipeline::score::ScoreConfig;
+use tagrasp_pipeline::segment::GeometricSegmenter;
+use tagrasp_pipeline::views::{ViewOptions, render_views};
+use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
+
+fn plan_best(name: &str, task: &str, grasp_label: &str) {
+    let catalogue = Catalogue::bundled().unwrap();
+    let object = catalogue
+        .load_object(name, &LoadOptions::default())
+        .unwrap();
+    let archive_path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../assets/archives")
+        .join(format!("{name}.json"));
+    let archive = tagrasp_pipeline::archive::json::read(&archive_path).unwrap();
+    let frame = PcaFrame::from_points(&object.points).unwrap();
+    let context = create_headless_context(AdapterPreference::Cpu).unwrap();
+    let renderer = HeadlessRenderer::new(&context).unwrap();
+    let (_, views) = render_views(&object, &ViewOptions::with_size(256), &renderer).unwrap();
+    let segmented = segment_and_label(
+        &object,
+        &frame,
+        &views,
+        &GeometricSegmenter::default(),
+        &OfflineLabeler,
+    )
+    .unwrap();
+    let parts = reason_stage(&OfflineReasoner, &object, &segmented.vocabulary, task).unwrap();
+    assert_eq!(parts.grasp_label, grasp_label, "{parts:?}");
+    let (ranking, _) = score_stage(
+        &object,
+        &segmented.vocabulary,
+        &archive,
+        &parts,
+        &ScoreConfig::default(),
+        0,
+        0,
+    )
+    .unwrap();
+    let best = ranking.best().expect("no grasp on L_grasp").archive_index;
+    let ranked: Vec<usize> = ranking
+        .entries
+        .iter()
+        .filter(|e| e.score > 0.0)
+        .map(|e| e.archive_index)
+        .take(10)
+        .collect();
+    let dir = tempfile::tempdir().unwrap();
+    let (summary, files) = plan_stage(
+        &object,
+        &archive,
+        &ranked,
+        &PlanConfig::default(),
+        dir.path(),
+    )
+    .unwrap();
+    assert_eq!(summary.planned_rank, Some(0), "g* not planned: {summary:?}");
+    assert_eq!(summary.planned_archive_index, Some(best));
+    assert_eq!(files, vec![dir.path().join("plan.json")]);
+    let plan = read_plan(&dir.path().join("plan.json")).unwrap();
+    assert!(
+        plan.waypoints.len() >= 3,
+        "{} waypoints",
+        plan.waypoints.len()
+    );
+    let grasp = &archive.grasps[best];
+    assert!((plan.grasp_width_m - grasp.width).abs() < 1e-6);
+}
+
+#[test]
+fn mug_pour_g_star_is_planned() {
+    plan_best("mug", "pour", "handle");
+}
+
+#[test]
+fn knife_cut_g_star_is_planned() {
+    plan_best("knife", "cut", "handle");
+}
