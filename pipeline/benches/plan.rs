@@ -63,6 +63,7 @@ fn load_stl(path: &Path, name: &str) -> Object {
         points,
         normals,
         mesh: Some(mesh),
+        mass_kg: None,
     }
 }
 
@@ -236,6 +237,7 @@ fn box_object() -> Object {
         points,
         normals,
         mesh: None,
+        mass_kg: None,
     }
 }
 

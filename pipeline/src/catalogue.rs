@@ -61,7 +61,7 @@ pub enum CatalogueError {
 }
 
 /// One bundled object.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct CatalogueEntry {
     /// The Table I name, e.g. `"powerdrill"`.
     pub name: String,
@@ -71,10 +71,12 @@ pub struct CatalogueEntry {
     pub mesh: PathBuf,
     /// The Table I tasks of this object.
     pub tasks: Vec<String>,
+    /// The real object's mass (kg), when known (the YCB data set lists it).
+    pub mass_kg: Option<f32>,
 }
 
 /// The bundled objects.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Catalogue {
     /// The catalogue file it was read from.
     pub path: PathBuf,
@@ -96,6 +98,8 @@ struct EntryFile {
     mesh: PathBuf,
     #[serde(default)]
     tasks: Vec<String>,
+    #[serde(default)]
+    mass_kg: Option<f32>,
 }
 
 /// A name as [`Catalogue::find`] compares it: lower case, `_`/`-`/whitespace runs as one space.
@@ -147,7 +151,16 @@ impl Catalogue {
                 }
                 seen.push((normal, e.name.clone()));
             }
+            if let Some(m) = e.mass_kg
+                && !(m.is_finite() && m > 0.0)
+            {
+                return Err(invalid(format!(
+                    "object {:?} has mass {m} kg (must be > 0)",
+                    e.name
+                )));
+            }
             entries.push(CatalogueEntry {
+                mass_kg: e.mass_kg,
                 mesh: folder.join(&e.mesh),
                 name: e.name,
                 aliases: e.aliases,
@@ -212,7 +225,9 @@ impl Catalogue {
     /// Loads the object `name` (its catalogue name becomes [`Object::name`]).
     pub fn load_object(&self, name: &str, opts: &LoadOptions) -> Result<Object, CatalogueError> {
         let entry = self.find(name)?;
-        Ok(load_object(&entry.mesh, &entry.name, opts)?)
+        let mut object = load_object(&entry.mesh, &entry.name, opts)?;
+        object.mass_kg = entry.mass_kg;
+        Ok(object)
     }
 }
 

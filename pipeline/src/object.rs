@@ -47,6 +47,10 @@ pub struct Object {
     pub normals: Vec<Vector3<f32>>,
     /// The mesh, when the input was a mesh (physics uses it for faithful collision geometry).
     pub mesh: Option<TriMesh>,
+    /// The object's real mass when known (kg), e.g. from the catalogue (YCB publishes one per
+    /// object); the grasp physics then uses it instead of a density, which gets hollow objects
+    /// scanned as closed surfaces wrong.
+    pub mass_kg: Option<f32>,
 }
 
 impl Object {

@@ -59,6 +59,7 @@ fn object_from_mesh(name: &str, mesh: TriMesh) -> Object {
         points,
         normals,
         mesh: Some(mesh),
+        mass_kg: None,
     }
 }
 

@@ -583,6 +583,7 @@ fn object_from_mesh(
         points,
         normals,
         mesh: Some(welded),
+        mass_kg: None,
     })
 }
 
@@ -647,5 +648,6 @@ fn object_from_cloud(
         points,
         normals,
         mesh: None,
+        mass_kg: None,
     })
 }

@@ -60,6 +60,9 @@ pub struct PhysicsConfig {
     pub contact_recycle_distance: f32,
     /// Steps without any finger contact after which the object counts as lost.
     pub lost_steps: u32,
+    /// Distance of the pre-grasp pose back along the approach (m): with [`Self::table`], the
+    /// open hand must come straight in from there, as the arm's plan does.
+    pub approach_distance: f32,
     /// Whether the object stands on a table (off by default, as in QD-Grasp-6DoF, whose object
     /// floats): a plane through its lowest point (along gravity)
     /// that the open hand must stay above, so that every grasp can be reached by an arm
@@ -93,6 +96,7 @@ impl Default for PhysicsConfig {
             contact_recycle_distance: 0.0,
             lost_steps: 10,
             table: false,
+            approach_distance: 0.1,
             max_penetration: 0.0015,
         }
     }
@@ -107,6 +111,9 @@ pub enum GraspStatus {
     Inside,
     /// The open hand reaches below the table the object stands on: rejected before simulation.
     Table,
+    /// The open hand cannot come straight in along its approach from the pre-grasp pose
+    /// without touching the object (checked with the table): rejected before simulation.
+    Approach,
     /// Nothing of the object lies between the fingers, or in the volume they sweep when
     /// closing: rejected before simulation.
     Miss,
@@ -266,6 +273,40 @@ pub fn below_table(
         b.corners()
             .iter()
             .any(|c| (object_from_hand * c).coords.dot(&down) > floor)
+    })
+}
+
+/// Whether the open hand, moved straight along its approach (hand +z) from
+/// `approach_distance` back to the grasp pose, touches the object's collision mesh on the way.
+pub fn approach_blocked(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    world_from_object: &Isometry3<f32>,
+    world_from_hand: &Isometry3<f32>,
+) -> bool {
+    let object_pose = pose_from_isometry(world_from_object);
+    let start = world_from_hand * Translation3::new(0.0, 0.0, -physics.approach_distance);
+    let direction = world_from_hand.rotation * Vector3::z();
+    // Stop short of the grasp pose by the contact margin: the pads start right at the object.
+    let travel = (physics.approach_distance - SWEEP_MARGIN).max(0.0);
+    hand.boxes(hand.max_width).iter().any(|b| {
+        let options = query::ShapeCastOptions {
+            max_time_of_impact: travel,
+            stop_at_penetration: true,
+            ..Default::default()
+        };
+        query::cast_shapes(
+            &box_pose(&start, b),
+            Vector::new(direction.x, direction.y, direction.z),
+            &cuboid(b),
+            &object_pose,
+            Vector::ZERO,
+            model.shape.as_ref(),
+            options,
+        )
+        .map(|hit| hit.is_some())
+        .unwrap_or(true)
     })
 }
 
@@ -625,11 +666,20 @@ pub fn simulate(
     friction: f32,
 ) -> GraspOutcome {
     let world_from_hand = *object_from_hand;
-    if physics.table && below_table(model, hand, physics, &world_from_hand) {
-        return GraspOutcome::rejected(GraspStatus::Table);
+    if physics.table {
+        let pre_grasp = world_from_hand * Translation3::new(0.0, 0.0, -physics.approach_distance);
+        if below_table(model, hand, physics, &world_from_hand)
+            || below_table(model, hand, physics, &pre_grasp)
+        {
+            return GraspOutcome::rejected(GraspStatus::Table);
+        }
     }
     if let Some(status) = precheck(model, hand, world_from_object, &world_from_hand) {
         return GraspOutcome::rejected(status);
+    }
+    if physics.table && approach_blocked(model, hand, physics, world_from_object, &world_from_hand)
+    {
+        return GraspOutcome::rejected(GraspStatus::Approach);
     }
     // Exact sweep: a grasp whose fingers meet nothing over their travel closes on air. Else
     // the fingers start (moving) where the first of them touches, less a margin: until then

@@ -154,6 +154,7 @@ pub(crate) mod testutil {
             points,
             normals,
             mesh: Some(mesh),
+            mass_kg: None,
         }
     }
 }
@@ -224,6 +225,61 @@ mod tests {
         );
         assert_eq!(out.status, GraspStatus::Held, "{out:?}");
         assert!((out.width - 0.0015).abs() < 0.0005, "width {}", out.width);
+    }
+
+    #[test]
+    fn table_rejects_grasps_from_below() {
+        let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
+        let model = model_of(&object);
+        let hand = PandaHand::default();
+        let on_table = PhysicsConfig {
+            table: true,
+            ..PhysicsConfig::default()
+        };
+        // From above: unchanged by the table.
+        let out = evaluate_grasp(&model, &hand, &on_table, &top_down(0.015, true), 1.0);
+        assert_eq!(out.status, GraspStatus::Held, "{out:?}");
+        // From below (approach +z): the hand would be under the table.
+        let from_below = Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, -0.015),
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f32::consts::FRAC_PI_2),
+        );
+        let out = evaluate_grasp(&model, &hand, &on_table, &from_below, 1.0);
+        assert_eq!(out.status, GraspStatus::Table);
+        assert_eq!(out.steps, 0);
+    }
+
+    #[test]
+    fn approach_through_the_object_is_blocked() {
+        let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
+        let model = model_of(&object);
+        let hand = PandaHand::default();
+        let physics = PhysicsConfig::default();
+        let world = Isometry3::identity();
+        // The hand 0.2 m to the side of the box, pointing away from it (+x): clear of the box,
+        // but its pre-grasp pose 0.1 m back puts the palm in the box. Pointing towards the box
+        // (-x), the way in is free.
+        let away = UnitQuaternion::rotation_between(&Vector3::z(), &Vector3::x()).unwrap();
+        let towards = UnitQuaternion::rotation_between(&Vector3::z(), &-Vector3::x()).unwrap();
+        let at = |rotation| Isometry3::from_parts(Translation3::new(0.2, 0.0, 0.0), rotation);
+        assert_eq!(
+            episode::precheck(&model, &hand, &world, &at(away)),
+            Some(GraspStatus::Miss)
+        );
+        assert!(episode::approach_blocked(
+            &model,
+            &hand,
+            &physics,
+            &world,
+            &at(away)
+        ));
+        assert!(!episode::approach_blocked(
+            &model,
+            &hand,
+            &physics,
+            &world,
+            &at(towards)
+        ));
     }
 
     #[test]

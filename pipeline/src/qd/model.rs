@@ -131,6 +131,16 @@ impl ObjectModel {
                 (hull, mp, MassModel::PointHull, true)
             }
         };
+        let mut mass_properties = mass_properties;
+        if let Some(known) = object.mass_kg {
+            if !(known.is_finite() && known > 0.0) {
+                return Err(QdError::BadObject(format!(
+                    "mass {known} kg is not positive"
+                )));
+            }
+            // The known mass, with the density's centre of mass and inertia scaled alike.
+            mass_properties.set_mass(known, true);
+        }
         let mass = mass_properties.mass();
         if !(mass.is_finite() && mass > 0.0) {
             return Err(QdError::BadObject(format!(

@@ -92,6 +92,7 @@ pub fn load_object(name: &str, n: usize) -> Object {
         points,
         normals,
         mesh: Some(mesh),
+        mass_kg: None,
     }
 }
 
