@@ -17,7 +17,6 @@ use tagrasp_pipeline::PcaFrame;
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::label::offline::OfflineLabeler;
-use tagrasp_pipeline::object::TriMesh;
 use tagrasp_pipeline::plan::kinematics as kin;
 use tagrasp_pipeline::plan::{self, GraspCandidate, IkConfig, PlanConfig, PlanError, ik};
 use tagrasp_pipeline::project::segment_and_label;
@@ -32,43 +31,8 @@ fn assets() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets")
 }
 
-fn load_stl(path: &Path, name: &str) -> Object {
-    let mut reader = std::fs::File::open(path).expect("open mesh");
-    let stl = stl_io::read_stl(&mut reader).expect("read mesh");
-    let mesh = TriMesh {
-        vertices: stl
-            .vertices
-            .iter()
-            .map(|v| Point3::new(v[0], v[1], v[2]))
-            .collect(),
-        triangles: stl
-            .faces
-            .iter()
-            .map(|f| f.vertices.map(|i| i as u32))
-            .collect(),
-    };
-    let mut points = Vec::new();
-    let mut normals = Vec::new();
-    for t in &mesh.triangles {
-        let [a, b, c] = t.map(|i| mesh.vertices[i as usize]);
-        let n = (b - a).cross(&(c - a));
-        if n.norm() > 0.0 {
-            points.push(Point3::from((a.coords + b.coords + c.coords) / 3.0));
-            normals.push(n.normalize());
-        }
-    }
-    Object {
-        name: name.into(),
-        source: Some(path.into()),
-        points,
-        normals,
-        mesh: Some(mesh),
-        mass_kg: None,
-    }
-}
-
-/// Parallel-jaw grasps sampled on the surface (a stand-in for the QD archive's top 20 until the
-/// archives exist): a random surface point, the fingers closing along its normal across the
+/// Parallel-jaw grasps sampled on the surface, a fixed workload for timing the planner: a random
+/// surface point, the fingers closing along its normal across the
 /// object's local thickness (points within 4 mm of the normal line), the approach a random
 /// direction perpendicular to the closing axis, turned to come from above.
 fn sample_grasps(object: &Object, count: usize, seed: u64) -> Vec<GraspCandidate> {
@@ -289,7 +253,10 @@ fn benches(c: &mut Criterion) {
     group.bench_function("plan_grasp top-down box (straight transit)", |b| {
         b.iter(|| black_box(plan::plan_grasp(&object, &top_down, 0.04, &plan_cfg).ok()))
     });
-    let mug = load_stl(&assets().join("ycb/025_mug.stl"), "mug");
+    let mug = Catalogue::bundled()
+        .expect("catalogue")
+        .load_object("mug", &LoadOptions::default())
+        .expect("mug");
     let mug_grasps = sample_grasps(&mug, 20, 0);
     group.bench_function("plan_first_reachable mug, 20 sampled grasps", |b| {
         b.iter(|| {

@@ -67,20 +67,10 @@ fn ycb(file: &str) -> Object {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../assets/ycb")
         .join(file);
-    let mut reader = std::fs::File::open(&path).unwrap();
-    let stl = stl_io::read_stl(&mut reader).unwrap();
-    let mesh = TriMesh {
-        vertices: stl
-            .vertices
-            .iter()
-            .map(|v| Point3::new(v[0], v[1], v[2]))
-            .collect(),
-        triangles: stl
-            .faces
-            .iter()
-            .map(|f| f.vertices.map(|i| i as u32))
-            .collect(),
-    };
+    let mesh = tagrasp_pipeline::input::load_object(&path, file, &Default::default())
+        .unwrap()
+        .mesh
+        .expect("an STL is a mesh");
     object_from_mesh(file, mesh)
 }
 

@@ -18,8 +18,6 @@ pub struct PhysicsConfig {
     pub dt: f32,
     /// Solver substeps per step.
     pub substeps: usize,
-    /// The closing phase steps `dt / closing_step_divisor` with as many fewer substeps.
-    pub closing_step_divisor: u32,
     /// Natural frequency of the contact constraints (Hz); stiff so that 70 N fingers do not
     /// pass through thin walls.
     pub contact_hz: f32,
@@ -78,7 +76,6 @@ impl Default for PhysicsConfig {
         Self {
             dt: 1.0 / 120.0,
             substeps: 8,
-            closing_step_divisor: 1,
             contact_hz: 300.0,
             contact_damping: 1.0,
             density: 700.0,
@@ -700,13 +697,7 @@ pub fn simulate(
         friction,
         width0,
     );
-    // Closing runs at a finer step (same substep length), so that a pad moves a fraction of a
-    // thin wall per step and meets it gently.
-    let divisor = physics.closing_step_divisor.max(1);
-    let dt = physics.dt / divisor as f32;
-    scene.world.integration_parameters.dt = dt;
-    scene.world.integration_parameters.num_solver_iterations =
-        (physics.substeps / divisor as usize).max(1);
+    let dt = physics.dt;
     let close_steps = (physics.close_time_s / dt).ceil() as u32;
     let mut steps = 0u32;
     let mut still = 0u32;
@@ -728,7 +719,7 @@ pub fn simulate(
         last_width = width;
         if i > 4 && closing_speed.abs() < 2e-3 && scene.pressing(0) && scene.pressing(1) {
             still += 1;
-            if still >= 4 * divisor {
+            if still >= 4 {
                 break;
             }
         } else {
@@ -767,10 +758,7 @@ pub fn simulate(
         return outcome;
     }
 
-    // Shake with gravity on, the object free, at the full step.
-    scene.world.integration_parameters.dt = physics.dt;
-    scene.world.integration_parameters.num_solver_iterations = physics.substeps.max(1);
-    let dt = physics.dt;
+    // Shake with gravity on, the object free.
     if let Some(body) = scene.world.bodies.get_mut(scene.object) {
         body.set_linear_damping(0.0);
         body.set_angular_damping(0.0);

@@ -2,10 +2,11 @@
 #![allow(dead_code)]
 
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
-use rand::{Rng as _, SeedableRng as _};
 use std::path::PathBuf;
+use tagrasp_pipeline::catalogue::Catalogue;
+use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::view::NO_POINT;
-use tagrasp_pipeline::{Object, OrthoCamera, PcaFrame, TriMesh, ViewImage};
+use tagrasp_pipeline::{Object, OrthoCamera, PcaFrame, ViewImage};
 
 /// The repository root.
 pub fn repo_root() -> PathBuf {
@@ -14,86 +15,25 @@ pub fn repo_root() -> PathBuf {
 
 /// The bundled objects: (name, mesh path).
 pub fn bundled_objects() -> Vec<(String, PathBuf)> {
-    let root = repo_root().join("assets");
-    let text = std::fs::read_to_string(root.join("objects.json")).unwrap();
-    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    v["objects"]
-        .as_array()
+    Catalogue::bundled()
         .unwrap()
-        .iter()
-        .map(|o| {
-            (
-                o["name"].as_str().unwrap().to_owned(),
-                root.join(o["mesh"].as_str().unwrap()),
-            )
-        })
+        .entries
+        .into_iter()
+        .map(|e| (e.name, e.mesh))
         .collect()
 }
 
-/// Reads an STL file into a mesh.
-pub fn read_stl(path: &std::path::Path) -> TriMesh {
-    let mut f = std::fs::File::open(path).unwrap();
-    let stl = stl_io::read_stl(&mut f).unwrap();
-    TriMesh {
-        vertices: stl
-            .vertices
-            .iter()
-            .map(|v| Point3::new(v[0], v[1], v[2]))
-            .collect(),
-        triangles: stl
-            .faces
-            .iter()
-            .map(|f| f.vertices.map(|i| i as u32))
-            .collect(),
-    }
-}
-
-/// Area-weighted sampling of `n` points with the faces' normals, seeded.
-pub fn sample(mesh: &TriMesh, n: usize, seed: u64) -> (Vec<Point3<f32>>, Vec<Vector3<f32>>) {
-    let mut cdf = Vec::with_capacity(mesh.triangles.len());
-    let mut acc = 0.0f64;
-    for t in &mesh.triangles {
-        acc += f64::from(mesh.triangle_area(t));
-        cdf.push(acc);
-    }
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let mut points = Vec::with_capacity(n);
-    let mut normals = Vec::with_capacity(n);
-    while points.len() < n {
-        let r = rng.random_range(0.0..acc);
-        let ti = cdf.partition_point(|&c| c < r).min(cdf.len() - 1);
-        let [a, b, c] = mesh.triangles[ti].map(|i| mesh.vertices[i as usize]);
-        let normal = (b - a).cross(&(c - a));
-        if normal.norm() < 1e-12 {
-            continue;
-        }
-        let (mut u, mut v) = (rng.random::<f32>(), rng.random::<f32>());
-        if u + v > 1.0 {
-            u = 1.0 - u;
-            v = 1.0 - v;
-        }
-        points.push(a + (b - a) * u + (c - a) * v);
-        normals.push(normal.normalize());
-    }
-    (points, normals)
-}
-
-/// A bundled object (by its catalogue name) sampled into `n` points.
+/// A bundled object (by its catalogue name) sampled into `n` points, as the CLI loads it.
 pub fn load_object(name: &str, n: usize) -> Object {
-    let (_, path) = bundled_objects()
-        .into_iter()
-        .find(|(o, _)| o == name)
-        .unwrap_or_else(|| panic!("no bundled object {name}"));
-    let mesh = read_stl(&path);
-    let (points, normals) = sample(&mesh, n, 7);
-    Object {
-        name: name.to_owned(),
-        source: Some(path),
-        points,
-        normals,
-        mesh: Some(mesh),
-        mass_kg: None,
-    }
+    let opts = LoadOptions {
+        num_points: n,
+        seed: 7,
+        ..LoadOptions::default()
+    };
+    Catalogue::bundled()
+        .unwrap()
+        .load_object(name, &opts)
+        .unwrap_or_else(|e| panic!("bundled object {name}: {e}"))
 }
 
 /// Views along ±z and ±y of the PCA frame drawn with a CPU z-buffer of points (each point
