@@ -1,8 +1,9 @@
 //! QD search throughput on bundled YCB objects: evaluations/s per core, successes per 1000
 //! evaluations, cells filled, wall time of a budget on all cores; ME-scs against random
 //! sampling with the same budget. Budget from `QD_BENCH_EVALS` (default 20,000), objects from
-//! `QD_BENCH_OBJECTS` (default mug,knife,powerdrill,hammer). Criterion then times a fixed set
-//! of 200 random-genome evaluations on the mug (single thread) for a median.
+//! `QD_BENCH_OBJECTS` (default mug,knife,powerdrill,hammer; `none` skips the report). Criterion
+//! then times a fixed set of 100 random-genome evaluations of the mug and the knife (single
+//! thread) against the collision mesh at the default 1 mm and at 0.5 mm.
 
 #![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
 
@@ -12,7 +13,8 @@ use std::sync::atomic::AtomicBool;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::qd::{
-    Genome, ObjectModel, QdConfig, QdMethod, decode_genome, evaluate_grasp, run_search,
+    COLLISION_MESH_ERROR, Genome, ObjectModel, QdConfig, QdMethod, decode_genome, evaluate_grasp,
+    run_search,
 };
 
 fn report() {
@@ -27,7 +29,7 @@ fn report() {
         "| object | method | evals | wall s | evals/s/core | successes/1000 | cells | status counts |"
     );
     println!("|---|---|---|---|---|---|---|---|");
-    for name in objects.split(',') {
+    for name in objects.split(',').filter(|n| *n != "none") {
         let object = resolve_object(name, None, &LoadOptions::default()).expect("bundled object");
         for method in [QdMethod::MeScs, QdMethod::Random] {
             let cfg = QdConfig {
@@ -51,28 +53,40 @@ fn report() {
 
 fn bench(c: &mut Criterion) {
     report();
-    let object = resolve_object("mug", None, &LoadOptions::default()).expect("mug");
     let cfg = QdConfig::default();
-    let model = ObjectModel::new(&object, cfg.physics.density).expect("model");
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let poses: Vec<_> = (0..200)
-        .map(|_| {
-            let g: Genome = std::array::from_fn(|_| rng.random_range(-1.0f32..=1.0));
-            decode_genome(&model, &cfg, &g)
-        })
-        .collect();
     let mut group = c.benchmark_group("qd");
     group.sample_size(10);
-    group.bench_function("mug_200_random_evaluations_1_thread", |b| {
-        b.iter(|| {
-            poses
+    for name in ["mug", "knife"] {
+        let object = resolve_object(name, None, &LoadOptions::default()).expect("bundled object");
+        // The same 100 random genomes against the collision mesh at the default accuracy and
+        // at the previous 0.5 mm (the baseline of the ratio in BENCHMARKS.md).
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let genomes: Vec<Genome> = (0..100)
+            .map(|_| std::array::from_fn(|_| rng.random_range(-1.0f32..=1.0)))
+            .collect();
+        for (label, error) in [("mesh_0.5mm", 0.0005), ("mesh_1mm", COLLISION_MESH_ERROR)] {
+            let model = ObjectModel::with_collision_error(&object, cfg.physics.density, error)
+                .expect("model");
+            let poses: Vec<_> = genomes
                 .iter()
-                .filter(|p| {
-                    evaluate_grasp(&model, &cfg.hand, &cfg.physics, p, cfg.friction).success()
-                })
-                .count()
-        })
-    });
+                .map(|g| decode_genome(&model, &cfg, g))
+                .collect();
+            group.bench_function(
+                format!("{name}_100_random_evaluations_1_thread_{label}"),
+                |b| {
+                    b.iter(|| {
+                        poses
+                            .iter()
+                            .filter(|p| {
+                                evaluate_grasp(&model, &cfg.hand, &cfg.physics, p, cfg.friction)
+                                    .success()
+                            })
+                            .count()
+                    })
+                },
+            );
+        }
+    }
     group.finish();
 }
 

@@ -4,7 +4,7 @@
 //!
 //! `cargo run -p tagrasp-pipeline --example qd_probe -- knife 300`. Overrides, for trying
 //! settings without editing code: `PROBE_HZ` (steps per second), `PROBE_SUB` (substeps),
-//! `PROBE_CHZ` (contact stiffness, Hz), `PROBE_PRED` (prediction distance, m), `PROBE_SHAKE`
+//! `PROBE_CHZ` (contact stiffness, Hz), `PROBE_PRED` (prediction distance, m), `PROBE_RECYCLE` (contact recycle distance, m), `PROBE_ERR` (collision mesh accuracy, m), `PROBE_SHAKE`
 //! (scale of the shake periods), `PROBE_XMAX` (only poses with the TCP at x <= this, m).
 
 use rand::{Rng as _, SeedableRng as _};
@@ -12,7 +12,9 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
-use tagrasp_pipeline::qd::{Genome, ObjectModel, QdConfig, decode_genome, evaluate_grasp};
+use tagrasp_pipeline::qd::{
+    COLLISION_MESH_ERROR, Genome, ObjectModel, QdConfig, decode_genome, evaluate_grasp,
+};
 
 fn env(key: &str) -> Option<f32> {
     std::env::var(key).ok().and_then(|v| v.parse().ok())
@@ -42,12 +44,16 @@ fn main() {
     if let Some(v) = env("PROBE_PRED") {
         cfg.physics.prediction_distance = v;
     }
+    if let Some(v) = env("PROBE_RECYCLE") {
+        cfg.physics.contact_recycle_distance = v;
+    }
     if let Some(v) = env("PROBE_SHAKE") {
         cfg.physics.shake_translation_period_s *= v;
         cfg.physics.shake_rotation_period_s *= v;
     }
     let started = Instant::now();
-    let model = match ObjectModel::new(&object, cfg.physics.density) {
+    let error = env("PROBE_ERR").unwrap_or(COLLISION_MESH_ERROR);
+    let model = match ObjectModel::with_collision_error(&object, cfg.physics.density, error) {
         Ok(model) => model,
         Err(e) => {
             eprintln!("{name}: {e}");
@@ -55,9 +61,13 @@ fn main() {
         }
     };
     println!(
-        "{name}: model {:.1} ms, {} collision triangles, mass {:.3} kg ({:?})",
+        "{name}: model {:.1} ms, {} collision triangles, hull of {} vertices, mass {:.3} kg ({:?})",
         started.elapsed().as_secs_f64() * 1e3,
         model.pieces,
+        model
+            .hull
+            .as_convex_polyhedron()
+            .map_or(0, |hull| hull.points().len()),
         model.mass,
         model.mass_model
     );

@@ -56,6 +56,11 @@ pub struct PhysicsConfig {
     /// its contacts (m; 0 disables recycling). Small, so that closing fingers are re-examined
     /// every step or two while a steady grasp is not recomputed from scratch.
     pub contact_recycle_distance: f32,
+    /// Whether rapier merges each finger's per-triangle manifolds of nearly parallel normals
+    /// into clusters of at most four solver contacts: a finger pad on a mesh meets dozens of
+    /// triangles, and the clusters cut the solver's work per step by about a fifth with the
+    /// same held/dropped outcomes on the hand-aligned mesh (see BENCHMARKS.md).
+    pub contact_clustering: bool,
     /// Steps without any finger contact after which the object counts as lost.
     pub lost_steps: u32,
     /// Distance of the pre-grasp pose back along the approach (m): with [`Self::table`], the
@@ -91,6 +96,7 @@ impl Default for PhysicsConfig {
             shake_rotation_period_s: 0.15,
             prediction_distance: 0.0005,
             contact_recycle_distance: 0.0,
+            contact_clustering: false,
             lost_steps: 10,
             table: false,
             approach_distance: 0.1,
@@ -348,6 +354,27 @@ const MIN_WIDTH: f32 = 2e-4;
 /// Clearance kept when the fingers are started at their first contact (m).
 const SWEEP_MARGIN: f32 = 0.001;
 
+/// The object's collision shape for one episode, with its vertices expressed in the hand's
+/// frame at the grasp pose, and that frame relative to the object (`object_from_collider`).
+///
+/// Rapier finds the triangles a finger may touch from the finger's bounding box in the mesh's
+/// frame: in the object's frame a tilted finger's box is loose and held hundreds of triangles
+/// (each one a cuboid-triangle manifold per step), in the hand's frame it is tight. A convex
+/// shape (no mesh) is used as it is.
+fn hand_aligned_shape(
+    model: &ObjectModel,
+    object_from_hand: &Isometry3<f32>,
+) -> (Isometry3<f32>, SharedShape) {
+    match model.shape.as_trimesh() {
+        Some(mesh) => {
+            let mut mesh = mesh.clone();
+            mesh.transform_vertices(&pose_from_isometry(&object_from_hand.inverse()));
+            (*object_from_hand, SharedShape::new(mesh))
+        }
+        None => (Isometry3::identity(), model.shape.clone()),
+    }
+}
+
 struct Scene {
     world: PhysicsWorld,
     object: RigidBodyHandle,
@@ -381,9 +408,7 @@ impl Scene {
         p.contact_recycling = physics.contact_recycle_distance > 0.0;
         p.normalized_contact_recycle_distance = physics.contact_recycle_distance;
         p.normalized_allowed_linear_error = 0.001;
-        // Clustering merges manifolds of nearly parallel normals; on a thin blade it merged the
-        // two faces' contacts and let the fingers through, so the plain manifolds are solved.
-        p.contact_clustering = false;
+        p.contact_clustering = physics.contact_clustering;
 
         // Fingers (group 1) meet the object's collision mesh (group 2); the palm (group 3)
         // meets its convex hull (group 4).
@@ -394,18 +419,22 @@ impl Scene {
         let palm_groups = groups(Group::GROUP_3, Group::GROUP_4);
         let hull_groups = groups(Group::GROUP_4, Group::GROUP_3);
 
-        let object_body = RigidBodyBuilder::dynamic()
-            .pose(pose_from_isometry(world_from_object))
-            .linear_damping(physics.closing_damping)
-            .angular_damping(physics.closing_damping)
-            .can_sleep(false)
-            .build();
         let mut mass_properties = model.mass_properties;
         if mass_properties.mass() < physics.min_mass {
             mass_properties.set_mass(physics.min_mass, true);
         }
-        let object_col = ColliderBuilder::new(model.shape.clone())
-            .mass_properties(mass_properties)
+        let object_body = RigidBodyBuilder::dynamic()
+            .pose(pose_from_isometry(world_from_object))
+            .additional_mass_properties(mass_properties)
+            .linear_damping(physics.closing_damping)
+            .angular_damping(physics.closing_damping)
+            .can_sleep(false)
+            .build();
+        let (object_from_collider, shape) =
+            hand_aligned_shape(model, &(world_from_object.inverse() * world_from_hand));
+        let object_col = ColliderBuilder::new(shape)
+            .position(pose_from_isometry(&object_from_collider))
+            .density(0.0)
             .friction(friction)
             .collision_groups(object_groups)
             .build();
@@ -573,12 +602,7 @@ impl Scene {
 
     /// Rapier's penetration against parry's own distance: both a too-deep contact and a deep
     /// contact that parry says is apart are untrusted.
-    fn penetration_anomaly(
-        &self,
-        hand: &PandaHand,
-        physics: &PhysicsConfig,
-        model: &ObjectModel,
-    ) -> bool {
+    fn penetration_anomaly(&self, hand: &PandaHand, physics: &PhysicsConfig) -> bool {
         for k in 0..2 {
             if self.deepest(k) < -physics.max_penetration {
                 return true;
@@ -591,11 +615,11 @@ impl Scene {
                 (b.half_extents.z - physics.max_penetration).max(1e-4),
             ));
             let finger_pose = self.world.bodies[self.fingers[k]].position();
-            let object_pose = self.world.bodies[self.object].position();
             // Checked against the collision mesh the solver used: this guards against the
             // solver and parry's geometry disagreeing, not against the decimation error.
+            let object = &self.world.colliders[self.object_collider];
             let overlap =
-                query::intersection_test(finger_pose, &shrunk, object_pose, model.shape.as_ref())
+                query::intersection_test(finger_pose, &shrunk, object.position(), object.shape())
                     .map(|r| r.intersecting)
                     .unwrap_or(false);
             if overlap {
@@ -753,7 +777,7 @@ pub fn simulate(
     let mean = 0.5 * (centroids[0] + centroids[1]);
     let object_pose = scene.object_pose();
     outcome.contact = object_pose.inverse() * point_from_vec(mean);
-    if scene.penetration_anomaly(hand, physics, model) {
+    if scene.penetration_anomaly(hand, physics) {
         outcome.status = GraspStatus::Anomaly;
         return outcome;
     }
@@ -826,7 +850,7 @@ pub fn simulate(
         outcome.status = GraspStatus::Dropped;
         return outcome;
     }
-    if scene.penetration_anomaly(hand, physics, model) {
+    if scene.penetration_anomaly(hand, physics) {
         outcome.status = GraspStatus::Anomaly;
         return outcome;
     }

@@ -13,7 +13,7 @@ pub mod model;
 pub mod search;
 
 pub use episode::{GraspOutcome, GraspStatus, PhysicsConfig, simulate};
-pub use model::{MassModel, ObjectModel};
+pub use model::{COLLISION_MESH_ERROR, MassModel, ObjectModel};
 pub use search::{
     Genome, NoiseConfig, QdConfig, QdMethod, QdProgress, QdRun, QdStats, decode_genome,
     generate_archive, robustness, run_search,

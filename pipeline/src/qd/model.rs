@@ -71,6 +71,21 @@ impl std::fmt::Debug for ObjectModel {
 impl ObjectModel {
     /// Builds the model of `object` with the given density (kg/m³).
     pub fn new(object: &Object, density: f32) -> Result<Self, QdError> {
+        Self::with_collision_error(object, density, COLLISION_MESH_ERROR)
+    }
+
+    /// As [`Self::new`], with the collision mesh decimated to within `max_error` (m) instead of
+    /// [`COLLISION_MESH_ERROR`]: for comparing the mesh's accuracy against its cost.
+    pub fn with_collision_error(
+        object: &Object,
+        density: f32,
+        max_error: f32,
+    ) -> Result<Self, QdError> {
+        if !(max_error.is_finite() && max_error >= 0.0) {
+            return Err(QdError::BadConfig(format!(
+                "collision mesh error {max_error} m must be >= 0"
+            )));
+        }
         let bounds = object
             .bounds()
             .ok_or_else(|| QdError::BadObject("the object has no points".to_owned()))?;
@@ -150,12 +165,8 @@ impl ObjectModel {
         let (collision, pieces) = match &object.mesh {
             Some(mesh) if mass_model != MassModel::PointHull => {
                 let (vertices, triangles) = weld(&mesh.vertices, &mesh.triangles);
-                let (vertices, triangles) = decimate(
-                    &vertices,
-                    &triangles,
-                    COLLISION_MESH_TRIANGLES,
-                    COLLISION_MESH_ERROR,
-                );
+                let (vertices, triangles) =
+                    decimate(&vertices, &triangles, COLLISION_MESH_TRIANGLES, max_error);
                 let n = triangles.len();
                 let verts: Vec<Vector> = vertices.iter().map(vec_from_point).collect();
                 // Contacts on the edges between triangles keep the normals of the faces around
@@ -181,7 +192,7 @@ impl ObjectModel {
             }
             _ => object.points.iter().map(vec_from_point).collect(),
         };
-        let hull = SharedShape::convex_hull(&hull_points).ok_or_else(|| {
+        let hull = simplified_hull(&hull_points, HULL_ERROR, HULL_TRIANGLES).ok_or_else(|| {
             QdError::BadObject("the convex hull of the object is degenerate".to_owned())
         })?;
         let mut tree: KdTree<f32, 3> = KdTree::with_capacity(object.points.len());
@@ -232,8 +243,11 @@ impl ObjectModel {
 }
 
 /// Largest distance between the collision mesh and the input mesh (m): the decimation stops
-/// before any collapse would move the surface further.
-pub const COLLISION_MESH_ERROR: f32 = 0.0005;
+/// before any collapse would move the surface further. 1 mm is within the accuracy of a scanned
+/// mesh such as YCB's, keeps walls thicker than 2 mm (a collapse across one moves the surface by
+/// the thickness), and halves a finger's triangles against 0.5 mm: each triangle under a pad is
+/// a contact manifold every step (BENCHMARKS.md compares the two).
+pub const COLLISION_MESH_ERROR: f32 = 0.001;
 /// Triangles the collision mesh is decimated towards (fewer only where the error allows).
 pub const COLLISION_MESH_TRIANGLES: usize = 200;
 
@@ -276,6 +290,30 @@ pub fn decimate(
         out_triangles.push(tri);
     }
     (out_vertices, out_triangles)
+}
+
+/// Largest distance between the palm's hull and the exact convex hull (m).
+pub const HULL_ERROR: f32 = 0.0005;
+/// Triangles the palm's hull is decimated towards (fewer only where the error allows).
+pub const HULL_TRIANGLES: usize = 64;
+
+/// The convex hull of `points`, decimated to within `max_error` (m) towards `target_triangles`:
+/// the hull of a subset of its vertices, so it lies inside the exact hull. A support query walks
+/// every vertex, and the exact hull of a scanned mug has hundreds: the palm met it in every
+/// step of the shake, and its support queries were a third of the episode's time.
+pub fn simplified_hull(
+    points: &[Vector],
+    max_error: f32,
+    target_triangles: usize,
+) -> Option<SharedShape> {
+    let (vertices, triangles) = rapier3d::parry::transformation::try_convex_hull(points).ok()?;
+    let vertices: Vec<Point3<f32>> = vertices
+        .iter()
+        .map(|v| Point3::new(v.x, v.y, v.z))
+        .collect();
+    let (kept, _) = decimate(&vertices, &triangles, target_triangles, max_error);
+    let kept: Vec<Vector> = kept.iter().map(vec_from_point).collect();
+    SharedShape::convex_hull(&kept).or_else(|| SharedShape::convex_hull(points))
 }
 
 fn plain_trimesh(verts: Vec<Vector>, triangles: Vec<[u32; 3]>) -> Result<SharedShape, QdError> {
