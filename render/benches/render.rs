@@ -9,56 +9,13 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::time::Duration;
 use tagrasp_render::{
-    AdapterPreference, HeadlessRenderer, SplatCamera, SplatCloud, create_headless_context,
-    splat_radius_for,
+    AdapterPreference, HeadlessRenderer, SplatCloud, create_headless_context, splat_radius_for,
 };
 
-const POINTS: usize = 100_000;
-const SIZE: u32 = 1024;
+#[path = "scene/mod.rs"]
+mod scene;
 
-/// A bumpy sphere of radius 5 cm (a closed surface filling most of the frame).
-fn cloud_points() -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
-    let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
-    (0..POINTS)
-        .map(|i| {
-            let y = 1.0 - 2.0 * (i as f32 + 0.5) / POINTS as f32;
-            let r = (1.0 - y * y).sqrt();
-            let a = golden * i as f32;
-            let d = [r * a.cos(), y, r * a.sin()];
-            let bump = 0.05 * (1.0 + 0.1 * (5.0 * a).sin() * (7.0 * y).cos());
-            (d.map(|c| c * bump), d)
-        })
-        .unzip()
-}
-
-/// Orthographic cameras around the y axis, framing the sphere with a 5 % margin.
-fn cameras(count: usize) -> Vec<SplatCamera> {
-    let (h, n, f, dist) = (0.0525f32, 0.02f32, 0.18f32, 0.1f32);
-    (0..count)
-        .map(|k| {
-            let yaw = k as f32 * std::f32::consts::FRAC_PI_2;
-            let (s, c) = yaw.sin_cos();
-            let camera_from_object = [
-                [c, 0.0, -s, 0.0],
-                [0.0, 1.0, 0.0, 0.0],
-                [s, 0.0, c, 0.0],
-                [0.0, 0.0, -dist, 1.0],
-            ];
-            let mut clip_from_object = [[0.0f32; 4]; 4];
-            for col in 0..4 {
-                let m = camera_from_object[col];
-                clip_from_object[col] = [m[0] / h, m[1] / h, -(m[2] + n * m[3]) / (f - n), m[3]];
-            }
-            SplatCamera {
-                clip_from_object,
-                camera_from_object,
-                metres_per_pixel: 2.0 * h / SIZE as f32,
-                near_m: n,
-                far_m: f,
-            }
-        })
-        .collect()
-}
+use scene::{SIZE, cameras, cloud_points};
 
 fn bench(c: &mut Criterion) {
     let context = create_headless_context(AdapterPreference::Cpu).expect("an adapter");

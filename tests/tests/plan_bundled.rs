@@ -4,19 +4,28 @@
 
 use std::path::Path;
 use tagrasp_pipeline::PcaFrame;
+use tagrasp_pipeline::archive::Archive;
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::label::offline::OfflineLabeler;
-use tagrasp_pipeline::plan::{PlanConfig, read_plan};
+use tagrasp_pipeline::plan::{ObjectPlacement, PlanConfig, read_plan};
 use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::reason::offline::OfflineReasoner;
+use tagrasp_pipeline::run::PlanSummary;
 use tagrasp_pipeline::run::{plan_stage, reason_stage, score_stage};
 use tagrasp_pipeline::score::ScoreConfig;
 use tagrasp_pipeline::segment::GeometricSegmenter;
 use tagrasp_pipeline::views::{ViewOptions, render_views};
 use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
 
-fn plan_best(name: &str, task: &str, grasp_label: &str) {
+/// Plans the C(g,T) ranking of `name` for `task` with the object placed as `placement` says and
+/// returns the plan summary, after checking the parts the offline reasoner chose.
+fn plan_ranked(
+    name: &str,
+    task: &str,
+    grasp_label: &str,
+    placement: ObjectPlacement,
+) -> (PlanSummary, usize, Archive, tempfile::TempDir) {
     let catalogue = Catalogue::bundled().unwrap();
     let object = catalogue
         .load_object(name, &LoadOptions::default())
@@ -58,17 +67,19 @@ fn plan_best(name: &str, task: &str, grasp_label: &str) {
         .take(10)
         .collect();
     let dir = tempfile::tempdir().unwrap();
-    let (summary, files) = plan_stage(
-        &object,
-        &archive,
-        &ranked,
-        &PlanConfig::default(),
-        dir.path(),
-    )
-    .unwrap();
+    let cfg = PlanConfig {
+        placement,
+        ..PlanConfig::default()
+    };
+    let (summary, files) = plan_stage(&object, &archive, &ranked, &cfg, dir.path()).unwrap();
+    assert_eq!(files, vec![dir.path().join("plan.json")]);
+    (summary, best, archive, dir)
+}
+
+fn plan_best(name: &str, task: &str, grasp_label: &str, placement: ObjectPlacement) {
+    let (summary, best, archive, dir) = plan_ranked(name, task, grasp_label, placement);
     assert_eq!(summary.planned_rank, Some(0), "g* not planned: {summary:?}");
     assert_eq!(summary.planned_archive_index, Some(best));
-    assert_eq!(files, vec![dir.path().join("plan.json")]);
     let plan = read_plan(&dir.path().join("plan.json")).unwrap();
     assert!(
         plan.waypoints.len() >= 3,
@@ -80,11 +91,33 @@ fn plan_best(name: &str, task: &str, grasp_label: &str) {
 }
 
 #[test]
-fn mug_pour_g_star_is_planned() {
-    plan_best("mug", "pour", "handle");
+fn mug_pour_g_star_is_planned_with_the_handle_towards_the_arm() {
+    // The mug's handle lies along its +x; turned half a turn it points at the robot's base.
+    let placement = ObjectPlacement {
+        yaw_rad: std::f32::consts::PI,
+        ..ObjectPlacement::default()
+    };
+    plan_best("mug", "pour", "handle", placement);
+}
+
+#[test]
+fn mug_pour_with_the_handle_away_falls_back_in_rank_order() {
+    // Handle away from the arm: the best handle grasps come in towards the base, which the
+    // arm cannot reach at the pre-grasp; the next grasps are tried in rank order, each skipped
+    // one with its reason, until one is planned.
+    let (summary, _, _, dir) = plan_ranked("mug", "pour", "handle", ObjectPlacement::default());
+    let planned = summary
+        .planned_rank
+        .expect("no handle grasp of the mug planned");
+    assert_eq!(summary.unreachable.len(), planned, "{summary:?}");
+    for (rank, skipped) in summary.unreachable.iter().enumerate() {
+        assert_eq!(skipped.rank, rank);
+        assert!(!skipped.reason.is_empty());
+    }
+    assert!(read_plan(&dir.path().join("plan.json")).is_ok());
 }
 
 #[test]
 fn knife_cut_g_star_is_planned() {
-    plan_best("knife", "cut", "handle");
+    plan_best("knife", "cut", "handle", ObjectPlacement::default());
 }

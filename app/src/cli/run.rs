@@ -8,7 +8,7 @@ use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmen
 use tagrasp_pipeline::label::Labeler;
 use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::label::openai::OpenAiLabeler;
-use tagrasp_pipeline::plan::PlanConfig;
+use tagrasp_pipeline::plan::{ObjectPlacement, PlanConfig};
 use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::qd::QdConfig;
 use tagrasp_pipeline::reason::ReasonerSpec;
@@ -87,6 +87,19 @@ pub struct Args {
     /// With --plan: try at most this many grasps on L_grasp, best first.
     #[arg(long, default_value_t = 10, value_name = "N")]
     pub plan_tries: usize,
+    /// With --plan: where the centre of the object's bounding box stands on the table, in the
+    /// robot base frame (m).
+    #[arg(long, value_name = "X,Y", value_delimiter = ',', num_args = 2, default_values_t = [0.5, 0.0])]
+    pub object_xy: Vec<f32>,
+    /// With --plan: the object's turn about the vertical axis on the table (degrees), e.g. 180
+    /// to face a mug's handle (its +x) towards the arm.
+    #[arg(
+        long,
+        default_value_t = 0.0,
+        value_name = "DEG",
+        allow_negative_numbers = true
+    )]
+    pub object_yaw_deg: f32,
     /// Print the run summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -170,8 +183,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.plan && args.until != Until::Score {
         anyhow::bail!("--plan needs every stage up to score (drop --until)");
     }
+    let [x, y] = args.object_xy[..] else {
+        anyhow::bail!("--object-xy takes two numbers, X,Y in metres");
+    };
+    if !(x.is_finite() && y.is_finite() && args.object_yaw_deg.is_finite()) {
+        anyhow::bail!("--object-xy and --object-yaw-deg must be finite numbers");
+    }
     let plan_config = PlanConfig {
         seed,
+        placement: ObjectPlacement {
+            position_xy: [x, y],
+            yaw_rad: args.object_yaw_deg.to_radians(),
+            base_from_object: None,
+        },
         ..PlanConfig::default()
     };
     let plan = |o: &Object,

@@ -93,15 +93,7 @@ impl TaskFile {
 
     /// Reads and checks a `task.json`.
     pub fn read(path: &Path) -> Result<Self, RunFileError> {
-        let file: Self = read_json(path, "tagrasp-task/1")?;
-        if file.format != "tagrasp-task/1" {
-            return Err(invalid(
-                path,
-                "tagrasp-task/1",
-                format!("format is {:?}", file.format),
-            ));
-        }
-        Ok(file)
+        read_json(path, "tagrasp-task/1", |f: &Self| &f.format)
     }
 }
 
@@ -237,14 +229,7 @@ impl RankingFile {
 
     /// Reads and checks a `grasps.json`.
     pub fn read(path: &Path) -> Result<Self, RunFileError> {
-        let file: Self = read_json(path, "tagrasp-ranking/1")?;
-        if file.format != "tagrasp-ranking/1" {
-            return Err(invalid(
-                path,
-                "tagrasp-ranking/1",
-                format!("format is {:?}", file.format),
-            ));
-        }
+        let file: Self = read_json(path, "tagrasp-ranking/1", |f: &Self| &f.format)?;
         if file
             .ranking
             .windows(2)
@@ -280,15 +265,22 @@ fn write_json(path: &Path, value: &impl Serialize) -> Result<(), RunFileError> {
     })
 }
 
+/// Reads a JSON file and checks that its `format` field (read by `format_of`) is `format`.
 fn read_json<T: serde::de::DeserializeOwned>(
     path: &Path,
     format: &'static str,
+    format_of: impl Fn(&T) -> &str,
 ) -> Result<T, RunFileError> {
     let text = std::fs::read_to_string(path).map_err(|cause| RunFileError::Read {
         path: path.display().to_string(),
         cause,
     })?;
-    serde_json::from_str(&text).map_err(|e| invalid(path, format, e.to_string()))
+    let file: T = serde_json::from_str(&text).map_err(|e| invalid(path, format, e.to_string()))?;
+    let found = format_of(&file);
+    if found != format {
+        return Err(invalid(path, format, format!("format is {found:?}")));
+    }
+    Ok(file)
 }
 
 /// Length of a Panda finger drawn in the grasp glyphs (m).
