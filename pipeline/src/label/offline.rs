@@ -1,6 +1,6 @@
 //! The offline labeler: deterministic, no network. A documented heuristic.
 //!
-//! - Candidates: the part names of the object's category in the [`lexicon`](super::lexicon)
+//! - Candidates: the part names of the object's category in the [`super::lexicon`]
 //!   (matched on the object name), or the generic parts (`handle`, `head`, `body`, `rim`).
 //! - Labels: each segment gets features in [0, 1] from its points in the PCA frame (relative
 //!   width and thickness across the main axis, flatness, length along it, size, whether it is at

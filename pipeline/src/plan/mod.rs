@@ -5,7 +5,7 @@
 //! when it is collision-free at a fine resolution, else RRT-Connect and shortcut smoothing),
 //! pre-grasp -> grasp as a straight Cartesian approach, closing the hand, and grasp -> lift
 //! (10 cm up in the base frame) with the object held. The result is timed within the joint
-//! velocity and acceleration limits and can be written as `plan.json` ([`file`]).
+//! velocity and acceleration limits and can be written as `plan.json` ([`mod@file`]).
 //! [`plan_first_reachable`] walks a ranking until a grasp can be planned.
 
 pub mod collision;

@@ -1,6 +1,6 @@
 //! Automatic mask generation helpers (model-independent): the grid of point prompts, the
 //! stability score of a mask's logits, and non-maximum suppression of masks by their IoU.
-//! Used by the SAM backend ([`super::sam`], feature `sam`).
+//! Used by the SAM backend (`segment::sam`, feature `sam`).
 
 /// A mask proposal on one view.
 #[derive(Clone, Debug, PartialEq)]
