@@ -3,7 +3,7 @@
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
-use tagrasp_pipeline::qd::{QdConfig, QdMethod, run_search};
+use tagrasp_pipeline::qd::{ObjectModel, QdConfig, QdMethod, run_search, table_rejects};
 
 fn cfg(threads: usize, method: QdMethod) -> QdConfig {
     QdConfig {
@@ -79,4 +79,45 @@ fn progress_and_cancel() {
             .iter()
             .all(|g| g.success && (0.0..=1.0).contains(&g.robustness))
     );
+}
+
+#[test]
+fn on_a_table_poses_from_below_are_drawn_again_not_evaluated() {
+    // Scissors lie flat: most random poses come at them from under the table.
+    let object = resolve_object("scissors", None, &LoadOptions::default()).unwrap();
+    let mut on_table = cfg(2, QdMethod::Random);
+    on_table.physics.table = true;
+    let a = run_search(&object, &on_table, &|_| {}, &AtomicBool::new(false)).unwrap();
+    assert_eq!(a.stats.evaluations, 192);
+    let table = a.stats.by_status.get("Table").copied().unwrap_or(0);
+    assert!(
+        a.stats.table_redrawn > 10 * 192,
+        "redrawn {}",
+        a.stats.table_redrawn
+    );
+    assert!(table < 192 / 10, "{:?}", a.stats.by_status);
+    // Every evaluated grasp keeps the open hand above the table.
+    let model = ObjectModel::new(&object, on_table.physics.density).unwrap();
+    for g in &a.archive.grasps {
+        assert!(!table_rejects(
+            &model,
+            &on_table.hand,
+            &on_table.physics,
+            &g.object_from_hand
+        ));
+    }
+    // Deterministic whatever the thread count.
+    on_table.threads = Some(1);
+    let b = run_search(&object, &on_table, &|_| {}, &AtomicBool::new(false)).unwrap();
+    assert_eq!(a.archive.grasps, b.archive.grasps);
+    assert_eq!(a.stats.table_redrawn, b.stats.table_redrawn);
+    // Without the table nothing is drawn again.
+    let free = run_search(
+        &object,
+        &cfg(2, QdMethod::Random),
+        &|_| {},
+        &AtomicBool::new(false),
+    )
+    .unwrap();
+    assert_eq!(free.stats.table_redrawn, 0);
 }

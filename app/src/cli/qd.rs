@@ -104,6 +104,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         archive.elapsed_s,
         args.out.display()
     );
+    tracing::info!(
+        by_status = ?result.stats.by_status,
+        table_redrawn = result.stats.table_redrawn,
+        "outcomes of the evaluations (genomes whose pose the table rejected were drawn again)"
+    );
     Ok(())
 }
 

@@ -279,6 +279,23 @@ pub fn below_table(
     })
 }
 
+/// Whether [`PhysicsConfig::table`] rejects the grasp `object_from_hand` (nominal object frame):
+/// the open hand at the grasp or at the pre-grasp reaches below the table. A few corner checks,
+/// cheap enough for the search to draw another genome instead.
+pub fn table_rejects(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    object_from_hand: &Isometry3<f32>,
+) -> bool {
+    if !physics.table {
+        return false;
+    }
+    let pre_grasp = object_from_hand * Translation3::new(0.0, 0.0, -physics.approach_distance);
+    below_table(model, hand, physics, object_from_hand)
+        || below_table(model, hand, physics, &pre_grasp)
+}
+
 /// Whether the open hand, moved straight along its approach (hand +z) from
 /// `approach_distance` back to the grasp pose, touches the object's collision mesh on the way.
 pub fn approach_blocked(
@@ -687,13 +704,8 @@ pub fn simulate(
     friction: f32,
 ) -> GraspOutcome {
     let world_from_hand = *object_from_hand;
-    if physics.table {
-        let pre_grasp = world_from_hand * Translation3::new(0.0, 0.0, -physics.approach_distance);
-        if below_table(model, hand, physics, &world_from_hand)
-            || below_table(model, hand, physics, &pre_grasp)
-        {
-            return GraspOutcome::rejected(GraspStatus::Table);
-        }
+    if table_rejects(model, hand, physics, &world_from_hand) {
+        return GraspOutcome::rejected(GraspStatus::Table);
     }
     if let Some(status) = precheck(model, hand, world_from_object, &world_from_hand) {
         return GraspOutcome::rejected(status);

@@ -12,7 +12,7 @@ pub mod episode;
 pub mod model;
 pub mod search;
 
-pub use episode::{GraspOutcome, GraspStatus, PhysicsConfig, simulate};
+pub use episode::{GraspOutcome, GraspStatus, PhysicsConfig, simulate, table_rejects};
 pub use model::{COLLISION_MESH_ERROR, MassModel, ObjectModel};
 pub use search::{
     Genome, NoiseConfig, QdConfig, QdMethod, QdProgress, QdRun, QdStats, decode_genome,

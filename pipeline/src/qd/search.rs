@@ -1,7 +1,7 @@
 //! The search: QD-Grasp-6DoF's `contact_me_scs` genome, ME-scs and a random baseline.
 
 use super::QdError;
-use super::episode::{GraspOutcome, GraspStatus, PhysicsConfig, simulate};
+use super::episode::{GraspOutcome, GraspStatus, PhysicsConfig, simulate, table_rejects};
 use super::model::ObjectModel;
 use crate::archive::{Archive, Grasp};
 use crate::hand::PandaHand;
@@ -167,7 +167,15 @@ pub struct QdStats {
     pub robustness_s: f64,
     /// Whether the search was cancelled.
     pub cancelled: bool,
+    /// Genomes drawn again, not evaluated, because the table rejected their pose (with
+    /// [`PhysicsConfig::table`](super::PhysicsConfig::table) only).
+    #[serde(default)]
+    pub table_redrawn: u64,
 }
+
+/// Most genomes drawn for one evaluation while the table rejects their poses; the last one
+/// drawn is evaluated (and counted as rejected by the table) whatever it is.
+const TABLE_DRAWS: usize = 256;
 
 /// A finished (or cancelled) search.
 #[derive(Clone, Debug)]
@@ -380,25 +388,36 @@ pub fn run_search(
         let successful: Vec<&Elite> = archive.values().collect();
         let fallback: Vec<&Elite> = touched.values().collect();
         let explore = cfg.method == QdMethod::Random || stats.evaluations < cfg.initial_random;
+        let parents = if successful.len() >= cfg.min_successful_parents || fallback.is_empty() {
+            &successful
+        } else if successful.is_empty() {
+            &fallback
+        } else {
+            &successful
+        };
+        let draw = |rng: &mut ChaCha8Rng| {
+            if explore || parents.is_empty() {
+                random_genome(rng)
+            } else {
+                let p = parents[rng.random_range(0..parents.len())];
+                mutate(&p.genome, cfg.mutation_sigma, rng)
+            }
+        };
         let genomes: Vec<Genome> = (0..n)
             .map(|_| {
-                let parents = if successful.len() >= cfg.min_successful_parents {
-                    &successful
-                } else if !successful.is_empty() || !fallback.is_empty() {
-                    if successful.is_empty() {
-                        &fallback
-                    } else {
-                        &successful
+                // On a table most random poses of a flat object come from below it: draw
+                // again (a few corner checks) rather than spend an evaluation on them.
+                let mut g = draw(&mut rng);
+                let draws = if cfg.physics.table { TABLE_DRAWS } else { 1 };
+                for _ in 1..draws {
+                    let pose = decode_genome(&model, cfg, &g);
+                    if !table_rejects(&model, &cfg.hand, &cfg.physics, &pose) {
+                        break;
                     }
-                } else {
-                    return random_genome(&mut rng);
-                };
-                if explore {
-                    random_genome(&mut rng)
-                } else {
-                    let p = parents[rng.random_range(0..parents.len())];
-                    mutate(&p.genome, cfg.mutation_sigma, &mut rng)
+                    stats.table_redrawn += 1;
+                    g = draw(&mut rng);
                 }
+                g
             })
             .collect();
         let results: Vec<(Isometry3<f32>, GraspOutcome)> = pool.install(|| {
