@@ -3,12 +3,13 @@
 //! segmenter, offline labeler and reasoner, C(g,T), then the plan stage.
 
 use std::path::Path;
+use tagrasp_pipeline::Object;
 use tagrasp_pipeline::PcaFrame;
 use tagrasp_pipeline::archive::Archive;
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::label::offline::OfflineLabeler;
-use tagrasp_pipeline::plan::{ObjectPlacement, PlanConfig, read_plan};
+use tagrasp_pipeline::plan::{ObjectPlacement, PlanConfig, plan_grasp, read_plan};
 use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::reason::offline::OfflineReasoner;
 use tagrasp_pipeline::run::PlanSummary;
@@ -25,6 +26,7 @@ fn plan_ranked(
     task: &str,
     grasp_label: &str,
     placement: ObjectPlacement,
+    reorder: impl Fn(&Object, &Archive, &PlanConfig, Vec<usize>) -> Vec<usize>,
 ) -> (PlanSummary, usize, Archive, tempfile::TempDir) {
     let catalogue = Catalogue::bundled().unwrap();
     let object = catalogue
@@ -71,13 +73,15 @@ fn plan_ranked(
         placement,
         ..PlanConfig::default()
     };
+    let ranked = reorder(&object, &archive, &cfg, ranked);
     let (summary, files) = plan_stage(&object, &archive, &ranked, &cfg, dir.path()).unwrap();
     assert_eq!(files, vec![dir.path().join("plan.json")]);
     (summary, best, archive, dir)
 }
 
 fn plan_best(name: &str, task: &str, grasp_label: &str, placement: ObjectPlacement) {
-    let (summary, best, archive, dir) = plan_ranked(name, task, grasp_label, placement);
+    let (summary, best, archive, dir) =
+        plan_ranked(name, task, grasp_label, placement, |_, _, _, ranked| ranked);
     assert_eq!(summary.planned_rank, Some(0), "g* not planned: {summary:?}");
     assert_eq!(summary.planned_archive_index, Some(best));
     let plan = read_plan(&dir.path().join("plan.json")).unwrap();
@@ -91,6 +95,11 @@ fn plan_best(name: &str, task: &str, grasp_label: &str, placement: ObjectPlaceme
 }
 
 #[test]
+fn mug_pour_g_star_is_planned() {
+    plan_best("mug", "pour", "handle", ObjectPlacement::default());
+}
+
+#[test]
 fn mug_pour_g_star_is_planned_with_the_handle_towards_the_arm() {
     // The mug's handle lies along its +x; turned half a turn it points at the robot's base.
     let placement = ObjectPlacement {
@@ -101,17 +110,34 @@ fn mug_pour_g_star_is_planned_with_the_handle_towards_the_arm() {
 }
 
 #[test]
-fn mug_pour_with_the_handle_away_falls_back_in_rank_order() {
-    // Handle away from the arm: the best handle grasps come in towards the base, which the
-    // arm cannot reach at the pre-grasp; the next grasps are tried in rank order, each skipped
-    // one with its reason, until one is planned.
-    let (summary, _, _, dir) = plan_ranked("mug", "pour", "handle", ObjectPlacement::default());
-    let planned = summary
-        .planned_rank
-        .expect("no handle grasp of the mug planned");
-    assert_eq!(summary.unreachable.len(), planned, "{summary:?}");
-    for (rank, skipped) in summary.unreachable.iter().enumerate() {
+fn unreachable_grasps_are_skipped_in_rank_order_with_their_reasons() {
+    // The mug's top handle grasps, each planned alone first; those the arm cannot reach are put
+    // in front, so the plan stage must skip every one of them, say why, and plan the next.
+    let unreachable = std::cell::RefCell::new(Vec::new());
+    let (summary, _, _, dir) = plan_ranked(
+        "mug",
+        "pour",
+        "handle",
+        ObjectPlacement::default(),
+        |object, archive, cfg, ranked| {
+            let (bad, good): (Vec<usize>, Vec<usize>) = ranked.into_iter().partition(|&i| {
+                let g = &archive.grasps[i];
+                plan_grasp(object, &g.object_from_hand, g.width, cfg).is_err()
+            });
+            assert!(
+                !bad.is_empty() && !good.is_empty(),
+                "the mug's handle grasps must include reachable and unreachable ones"
+            );
+            unreachable.borrow_mut().clone_from(&bad);
+            bad.into_iter().chain(good).collect()
+        },
+    );
+    let unreachable = unreachable.into_inner();
+    assert_eq!(summary.planned_rank, Some(unreachable.len()), "{summary:?}");
+    assert_eq!(summary.unreachable.len(), unreachable.len());
+    for (rank, (skipped, index)) in summary.unreachable.iter().zip(&unreachable).enumerate() {
         assert_eq!(skipped.rank, rank);
+        assert_eq!(skipped.archive_index, *index);
         assert!(!skipped.reason.is_empty());
     }
     assert!(read_plan(&dir.path().join("plan.json")).is_ok());
