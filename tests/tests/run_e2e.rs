@@ -9,7 +9,7 @@ use tagrasp_pipeline::export::run::{RankingFile, TaskFile};
 use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::label::offline::OfflineLabeler;
-use tagrasp_pipeline::plan::{PlanConfig, read_plan};
+use tagrasp_pipeline::plan::{ObjectPlacement, PlanConfig, read_plan};
 use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::qd::{QdConfig, generate_archive};
 use tagrasp_pipeline::reason::offline::OfflineReasoner;
@@ -79,7 +79,15 @@ fn hammer_run_end_to_end_with_a_given_archive_and_a_plan() {
             Vec::new(),
         ))
     };
-    let plan_config = PlanConfig::default();
+    // The run's plan stage puts the hammer 1.5 m from the base, beyond the Panda's 0.855 m
+    // reach, so that every grasp on the handle is unreachable whatever the search found.
+    let plan_config = PlanConfig {
+        placement: ObjectPlacement {
+            position_xy: [1.5, 0.0],
+            ..ObjectPlacement::default()
+        },
+        ..PlanConfig::default()
+    };
     let plan = |o: &Object,
                 a: &Archive,
                 ranked: &[usize],
@@ -132,9 +140,8 @@ fn hammer_run_end_to_end_with_a_given_archive_and_a_plan() {
     assert_eq!(outputs.ranking.unwrap().entries.len(), archive.grasps.len());
     assert_eq!(summary.timings.len(), 6);
 
-    // The plan stage: the small archive's grasps on the handle all come from below or beside the
-    // hammer lying on the table; each is reported unreachable with the planner's reason, in rank
-    // order, and no plan.json is written.
+    // The plan stage: out of reach, each grasp on the handle is reported unreachable with the
+    // planner's reason, in rank order, and no plan.json is written.
     let plan_summary = summary.plan.as_ref().expect("no plan summary");
     let on_handle = ranking.ranking.iter().filter(|r| r.score > 0.0).count();
     assert_eq!(plan_summary.tried, on_handle.min(config.plan_tries));
