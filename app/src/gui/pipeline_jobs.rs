@@ -17,7 +17,7 @@ use tagrasp_pipeline::export::run::{RankingFile, TaskFile};
 use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
 use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::plan::{Plan, PlanConfig, ShapeSpec};
-use tagrasp_pipeline::qd::QdConfig;
+use tagrasp_pipeline::qd::{PhysicsConfig, QdConfig};
 use tagrasp_pipeline::reason::ReasonerSpec;
 use tagrasp_pipeline::score::{Ranking, ScoreConfig, score_archive};
 use tagrasp_pipeline::segment::GeometricSegmenter;
@@ -211,7 +211,7 @@ pub struct QdProgress {
     pub budget: u64,
 }
 
-/// Runs the pipeline's QD generation (ME-SCS, default configuration, `budget` evaluations, seeded)
+/// Runs the pipeline's QD generation (ME-SCS, on a table, `budget` evaluations, seeded)
 /// on the calling thread; reports progress through `report` (the pipeline reports no partial
 /// archive, so the archive argument is `None`), stops early when `cancel` is set and returns what
 /// was found by then.
@@ -222,9 +222,15 @@ pub fn generate_archive(
     report: &dyn Fn(QdProgress, Option<&Archive>),
     cancel: &AtomicBool,
 ) -> anyhow::Result<Archive> {
+    // The object stands on the table, as the GUI's plan puts it: only grasps the arm can
+    // approach from above the table are searched (`tagrasp run --plan` does the same).
     let config = QdConfig {
         evaluations: budget,
         seed,
+        physics: PhysicsConfig {
+            table: true,
+            ..PhysicsConfig::default()
+        },
         ..QdConfig::default()
     };
     let progress = |p: &tagrasp_pipeline::qd::QdProgress| {
