@@ -13,7 +13,6 @@ use std::collections::BTreeMap;
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
 use tagrasp_pipeline::Object;
-use tagrasp_pipeline::PcaFrame;
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::label::offline::OfflineLabeler;
@@ -117,8 +116,7 @@ fn reachability_table() {
             &assets().join("archives").join(format!("{name}.json")),
         )
         .expect("bundled archive");
-        let frame = PcaFrame::from_points(&object.points).expect("frame");
-        let (_, views) =
+        let (frame, views) =
             render_views(&object, &ViewOptions::with_size(256), &renderer).expect("views");
         let segmented = segment_and_label(
             &object,

@@ -4,7 +4,6 @@
 
 use std::path::Path;
 use tagrasp_pipeline::Object;
-use tagrasp_pipeline::PcaFrame;
 use tagrasp_pipeline::archive::Archive;
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::input::LoadOptions;
@@ -36,10 +35,9 @@ fn plan_ranked(
         .join("../assets/archives")
         .join(format!("{name}.json"));
     let archive = tagrasp_pipeline::archive::json::read(&archive_path).unwrap();
-    let frame = PcaFrame::from_points(&object.points).unwrap();
     let context = create_headless_context(AdapterPreference::Cpu).unwrap();
     let renderer = HeadlessRenderer::new(&context).unwrap();
-    let (_, views) = render_views(&object, &ViewOptions::with_size(256), &renderer).unwrap();
+    let (frame, views) = render_views(&object, &ViewOptions::with_size(256), &renderer).unwrap();
     let segmented = segment_and_label(
         &object,
         &frame,

@@ -56,11 +56,6 @@ pub struct PhysicsConfig {
     /// its contacts (m; 0 disables recycling). Small, so that closing fingers are re-examined
     /// every step or two while a steady grasp is not recomputed from scratch.
     pub contact_recycle_distance: f32,
-    /// Whether rapier merges each finger's per-triangle manifolds of nearly parallel normals
-    /// into clusters of at most four solver contacts: a finger pad on a mesh meets dozens of
-    /// triangles, and the clusters cut the solver's work per step by about a fifth with the
-    /// same held/dropped outcomes on the hand-aligned mesh (see BENCHMARKS.md).
-    pub contact_clustering: bool,
     /// Steps without any finger contact after which the object counts as lost.
     pub lost_steps: u32,
     /// Distance of the pre-grasp pose back along the approach (m): with [`Self::table`], the
@@ -96,7 +91,6 @@ impl Default for PhysicsConfig {
             shake_rotation_period_s: 0.15,
             prediction_distance: 0.0005,
             contact_recycle_distance: 0.0,
-            contact_clustering: false,
             lost_steps: 10,
             table: false,
             approach_distance: 0.1,
@@ -291,9 +285,13 @@ pub fn table_rejects(
     if !physics.table {
         return false;
     }
-    let pre_grasp = object_from_hand * Translation3::new(0.0, 0.0, -physics.approach_distance);
     below_table(model, hand, physics, object_from_hand)
-        || below_table(model, hand, physics, &pre_grasp)
+        || below_table(model, hand, physics, &pre_grasp(physics, object_from_hand))
+}
+
+/// The pre-grasp pose: `approach_distance` back along the approach (hand -z) from `grasp`.
+fn pre_grasp(physics: &PhysicsConfig, grasp: &Isometry3<f32>) -> Isometry3<f32> {
+    grasp * Translation3::new(0.0, 0.0, -physics.approach_distance)
 }
 
 /// Whether the open hand, moved straight along its approach (hand +z) from
@@ -306,7 +304,7 @@ pub fn approach_blocked(
     world_from_hand: &Isometry3<f32>,
 ) -> bool {
     let object_pose = pose_from_isometry(world_from_object);
-    let start = world_from_hand * Translation3::new(0.0, 0.0, -physics.approach_distance);
+    let start = pre_grasp(physics, world_from_hand);
     let direction = world_from_hand.rotation * Vector3::z();
     // Stop short of the grasp pose by the contact margin: the pads start right at the object.
     let travel = (physics.approach_distance - SWEEP_MARGIN).max(0.0);
@@ -425,7 +423,10 @@ impl Scene {
         p.contact_recycling = physics.contact_recycle_distance > 0.0;
         p.normalized_contact_recycle_distance = physics.contact_recycle_distance;
         p.normalized_allowed_linear_error = 0.001;
-        p.contact_clustering = physics.contact_clustering;
+        // Clustering merges manifolds of nearly parallel normals into at most four solver
+        // contacts; it squeezed a 1.5 mm test plate to half its thickness, so the plain
+        // manifolds are solved.
+        p.contact_clustering = false;
 
         // Fingers (group 1) meet the object's collision mesh (group 2); the palm (group 3)
         // meets its convex hull (group 4).

@@ -99,8 +99,6 @@ pub struct QdConfig {
     pub mutation_sigma: f32,
     /// Random genomes evaluated before mutation starts.
     pub initial_random: u64,
-    /// Successful elites needed before parents are drawn only from them.
-    pub min_successful_parents: usize,
     /// Largest tilt of the closing axis off the surface normal, about the hand's x (rad).
     pub max_approach_angle: f32,
     /// Largest rotation about the approach axis (rad).
@@ -125,7 +123,6 @@ impl Default for QdConfig {
             cell_size: 0.01,
             mutation_sigma: 0.04,
             initial_random: 1000,
-            min_successful_parents: 10,
             max_approach_angle: 25f32.to_radians(),
             max_closing_axis_rotation: 25f32.to_radians(),
             standoff: [-0.02, 0.02],
@@ -388,9 +385,7 @@ pub fn run_search(
         let successful: Vec<&Elite> = archive.values().collect();
         let fallback: Vec<&Elite> = touched.values().collect();
         let explore = cfg.method == QdMethod::Random || stats.evaluations < cfg.initial_random;
-        let parents = if successful.len() >= cfg.min_successful_parents || fallback.is_empty() {
-            &successful
-        } else if successful.is_empty() {
+        let parents = if successful.is_empty() {
             &fallback
         } else {
             &successful
