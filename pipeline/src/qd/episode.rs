@@ -1,6 +1,7 @@
 //! One grasp episode in rapier3d: pre-checks with parry, close the coupled fingers under the
 //! force limit on the free object, then lift and shake with gravity on.
 
+use super::contact::pad_query_dispatcher;
 use super::convert::{isometry_from_pose, point_from_vec, pose_from_isometry, vec_from_point};
 use super::model::ObjectModel;
 use crate::hand::{HandBox, PandaHand};
@@ -69,6 +70,15 @@ pub struct PhysicsConfig {
     /// Deepest finger-object penetration still trusted (m); deeper contacts mark the episode
     /// as an anomaly (not a success).
     pub max_penetration: f32,
+    /// Whether a finger meets the object's mesh as contact patches, one per contact normal
+    /// ([`super::contact::PadContactDispatcher`]), instead of one manifold per triangle; off
+    /// only to compare against rapier's default contacts.
+    #[serde(default = "pad_contacts_default")]
+    pub pad_contacts: bool,
+}
+
+fn pad_contacts_default() -> bool {
+    true
 }
 
 impl Default for PhysicsConfig {
@@ -95,6 +105,7 @@ impl Default for PhysicsConfig {
             table: false,
             approach_distance: 0.1,
             max_penetration: 0.0015,
+            pad_contacts: true,
         }
     }
 }
@@ -366,6 +377,13 @@ pub fn finger_sweep(
 /// Narrowest opening that still holds something between the pads (m).
 const MIN_WIDTH: f32 = 2e-4;
 
+/// Steps both fingers must press with the opening within [`STALL_RANGE`] for the closing to
+/// end (50 ms at the default step).
+const STALL_STEPS: usize = 6;
+
+/// Largest change of the opening (m) over [`STALL_STEPS`] pressed steps that counts as stalled.
+const STALL_RANGE: f32 = 3.0e-4;
+
 /// Clearance kept when the fingers are started at their first contact (m).
 const SWEEP_MARGIN: f32 = 0.001;
 
@@ -412,6 +430,9 @@ impl Scene {
         width: f32,
     ) -> Self {
         let mut world = PhysicsWorld::new();
+        if physics.pad_contacts {
+            world.narrow_phase = NarrowPhase::with_query_dispatcher(pad_query_dispatcher());
+        }
         world.gravity = Vector::ZERO;
         let p = &mut world.integration_parameters;
         p.dt = physics.dt;
@@ -551,10 +572,24 @@ impl Scene {
         out
     }
 
-    /// Moves the mirrored finger to the driven finger's opening, relative to where the palm
-    /// will be after the next step (`palm_target`).
+    /// Moves the mirrored finger, relative to where the palm will be after the next step
+    /// (`palm_target`), to the mean of the two openings, less the step the driven finger closes
+    /// by while it presses nothing.
+    ///
+    /// The rack and pinion keeps both openings equal. Copying the driven finger's opening
+    /// (one step late) made an object held off-centre by `c` sit at `-c` after the next step, and
+    /// at `c` again after the one after: a two-step oscillation that never decays (the openings
+    /// swapped between 0.4 and 1.2 mm each step on a 1.5 mm blade, the force between 40 and
+    /// 70 N). The mean centres the pair within a step; the free closing step keeps the mirror
+    /// level with the driven finger while it closes on air.
     fn drive(&mut self, hand: &PandaHand, palm_target: &Isometry3<f32>) {
-        let q = self.finger_openings(hand)[0].max(0.0);
+        let [driven, mirrored] = self.finger_openings(hand);
+        let free_step = if self.pressing(0) {
+            0.0
+        } else {
+            hand.finger_speed * self.world.integration_parameters.dt
+        };
+        let q = (0.5 * (driven + mirrored) - free_step).max(0.0);
         let b = hand.finger_box(2.0 * q, SIDES[1]);
         let target = palm_target * Translation3::from(b.center.coords);
         if let Some(body) = self.world.bodies.get_mut(self.fingers[1]) {
@@ -737,30 +772,38 @@ pub fn simulate(
     let dt = physics.dt;
     let close_steps = (physics.close_time_s / dt).ceil() as u32;
     let mut steps = 0u32;
-    let mut still = 0u32;
-    let mut last_width = width0;
-    for i in 0..close_steps {
+    // Widths of the last STALL_STEPS steps while both fingers pressed (a ring).
+    let mut pressed_widths = [0.0f32; STALL_STEPS];
+    let mut pressed_steps = 0usize;
+    for _ in 0..close_steps {
         scene.drive(hand, &world_from_hand);
         scene.world.step();
         steps += 1;
         let q = scene.finger_openings(hand);
+        let both_press = scene.pressing(0) && scene.pressing(1);
+        let width = q[0] + q[1];
         // Closed on nothing: the pads meet (a thin part squeezed at the impact can read a
         // small width for a step or two, but then it is pressed).
-        if q[0] + q[1] < MIN_WIDTH && !(scene.pressing(0) && scene.pressing(1)) {
+        if width < MIN_WIDTH && !both_press {
             break;
         }
-        // Stalled: the opening stopped shrinking while both fingers press (the pair may still
-        // sway sideways with the object).
-        let width = q[0] + q[1];
-        let closing_speed = (last_width - width) / dt;
-        last_width = width;
-        if i > 4 && closing_speed.abs() < 2e-3 && scene.pressing(0) && scene.pressing(1) {
-            still += 1;
-            if still >= 4 {
+        // Stalled: both fingers have pressed for STALL_STEPS steps and the opening stayed
+        // within STALL_RANGE over them (the pair may still sway sideways with the object). A
+        // window rather than a speed: the pressed opening trembles by a tenth of a millimetre
+        // from step to step.
+        if !both_press {
+            pressed_steps = 0;
+            continue;
+        }
+        pressed_widths[pressed_steps % STALL_STEPS] = width;
+        pressed_steps += 1;
+        if pressed_steps >= STALL_STEPS {
+            let (lo, hi) = pressed_widths
+                .iter()
+                .fold((f32::MAX, f32::MIN), |(lo, hi), &w| (lo.min(w), hi.max(w)));
+            if hi - lo < STALL_RANGE {
                 break;
             }
-        } else {
-            still = 0;
         }
     }
     let q = scene.finger_openings(hand);
