@@ -4,7 +4,7 @@
 //!
 //! `cargo run -p tagrasp-pipeline --example qd_probe -- knife 300`. Overrides, for trying
 //! settings without editing code: `PROBE_HZ` (steps per second), `PROBE_SUB` (substeps),
-//! `PROBE_CHZ` (contact stiffness, Hz), `PROBE_PRED` (prediction distance, m), `PROBE_RECYCLE` (contact recycle distance, m), `PROBE_ERR` (collision mesh accuracy, m), `PROBE_TABLE=1` (the object on a table), `PROBE_PADS=0` (rapier's per-triangle contacts), `PROBE_SHAKE`
+//! `PROBE_CHZ` (contact stiffness, Hz), `PROBE_PRED` (prediction distance, m), `PROBE_RECYCLE` (contact recycle distance, m), `PROBE_ERR` (collision mesh accuracy, m), `PROBE_TABLE=1` (the object on a table), `PROBE_SHAKE`
 //! (scale of the shake periods), `PROBE_XMAX` (only poses with the TCP at x <= this, m).
 
 use rand::{Rng as _, SeedableRng as _};
@@ -46,9 +46,6 @@ fn main() {
     }
     if env("PROBE_TABLE").is_some_and(|v| v != 0.0) {
         cfg.physics.table = true;
-    }
-    if env("PROBE_PADS").is_some_and(|v| v == 0.0) {
-        cfg.physics.pad_contacts = false;
     }
     if let Some(v) = env("PROBE_RECYCLE") {
         cfg.physics.contact_recycle_distance = v;

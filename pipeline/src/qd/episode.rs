@@ -1,7 +1,6 @@
 //! One grasp episode in rapier3d: pre-checks with parry, close the coupled fingers under the
 //! force limit on the free object, then lift and shake with gravity on.
 
-use super::contact::pad_query_dispatcher;
 use super::convert::{isometry_from_pose, point_from_vec, pose_from_isometry, vec_from_point};
 use super::model::ObjectModel;
 use crate::hand::{HandBox, PandaHand};
@@ -70,15 +69,6 @@ pub struct PhysicsConfig {
     /// Deepest finger-object penetration still trusted (m); deeper contacts mark the episode
     /// as an anomaly (not a success).
     pub max_penetration: f32,
-    /// Whether a finger meets the object's mesh as contact patches, one per contact normal
-    /// ([`super::contact::PadContactDispatcher`]), instead of one manifold per triangle; off
-    /// only to compare against rapier's default contacts.
-    #[serde(default = "pad_contacts_default")]
-    pub pad_contacts: bool,
-}
-
-fn pad_contacts_default() -> bool {
-    true
 }
 
 impl Default for PhysicsConfig {
@@ -105,7 +95,6 @@ impl Default for PhysicsConfig {
             table: false,
             approach_distance: 0.1,
             max_penetration: 0.0015,
-            pad_contacts: true,
         }
     }
 }
@@ -430,9 +419,6 @@ impl Scene {
         width: f32,
     ) -> Self {
         let mut world = PhysicsWorld::new();
-        if physics.pad_contacts {
-            world.narrow_phase = NarrowPhase::with_query_dispatcher(pad_query_dispatcher());
-        }
         world.gravity = Vector::ZERO;
         let p = &mut world.integration_parameters;
         p.dt = physics.dt;
