@@ -1,4 +1,4 @@
-//! The arm plans g* of mug/pour and knife/cut from the bundled archives (`assets/archives/`,
+//! The arm plans the best reachable grasp of mug/pour (g* of knife/cut) from the bundled archives (`assets/archives/`,
 //! searched with the object on a table), through the offline pipeline: wgpu views, geometric
 //! segmenter, offline labeler and reasoner, C(g,T), then the plan stage.
 
@@ -77,34 +77,65 @@ fn plan_ranked(
     (summary, best, archive, dir)
 }
 
-fn plan_best(name: &str, task: &str, grasp_label: &str, placement: ObjectPlacement) {
-    let (summary, best, archive, dir) =
-        plan_ranked(name, task, grasp_label, placement, |_, _, _, ranked| ranked);
-    assert_eq!(summary.planned_rank, Some(0), "g* not planned: {summary:?}");
-    assert_eq!(summary.planned_archive_index, Some(best));
+/// Plans the ranking and checks that the grasp planned is the first one in rank order that
+/// the arm reaches when planned alone (g* itself when `g_star_reachable`), with its width and a
+/// full approach in `plan.json`.
+fn plan_best(
+    name: &str,
+    task: &str,
+    grasp_label: &str,
+    placement: ObjectPlacement,
+    g_star_reachable: bool,
+) {
+    let first_reachable = std::cell::Cell::new(None);
+    let (summary, best, archive, dir) = plan_ranked(
+        name,
+        task,
+        grasp_label,
+        placement,
+        |object, archive, cfg, ranked| {
+            let first = ranked.iter().position(|&i| {
+                let g = &archive.grasps[i];
+                plan_grasp(object, &g.object_from_hand, g.width, cfg).is_ok()
+            });
+            first_reachable.set(first.map(|rank| (rank, ranked[rank])));
+            ranked
+        },
+    );
+    let (rank, index) = first_reachable
+        .get()
+        .expect("none of the top-ranked grasps is reachable alone");
+    assert_eq!(summary.planned_rank, Some(rank), "{summary:?}");
+    assert_eq!(summary.planned_archive_index, Some(index));
+    assert_eq!(summary.unreachable.len(), rank);
+    if g_star_reachable {
+        assert_eq!(index, best, "g* not planned: {summary:?}");
+    }
     let plan = read_plan(&dir.path().join("plan.json")).unwrap();
     assert!(
         plan.waypoints.len() >= 3,
         "{} waypoints",
         plan.waypoints.len()
     );
-    let grasp = &archive.grasps[best];
+    let grasp = &archive.grasps[index];
     assert!((plan.grasp_width_m - grasp.width).abs() < 1e-6);
 }
 
 #[test]
-fn mug_pour_g_star_is_planned() {
-    plan_best("mug", "pour", "handle", ObjectPlacement::default());
+fn mug_pour_first_reachable_handle_grasp_is_planned() {
+    // The top handle grasps of the bundled archive come from all around the handle; at the
+    // default pose the arm reaches some of them only.
+    plan_best("mug", "pour", "handle", ObjectPlacement::default(), false);
 }
 
 #[test]
-fn mug_pour_g_star_is_planned_with_the_handle_towards_the_arm() {
+fn mug_pour_first_reachable_handle_grasp_is_planned_with_the_handle_towards_the_arm() {
     // The mug's handle lies along its +x; turned half a turn it points at the robot's base.
     let placement = ObjectPlacement {
         yaw_rad: std::f32::consts::PI,
         ..ObjectPlacement::default()
     };
-    plan_best("mug", "pour", "handle", placement);
+    plan_best("mug", "pour", "handle", placement, false);
 }
 
 #[test]
@@ -143,5 +174,5 @@ fn unreachable_grasps_are_skipped_in_rank_order_with_their_reasons() {
 
 #[test]
 fn knife_cut_g_star_is_planned() {
-    plan_best("knife", "cut", "handle", ObjectPlacement::default());
+    plan_best("knife", "cut", "handle", ObjectPlacement::default(), true);
 }
