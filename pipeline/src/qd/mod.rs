@@ -211,6 +211,27 @@ mod tests {
     }
 
     #[test]
+    fn off_centre_box_is_held_and_the_closing_stalls_early() {
+        // The TCP 10 mm off the 40 mm box's mid-plane: the first finger pushes the box until the
+        // other touches; the pair then holds it steady at the force limit, and the closing ends
+        // well before its 0.6 s (72 steps) limit. The lift and shake take 115 steps.
+        let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
+        let model = model_of(&object);
+        let hand = PandaHand::default();
+        let pose = Translation3::new(0.01, 0.0, 0.0) * top_down(0.015, true);
+        let out = evaluate_grasp(&model, &hand, &PhysicsConfig::default(), &pose, 1.0);
+        assert_eq!(out.status, GraspStatus::Held, "{out:?}");
+        assert!((out.width - 0.04).abs() < 0.002, "width {}", out.width);
+        assert!(
+            (out.force - hand.max_force).abs() < 0.1 * hand.max_force,
+            "force {}",
+            out.force
+        );
+        assert!(out.slip < 0.002, "slip {}", out.slip);
+        assert!(out.steps < 115 + 40, "{} steps", out.steps);
+    }
+
+    #[test]
     fn thin_plate_is_held_across_its_faces() {
         // A 1.5 mm wall, 100 mm long and 60 mm tall (a mug wall, a blade), closed across x.
         let object = object_from_mesh("plate", box_mesh(0.00075, 0.05, 0.03), 3000);
