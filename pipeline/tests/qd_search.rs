@@ -1,9 +1,10 @@
 //! The search is deterministic, reports progress and stops when cancelled.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use tagrasp_pipeline::Object;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
-use tagrasp_pipeline::qd::{ObjectModel, QdConfig, QdMethod, run_search, table_rejects};
+use tagrasp_pipeline::qd::{ObjectModel, QdConfig, QdMethod, QdRun, run_search, table_rejects};
 
 fn cfg(threads: usize, method: QdMethod) -> QdConfig {
     QdConfig {
@@ -17,36 +18,26 @@ fn cfg(threads: usize, method: QdMethod) -> QdConfig {
     }
 }
 
+/// A search run to its budget, without progress reports.
+fn search(object: &Object, cfg: &QdConfig) -> QdRun {
+    run_search(object, cfg, &|_| {}, &AtomicBool::new(false)).unwrap()
+}
+
 #[test]
 fn same_seed_same_archive_for_any_thread_count() {
     let object = resolve_object("knife", None, &LoadOptions::default()).unwrap();
-    let a = run_search(
-        &object,
-        &cfg(2, QdMethod::MeScs),
-        &|_| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap();
-    let b = run_search(
-        &object,
-        &cfg(1, QdMethod::MeScs),
-        &|_| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let a = search(&object, &cfg(2, QdMethod::MeScs));
+    let b = search(&object, &cfg(1, QdMethod::MeScs));
     assert_eq!(a.archive.grasps, b.archive.grasps);
     assert_eq!(a.stats.by_status, b.stats.by_status);
     assert_eq!(a.stats.evaluations, 192);
-    let c = run_search(
+    let c = search(
         &object,
         &QdConfig {
             seed: 6,
             ..cfg(2, QdMethod::MeScs)
         },
-        &|_| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    );
     assert_ne!(
         a.stats.by_status, c.stats.by_status,
         "a different seed explores differently"
@@ -87,7 +78,7 @@ fn on_a_table_poses_from_below_are_drawn_again_not_evaluated() {
     let object = resolve_object("scissors", None, &LoadOptions::default()).unwrap();
     let mut on_table = cfg(2, QdMethod::Random);
     on_table.physics.table = true;
-    let a = run_search(&object, &on_table, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let a = search(&object, &on_table);
     assert_eq!(a.stats.evaluations, 192);
     let table = a.stats.by_status.get("Table").copied().unwrap_or(0);
     assert!(
@@ -108,16 +99,10 @@ fn on_a_table_poses_from_below_are_drawn_again_not_evaluated() {
     }
     // Deterministic whatever the thread count.
     on_table.threads = Some(1);
-    let b = run_search(&object, &on_table, &|_| {}, &AtomicBool::new(false)).unwrap();
+    let b = search(&object, &on_table);
     assert_eq!(a.archive.grasps, b.archive.grasps);
     assert_eq!(a.stats.table_redrawn, b.stats.table_redrawn);
     // Without the table nothing is drawn again.
-    let free = run_search(
-        &object,
-        &cfg(2, QdMethod::Random),
-        &|_| {},
-        &AtomicBool::new(false),
-    )
-    .unwrap();
+    let free = search(&object, &cfg(2, QdMethod::Random));
     assert_eq!(free.stats.table_redrawn, 0);
 }

@@ -1,5 +1,5 @@
-//! The arm plans the best reachable grasp of mug/pour (g* of knife/cut) from the bundled archives (`assets/archives/`,
-//! searched with the object on a table), through the offline pipeline: wgpu views, geometric
+//! The arm plans the best reachable grasp of mug/pour (g* of knife/cut) from the bundled
+//! archives (`assets/archives/`, searched with the object on a table), through the offline pipeline: wgpu views, geometric
 //! segmenter, offline labeler and reasoner, C(g,T), then the plan stage.
 
 use std::path::Path;
@@ -77,6 +77,12 @@ fn plan_ranked(
     (summary, best, archive, dir)
 }
 
+/// Whether the arm reaches the archive's grasp `index` when it is planned on its own.
+fn reachable_alone(object: &Object, archive: &Archive, cfg: &PlanConfig, index: usize) -> bool {
+    let g = &archive.grasps[index];
+    plan_grasp(object, &g.object_from_hand, g.width, cfg).is_ok()
+}
+
 /// Plans the ranking and checks that the grasp planned is the first one in rank order that
 /// the arm reaches when planned alone (g* itself when `g_star_reachable`), with its width and a
 /// full approach in `plan.json`.
@@ -94,10 +100,9 @@ fn plan_best(
         grasp_label,
         placement,
         |object, archive, cfg, ranked| {
-            let first = ranked.iter().position(|&i| {
-                let g = &archive.grasps[i];
-                plan_grasp(object, &g.object_from_hand, g.width, cfg).is_ok()
-            });
+            let first = ranked
+                .iter()
+                .position(|&i| reachable_alone(object, archive, cfg, i));
             first_reachable.set(first.map(|rank| (rank, ranked[rank])));
             ranked
         },
@@ -149,10 +154,9 @@ fn unreachable_grasps_are_skipped_in_rank_order_with_their_reasons() {
         "handle",
         ObjectPlacement::default(),
         |object, archive, cfg, ranked| {
-            let (bad, good): (Vec<usize>, Vec<usize>) = ranked.into_iter().partition(|&i| {
-                let g = &archive.grasps[i];
-                plan_grasp(object, &g.object_from_hand, g.width, cfg).is_err()
-            });
+            let (bad, good): (Vec<usize>, Vec<usize>) = ranked
+                .into_iter()
+                .partition(|&i| !reachable_alone(object, archive, cfg, i));
             assert!(
                 !bad.is_empty() && !good.is_empty(),
                 "the mug's handle grasps must include reachable and unreachable ones"
