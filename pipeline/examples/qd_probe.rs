@@ -3,9 +3,11 @@
 //! (same poses, before and after).
 //!
 //! `cargo run -p tagrasp-pipeline --example qd_probe -- knife 300`. Overrides, for trying
-//! settings without editing code: `PROBE_HZ` (steps per second), `PROBE_SUB` (substeps),
+//! settings without editing code: `PROBE_HZ` (steps per second), `PROBE_SUB` (substeps), `PROBE_CLUSTER` (0 or 1: contact clustering),
 //! `PROBE_CHZ` (contact stiffness, Hz), `PROBE_PRED` (prediction distance, m), `PROBE_RECYCLE` (contact recycle distance, m), `PROBE_ERR` (collision mesh accuracy, m), `PROBE_TABLE=1` (the object on a table), `PROBE_SHAKE`
-//! (scale of the shake periods), `PROBE_XMAX` (only poses with the TCP at x <= this, m).
+//! (scale of the shake periods), `PROBE_XMAX` (only poses with the TCP at x <= this, m),
+//! `PROBE_DUMP` (a file to write each genome's outcome to, one line each, for comparing two runs
+//! genome by genome).
 
 use rand::{Rng as _, SeedableRng as _};
 use std::collections::BTreeMap;
@@ -32,6 +34,9 @@ fn main() {
         }
     };
     let mut cfg = QdConfig::default();
+    if let Some(v) = env("PROBE_CLUSTER") {
+        cfg.physics.contact_clustering = v != 0.0;
+    }
     if let Some(v) = env("PROBE_HZ") {
         cfg.physics.dt = 1.0 / v;
     }
@@ -76,8 +81,14 @@ fn main() {
     );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let mut counts: BTreeMap<String, (u64, u64, f64)> = BTreeMap::new();
+    let mut dump = std::env::var("PROBE_DUMP").ok().map(|path| {
+        std::io::BufWriter::new(std::fs::File::create(&path).unwrap_or_else(|e| {
+            eprintln!("{path}: {e}");
+            std::process::exit(1);
+        }))
+    });
     let all = Instant::now();
-    for _ in 0..n {
+    for i in 0..n {
         let g: Genome = std::array::from_fn(|_| rng.random_range(-1.0f32..=1.0));
         let pose = decode_genome(&model, &cfg, &g);
         if env("PROBE_XMAX").is_some_and(|xmax| pose.translation.x > xmax) {
@@ -85,6 +96,10 @@ fn main() {
         }
         let t = Instant::now();
         let out = evaluate_grasp(&model, &cfg.hand, &cfg.physics, &pose, cfg.friction);
+        if let Some(dump) = dump.as_mut() {
+            use std::io::Write as _;
+            let _ = writeln!(dump, "{i} {:?}", out.status);
+        }
         let e = counts.entry(format!("{:?}", out.status)).or_default();
         e.0 += 1;
         e.1 += u64::from(out.steps);

@@ -16,10 +16,20 @@ use serde::{Deserialize, Serialize};
 pub struct PhysicsConfig {
     /// Time step (s).
     pub dt: f32,
-    /// Solver substeps per step.
+    /// Solver substeps per step. The outcome of a grasp is only trusted once it no longer
+    /// changes with more: at 8, a third to two thirds of the grasps that hold at 32 or 64
+    /// were dropped (the pinched object kept sliding while the solver had not converged).
     pub substeps: usize,
+    /// Whether the solver merges a finger's contact manifolds of nearly the same normal into
+    /// one of at most four points (rapier's contact clustering). A pad pressed on a mesh has
+    /// one manifold per triangle under it, each one a sequential constraint on the object;
+    /// merged, a substep costs about half as much, and converged outcomes agree with the
+    /// unmerged ones as closely as two converged unmerged runs agree with each other.
+    #[serde(default = "contact_clustering_default")]
+    pub contact_clustering: bool,
     /// Natural frequency of the contact constraints (Hz); stiff so that 70 N fingers do not
-    /// pass through thin walls.
+    /// pass through thin walls or squeeze a 1.5 mm wall (at 300 Hz, with the solver converged,
+    /// the pads sank 0.3-0.4 mm into it each).
     pub contact_hz: f32,
     /// Damping ratio of the contact constraints.
     pub contact_damping: f32,
@@ -71,12 +81,17 @@ pub struct PhysicsConfig {
     pub max_penetration: f32,
 }
 
+fn contact_clustering_default() -> bool {
+    PhysicsConfig::default().contact_clustering
+}
+
 impl Default for PhysicsConfig {
     fn default() -> Self {
         Self {
             dt: 1.0 / 120.0,
-            substeps: 8,
-            contact_hz: 300.0,
+            substeps: 24,
+            contact_clustering: true,
+            contact_hz: 600.0,
             contact_damping: 1.0,
             density: 700.0,
             min_mass: 0.1,
@@ -430,10 +445,7 @@ impl Scene {
         p.contact_recycling = physics.contact_recycle_distance > 0.0;
         p.normalized_contact_recycle_distance = physics.contact_recycle_distance;
         p.normalized_allowed_linear_error = 0.001;
-        // Clustering merges manifolds of nearly parallel normals into at most four solver
-        // contacts; it squeezed a 1.5 mm test plate to half its thickness, so the plain
-        // manifolds are solved.
-        p.contact_clustering = false;
+        p.contact_clustering = physics.contact_clustering;
 
         // Fingers (group 1) meet the object's collision mesh (group 2); the palm (group 3)
         // meets its convex hull (group 4).
