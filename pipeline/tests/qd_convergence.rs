@@ -1,0 +1,80 @@
+//! The QD episode's solver settings are converged: a grasp the default settings call held is
+//! one that many more solver substeps also hold, and the other way round.
+//!
+//! A grasp's outcome is only worth something if it does not depend on the solver's numerical
+//! settings. At 8 substeps (the setting before this test), the bundled knife held 115 of 400
+//! random genomes where 64 substeps held 186: the pinched object kept sliding while the solver
+//! had not converged. The knife, thin and light, is where this shows most.
+
+mod qd_common;
+
+use qd_common::bundled;
+use rand::{Rng as _, SeedableRng as _};
+use rayon::prelude::*;
+use tagrasp_pipeline::qd::{
+    Genome, GraspStatus, ObjectModel, PhysicsConfig, QdConfig, decode_genome, evaluate_grasp,
+};
+
+/// Substeps of the reference: outcomes at 32 and at 64 agree on 96 % of the genomes.
+const REFERENCE_SUBSTEPS: usize = 64;
+
+fn held(
+    model: &ObjectModel,
+    cfg: &QdConfig,
+    physics: &PhysicsConfig,
+    genomes: &[Genome],
+) -> Vec<bool> {
+    genomes
+        .par_iter()
+        .map(|g| {
+            let pose = decode_genome(model, cfg, g);
+            evaluate_grasp(model, &cfg.hand, physics, &pose, cfg.friction).status
+                == GraspStatus::Held
+        })
+        .collect()
+}
+
+#[test]
+fn knife_outcomes_agree_with_many_more_substeps() {
+    let object = bundled("knife");
+    let cfg = QdConfig::default();
+    let model = ObjectModel::new(&object, cfg.physics.density).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let genomes: Vec<Genome> = (0..200)
+        .map(|_| std::array::from_fn(|_| rng.random_range(-1.0f32..=1.0)))
+        .collect();
+    let reference = PhysicsConfig {
+        substeps: REFERENCE_SUBSTEPS,
+        ..cfg.physics.clone()
+    };
+    let by_default = held(&model, &cfg, &cfg.physics, &genomes);
+    let by_reference = held(&model, &cfg, &reference, &genomes);
+    let reference_held = by_reference.iter().filter(|&&h| h).count();
+    let both = by_default
+        .iter()
+        .zip(&by_reference)
+        .filter(|(a, b)| **a && **b)
+        .count();
+    let default_only = by_default
+        .iter()
+        .zip(&by_reference)
+        .filter(|(a, b)| **a && !**b)
+        .count();
+    eprintln!(
+        "knife: {reference_held} held at {REFERENCE_SUBSTEPS} substeps, {both} of them also at {}, \
+         {default_only} held only at {}",
+        cfg.physics.substeps, cfg.physics.substeps
+    );
+    // A fifth of the genomes hold at least: the comparison means something.
+    assert!(reference_held >= 40, "{reference_held}");
+    let recall = both as f64 / reference_held as f64;
+    let extra = default_only as f64 / reference_held as f64;
+    assert!(
+        recall >= 0.85,
+        "only {both} of {reference_held} reference grasps held"
+    );
+    assert!(
+        extra <= 0.1,
+        "{default_only} grasps held that the reference drops"
+    );
+}
