@@ -3,11 +3,12 @@
 //! (same poses, before and after).
 //!
 //! `cargo run -p tagrasp-pipeline --example qd_probe -- knife 300`. Overrides, for trying
-//! settings without editing code: `PROBE_HZ` (steps per second), `PROBE_SUB` (substeps), `PROBE_CLUSTER` (0 or 1: contact clustering),
-//! `PROBE_CHZ` (contact stiffness, Hz), `PROBE_PRED` (prediction distance, m), `PROBE_RECYCLE` (contact recycle distance, m), `PROBE_ERR` (collision mesh accuracy, m), `PROBE_TABLE=1` (the object on a table), `PROBE_SHAKE`
-//! (scale of the shake periods), `PROBE_XMAX` (only poses with the TCP at x <= this, m),
-//! `PROBE_DUMP` (a file to write each genome's outcome to, one line each, for comparing two runs
-//! genome by genome).
+//! settings without editing code: `PROBE_HZ` (steps per second), `PROBE_SUB` (substeps),
+//! `PROBE_CLUSTER` (0 or 1: contact clustering), `PROBE_CHZ` (contact stiffness, Hz), `PROBE_PRED`
+//! (prediction distance, m), `PROBE_RECYCLE` (contact recycle distance, m), `PROBE_ERR` (collision
+//! mesh accuracy, m), `PROBE_TABLE=1` (the object on a table), `PROBE_SHAKE` (scale of the shake
+//! periods), `PROBE_XMAX` (only poses with the TCP at x <= this, m), `PROBE_DUMP` (a file to
+//! write each genome's outcome to, one line each, for comparing two settings genome by genome).
 
 use rand::{Rng as _, SeedableRng as _};
 use std::collections::BTreeMap;
@@ -98,7 +99,10 @@ fn main() {
         let out = evaluate_grasp(&model, &cfg.hand, &cfg.physics, &pose, cfg.friction);
         if let Some(dump) = dump.as_mut() {
             use std::io::Write as _;
-            let _ = writeln!(dump, "{i} {:?}", out.status);
+            if let Err(e) = writeln!(dump, "{i} {:?}", out.status) {
+                eprintln!("PROBE_DUMP: {e}");
+                std::process::exit(1);
+            }
         }
         let e = counts.entry(format!("{:?}", out.status)).or_default();
         e.0 += 1;
@@ -106,6 +110,13 @@ fn main() {
         e.2 += t.elapsed().as_secs_f64();
     }
     let total = all.elapsed().as_secs_f64();
+    if let Some(mut dump) = dump {
+        use std::io::Write as _;
+        if let Err(e) = dump.flush() {
+            eprintln!("PROBE_DUMP: {e}");
+            std::process::exit(1);
+        }
+    }
     for (status, (count, steps, secs)) in &counts {
         println!(
             "  {status:>10}: {count:5}  mean steps {:6.1}  mean {:7.2} ms  ({:5.1} us/step)",
