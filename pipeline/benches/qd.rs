@@ -8,13 +8,13 @@
 #![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use rand::{Rng as _, SeedableRng as _};
+use rand::SeedableRng as _;
 use std::sync::atomic::AtomicBool;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::qd::{
     COLLISION_MESH_ERROR, Genome, ObjectModel, QdConfig, QdMethod, decode_genome, evaluate_grasp,
-    run_search,
+    random_genome, run_search,
 };
 
 fn report() {
@@ -61,9 +61,7 @@ fn bench(c: &mut Criterion) {
         // The same 100 random genomes against the collision mesh at the default accuracy and
         // at the previous 0.5 mm (the baseline of the ratio in BENCHMARKS.md).
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-        let genomes: Vec<Genome> = (0..100)
-            .map(|_| std::array::from_fn(|_| rng.random_range(-1.0f32..=1.0)))
-            .collect();
+        let genomes: Vec<Genome> = (0..100).map(|_| random_genome(&mut rng)).collect();
         for (label, error) in [("mesh_0.5mm", 0.0005), ("mesh_1mm", COLLISION_MESH_ERROR)] {
             let model = ObjectModel::with_collision_error(&object, cfg.physics.density, error)
                 .expect("model");

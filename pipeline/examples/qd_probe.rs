@@ -10,13 +10,13 @@
 //! periods), `PROBE_XMAX` (only poses with the TCP at x <= this, m), `PROBE_DUMP` (a file to
 //! write each genome's outcome to, one line each, for comparing two settings genome by genome).
 
-use rand::{Rng as _, SeedableRng as _};
+use rand::SeedableRng as _;
 use std::collections::BTreeMap;
 use std::time::Instant;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::qd::{
-    COLLISION_MESH_ERROR, Genome, ObjectModel, QdConfig, decode_genome, evaluate_grasp,
+    COLLISION_MESH_ERROR, ObjectModel, QdConfig, decode_genome, evaluate_grasp, random_genome,
 };
 
 fn env(key: &str) -> Option<f32> {
@@ -90,7 +90,7 @@ fn main() {
     });
     let all = Instant::now();
     for i in 0..n {
-        let g: Genome = std::array::from_fn(|_| rng.random_range(-1.0f32..=1.0));
+        let g = random_genome(&mut rng);
         let pose = decode_genome(&model, &cfg, &g);
         if env("PROBE_XMAX").is_some_and(|xmax| pose.translation.x > xmax) {
             continue;

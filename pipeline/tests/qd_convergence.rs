@@ -9,10 +9,11 @@
 mod qd_common;
 
 use qd_common::bundled;
-use rand::{Rng as _, SeedableRng as _};
+use rand::SeedableRng as _;
 use rayon::prelude::*;
 use tagrasp_pipeline::qd::{
     Genome, GraspStatus, ObjectModel, PhysicsConfig, QdConfig, decode_genome, evaluate_grasp,
+    random_genome,
 };
 
 /// Substeps of the reference: outcomes at 32 and at 64 agree on 96 % of the genomes.
@@ -40,9 +41,7 @@ fn knife_outcomes_agree_with_many_more_substeps() {
     let cfg = QdConfig::default();
     let model = ObjectModel::new(&object, cfg.physics.density).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-    let genomes: Vec<Genome> = (0..200)
-        .map(|_| std::array::from_fn(|_| rng.random_range(-1.0f32..=1.0)))
-        .collect();
+    let genomes: Vec<Genome> = (0..200).map(|_| random_genome(&mut rng)).collect();
     let reference = PhysicsConfig {
         substeps: REFERENCE_SUBSTEPS,
         ..cfg.physics.clone()

@@ -1,6 +1,7 @@
 //! The arm plans the best reachable grasp of mug/pour (g* of knife/cut) from the bundled
-//! archives (`assets/archives/`, searched with the object on a table), through the offline pipeline: wgpu views, geometric
-//! segmenter, offline labeler and reasoner, C(g,T), then the plan stage.
+//! archives (`assets/archives/`, searched with the object on a table), through the offline
+//! pipeline: wgpu views, geometric segmenter, offline labeler and reasoner, C(g,T), then the
+//! plan stage.
 
 use std::path::Path;
 use tagrasp_pipeline::Object;

@@ -16,7 +16,7 @@ pub use episode::{GraspOutcome, GraspStatus, PhysicsConfig, simulate, table_reje
 pub use model::{COLLISION_MESH_ERROR, MassModel, ObjectModel};
 pub use search::{
     Genome, NoiseConfig, QdConfig, QdMethod, QdProgress, QdRun, QdStats, decode_genome,
-    generate_archive, robustness, run_search,
+    generate_archive, random_genome, robustness, run_search,
 };
 
 use crate::hand::PandaHand;

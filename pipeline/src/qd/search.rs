@@ -250,7 +250,9 @@ pub fn cell_of(p: &Point3<f32>, cell_size: f32) -> [i32; 3] {
     [p.x, p.y, p.z].map(|v| (v / cell_size).floor() as i32)
 }
 
-fn random_genome(rng: &mut ChaCha8Rng) -> Genome {
+/// A genome drawn uniformly from [-1, 1] in every gene: the random baseline's draw and the
+/// first exploration of ME-scs (also the fixed genome sets of the probes and tests).
+pub fn random_genome(rng: &mut ChaCha8Rng) -> Genome {
     std::array::from_fn(|_| rng.random_range(-1.0f32..=1.0))
 }
 
