@@ -16,7 +16,8 @@ use std::time::Instant;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::qd::{
-    COLLISION_MESH_ERROR, ObjectModel, QdConfig, decode_genome, evaluate_grasp, random_genome,
+    COLLISION_MESH_ERROR, EpisodeSpec, ObjectModel, QdConfig, decode_genome, evaluate_grasp,
+    random_genome, simulate_batch,
 };
 
 fn env(key: &str) -> Option<f32> {
@@ -88,6 +89,43 @@ fn main() {
             std::process::exit(1);
         }))
     });
+    if let Some(lanes) = env("PROBE_LANES") {
+        let specs: Vec<EpisodeSpec> = (0..n)
+            .map(|_| EpisodeSpec {
+                object_from_hand: decode_genome(&model, &cfg, &random_genome(&mut rng)),
+                world_from_object: nalgebra::Isometry3::identity(),
+                friction: cfg.friction,
+            })
+            .collect();
+        let all = Instant::now();
+        let outcomes = simulate_batch(&model, &cfg.hand, &cfg.physics, &specs, lanes as usize);
+        let total = all.elapsed().as_secs_f64();
+        for (i, out) in outcomes.iter().enumerate() {
+            if let Some(dump) = dump.as_mut() {
+                use std::io::Write as _;
+                if let Err(e) = writeln!(dump, "{i} {:?}", out.status) {
+                    eprintln!("PROBE_DUMP: {e}");
+                    std::process::exit(1);
+                }
+            }
+            counts.entry(format!("{:?}", out.status)).or_default().0 += 1;
+        }
+        if let Some(mut dump) = dump {
+            use std::io::Write as _;
+            if let Err(e) = dump.flush() {
+                eprintln!("PROBE_DUMP: {e}");
+                std::process::exit(1);
+            }
+        }
+        for (status, (count, _, _)) in &counts {
+            println!("  {status:>10}: {count:5}");
+        }
+        println!(
+            "  {n} genomes in {total:.2} s: {:.0} evals/s on one core ({lanes} lanes)",
+            n as f64 / total
+        );
+        return;
+    }
     let all = Instant::now();
     for i in 0..n {
         let g = random_genome(&mut rng);

@@ -8,12 +8,13 @@
 
 mod qd_common;
 
+use nalgebra::Isometry3;
 use qd_common::bundled;
 use rand::SeedableRng as _;
 use rayon::prelude::*;
 use tagrasp_pipeline::qd::{
-    Genome, GraspStatus, ObjectModel, PhysicsConfig, QdConfig, decode_genome, evaluate_grasp,
-    random_genome,
+    EpisodeSpec, Genome, GraspStatus, MAX_LANES, ObjectModel, PhysicsConfig, QdConfig,
+    decode_genome, evaluate_grasp, random_genome, simulate_batch,
 };
 
 /// Substeps of the reference: outcomes at 32 and at 64 agree on 96 % of the genomes.
@@ -75,5 +76,66 @@ fn knife_outcomes_agree_with_many_more_substeps() {
     assert!(
         extra <= 0.1,
         "{default_only} grasps held that the reference drops"
+    );
+}
+
+/// The search simulates grasps side by side in one world (`simulate_batch`): each one must
+/// end as it does alone, up to the solver's order at the edge of holding, and a batch must
+/// give the same outcomes every time.
+#[test]
+fn batched_episodes_agree_with_solo_episodes() {
+    let object = bundled("knife");
+    let cfg = QdConfig::default();
+    let model = ObjectModel::new(&object, cfg.physics.density).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+    let specs: Vec<EpisodeSpec> = (0..120)
+        .map(|_| EpisodeSpec {
+            object_from_hand: decode_genome(&model, &cfg, &random_genome(&mut rng)),
+            world_from_object: Isometry3::identity(),
+            friction: cfg.friction,
+        })
+        .collect();
+    let solo: Vec<GraspStatus> = specs
+        .par_iter()
+        .map(|s| {
+            evaluate_grasp(
+                &model,
+                &cfg.hand,
+                &cfg.physics,
+                &s.object_from_hand,
+                s.friction,
+            )
+            .status
+        })
+        .collect();
+    let batched = simulate_batch(&model, &cfg.hand, &cfg.physics, &specs, MAX_LANES);
+    let again = simulate_batch(&model, &cfg.hand, &cfg.physics, &specs, MAX_LANES);
+    assert_eq!(batched, again, "a batch must be deterministic");
+    // Rejections come from the pre-checks alone, before any physics.
+    for (s, b) in solo.iter().zip(&batched) {
+        if b.steps == 0
+            || matches!(
+                s,
+                GraspStatus::Collision | GraspStatus::Inside | GraspStatus::Miss
+            )
+        {
+            assert_eq!(*s, b.status);
+        }
+    }
+    let solo_held = solo.iter().filter(|s| **s == GraspStatus::Held).count();
+    let agree = solo
+        .iter()
+        .zip(&batched)
+        .filter(|(s, b)| (**s == GraspStatus::Held) == b.success())
+        .count();
+    eprintln!(
+        "knife: {solo_held} held alone, {agree} of {} agree batched",
+        specs.len()
+    );
+    assert!(solo_held >= 25, "{solo_held}");
+    assert!(
+        agree * 100 >= specs.len() * 93,
+        "only {agree} of {} agree",
+        specs.len()
     );
 }

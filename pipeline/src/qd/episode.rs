@@ -412,8 +412,35 @@ fn hand_aligned_shape(
     }
 }
 
+/// Collision groups per episode: four (fingers, object mesh, palm, object hull), so at most
+/// eight episodes share a world without touching each other.
+const GROUPS_PER_SLOT: u32 = 4;
+
+/// Most episodes [`simulate_batch`] runs side by side in one world.
+pub const MAX_LANES: usize = (32 / GROUPS_PER_SLOT) as usize;
+
+/// A world with the episode's solver settings; gravity is on, and each object feels it only
+/// once its shake begins (its gravity scale goes from 0 to 1).
+fn new_world(physics: &PhysicsConfig) -> PhysicsWorld {
+    let mut world = PhysicsWorld::new();
+    let g = physics.gravity;
+    world.gravity = Vector::new(g[0], g[1], g[2]);
+    let p = &mut world.integration_parameters;
+    p.dt = physics.dt;
+    p.num_solver_iterations = physics.substeps.max(1);
+    p.max_ccd_substeps = 0;
+    p.contact_softness = SpringCoefficients::new(physics.contact_hz, physics.contact_damping);
+    p.static_contact_softness = p.contact_softness;
+    p.normalized_prediction_distance = physics.prediction_distance;
+    p.contact_recycling = physics.contact_recycle_distance > 0.0;
+    p.normalized_contact_recycle_distance = physics.contact_recycle_distance;
+    p.normalized_allowed_linear_error = 0.001;
+    p.contact_clustering = physics.contact_clustering;
+    world
+}
+
+/// The bodies of one episode in a (possibly shared) world.
 struct Scene {
-    world: PhysicsWorld,
     object: RigidBodyHandle,
     object_collider: ColliderHandle,
     palm: RigidBodyHandle,
@@ -424,7 +451,11 @@ struct Scene {
 const SIDES: [f32; 2] = [1.0, -1.0];
 
 impl Scene {
-    fn new(
+    /// Inserts the object and the open hand into `world`, in the collision groups of `slot`.
+    #[expect(clippy::too_many_arguments)]
+    fn insert(
+        world: &mut PhysicsWorld,
+        slot: usize,
         model: &ObjectModel,
         hand: &PandaHand,
         physics: &PhysicsConfig,
@@ -433,28 +464,16 @@ impl Scene {
         friction: f32,
         width: f32,
     ) -> Self {
-        let mut world = PhysicsWorld::new();
-        world.gravity = Vector::ZERO;
-        let p = &mut world.integration_parameters;
-        p.dt = physics.dt;
-        p.num_solver_iterations = physics.substeps.max(1);
-        p.max_ccd_substeps = 0;
-        p.contact_softness = SpringCoefficients::new(physics.contact_hz, physics.contact_damping);
-        p.static_contact_softness = p.contact_softness;
-        p.normalized_prediction_distance = physics.prediction_distance;
-        p.contact_recycling = physics.contact_recycle_distance > 0.0;
-        p.normalized_contact_recycle_distance = physics.contact_recycle_distance;
-        p.normalized_allowed_linear_error = 0.001;
-        p.contact_clustering = physics.contact_clustering;
-
-        // Fingers (group 1) meet the object's collision mesh (group 2); the palm (group 3)
-        // meets its convex hull (group 4).
+        // Fingers meet the object's collision mesh; the palm meets its convex hull; nothing
+        // meets another slot's bodies.
+        let base = slot as u32 * GROUPS_PER_SLOT;
+        let bit = |k: u32| Group::from_bits_retain(1 << (base + k));
         let groups =
             |member, filter| InteractionGroups::new(member, filter, InteractionTestMode::And);
-        let finger_groups = groups(Group::GROUP_1, Group::GROUP_2);
-        let object_groups = groups(Group::GROUP_2, Group::GROUP_1);
-        let palm_groups = groups(Group::GROUP_3, Group::GROUP_4);
-        let hull_groups = groups(Group::GROUP_4, Group::GROUP_3);
+        let finger_groups = groups(bit(0), bit(1));
+        let object_groups = groups(bit(1), bit(0));
+        let palm_groups = groups(bit(2), bit(3));
+        let hull_groups = groups(bit(3), bit(2));
 
         let mut mass_properties = model.mass_properties;
         if mass_properties.mass() < physics.min_mass {
@@ -465,6 +484,7 @@ impl Scene {
             .additional_mass_properties(mass_properties)
             .linear_damping(physics.closing_damping)
             .angular_damping(physics.closing_damping)
+            .gravity_scale(0.0)
             .can_sleep(false)
             .build();
         let (object_from_collider, shape) =
@@ -542,7 +562,6 @@ impl Scene {
             }
         }
         Self {
-            world,
             object,
             object_collider,
             palm,
@@ -551,20 +570,27 @@ impl Scene {
         }
     }
 
-    fn palm_pose(&self) -> Isometry3<f32> {
-        isometry_from_pose(self.world.bodies[self.palm].position())
+    /// Takes the episode's bodies, colliders and joint out of `world`.
+    fn remove(&self, world: &mut PhysicsWorld) {
+        for body in [self.object, self.palm, self.fingers[0], self.fingers[1]] {
+            world.remove_body(body);
+        }
     }
 
-    fn object_pose(&self) -> Isometry3<f32> {
-        isometry_from_pose(self.world.bodies[self.object].position())
+    fn palm_pose(&self, world: &PhysicsWorld) -> Isometry3<f32> {
+        isometry_from_pose(world.bodies[self.palm].position())
+    }
+
+    fn object_pose(&self, world: &PhysicsWorld) -> Isometry3<f32> {
+        isometry_from_pose(world.bodies[self.object].position())
     }
 
     /// Opening of each finger (m): its pad's distance from the TCP plane.
-    fn finger_openings(&self, hand: &PandaHand) -> [f32; 2] {
-        let palm = self.world.bodies[self.palm].position();
+    fn finger_openings(&self, world: &PhysicsWorld, hand: &PandaHand) -> [f32; 2] {
+        let palm = world.bodies[self.palm].position();
         let mut out = [0.0; 2];
         for (k, side) in SIDES.into_iter().enumerate() {
-            let p = palm.inverse_transform_point(self.world.bodies[self.fingers[k]].translation());
+            let p = palm.inverse_transform_point(world.bodies[self.fingers[k]].translation());
             out[k] = side * p.y - 0.5 * hand.finger_thickness;
         }
         out
@@ -580,24 +606,23 @@ impl Scene {
     /// swapped between 0.4 and 1.2 mm each step on a 1.5 mm blade, the force between 40 and
     /// 70 N). The mean centres the pair within a step; the free closing step keeps the mirror
     /// level with the driven finger while it closes on air.
-    fn drive(&mut self, hand: &PandaHand, palm_target: &Isometry3<f32>) {
-        let [driven, mirrored] = self.finger_openings(hand);
-        let free_step = if self.pressing(0) {
+    fn drive(&self, world: &mut PhysicsWorld, hand: &PandaHand, palm_target: &Isometry3<f32>) {
+        let [driven, mirrored] = self.finger_openings(world, hand);
+        let free_step = if self.pressing(world, 0) {
             0.0
         } else {
-            hand.finger_speed * self.world.integration_parameters.dt
+            hand.finger_speed * world.integration_parameters.dt
         };
         let q = (0.5 * (driven + mirrored) - free_step).max(0.0);
         let b = hand.finger_box(2.0 * q, SIDES[1]);
         let target = palm_target * Translation3::from(b.center.coords);
-        if let Some(body) = self.world.bodies.get_mut(self.fingers[1]) {
+        if let Some(body) = world.bodies.get_mut(self.fingers[1]) {
             body.set_next_kinematic_position(pose_from_isometry(&target));
         }
     }
 
-    fn pair(&self, k: usize) -> Option<&ContactPair> {
-        self.world
-            .contact_pair(self.object_collider, self.finger_colliders[k])
+    fn pair<'w>(&self, world: &'w PhysicsWorld, k: usize) -> Option<&'w ContactPair> {
+        world.contact_pair(self.object_collider, self.finger_colliders[k])
     }
 
     /// Force (N) a finger presses the object with along the closing axis: the normal impulses
@@ -610,9 +635,11 @@ impl Scene {
     /// impulses, which read 4-10 % above the motor limit on a test box). Summing magnitudes
     /// instead of vectors would count the oblique contacts at the edges of the object's convex
     /// pieces more than once.
-    fn finger_force(&self, k: usize) -> f32 {
-        let Some(pair) = self.pair(k) else { return 0.0 };
-        let closing = self.world.bodies[self.palm].rotation().mul_vec3(Vector::Y);
+    fn finger_force(&self, world: &PhysicsWorld, k: usize) -> f32 {
+        let Some(pair) = self.pair(world, k) else {
+            return 0.0;
+        };
+        let closing = world.bodies[self.palm].rotation().mul_vec3(Vector::Y);
         let mut impulse = Vector::ZERO;
         for m in pair.solver_manifolds() {
             for c in &m.data.solver_contacts {
@@ -622,19 +649,21 @@ impl Scene {
                 }
             }
         }
-        impulse.dot(closing).abs() / self.world.integration_parameters.dt
+        impulse.dot(closing).abs() / world.integration_parameters.dt
     }
 
-    fn pressing(&self, k: usize) -> bool {
-        self.finger_force(k) > 1e-3
+    fn pressing(&self, world: &PhysicsWorld, k: usize) -> bool {
+        self.finger_force(world, k) > 1e-3
     }
 
     /// World contact points of finger `k` on the object (finger side).
-    fn contact_points(&self, k: usize, out: &mut Vec<Vector>) {
-        let Some(pair) = self.pair(k) else { return };
+    fn contact_points(&self, world: &PhysicsWorld, k: usize, out: &mut Vec<Vector>) {
+        let Some(pair) = self.pair(world, k) else {
+            return;
+        };
         let finger_col = self.finger_colliders[k];
         let finger_is_1 = pair.collider1 == finger_col;
-        let pose = *self.world.colliders[finger_col].position();
+        let pose = *world.colliders[finger_col].position();
         for m in pair.manifolds() {
             for c in &m.points {
                 if c.dist <= 0.001 {
@@ -645,17 +674,22 @@ impl Scene {
         }
     }
 
-    fn deepest(&self, k: usize) -> f32 {
-        self.pair(k)
+    fn deepest(&self, world: &PhysicsWorld, k: usize) -> f32 {
+        self.pair(world, k)
             .and_then(|p| p.find_deepest_contact().map(|(_, c)| c.dist))
             .unwrap_or(0.0)
     }
 
     /// Rapier's penetration against parry's own distance: both a too-deep contact and a deep
     /// contact that parry says is apart are untrusted.
-    fn penetration_anomaly(&self, hand: &PandaHand, physics: &PhysicsConfig) -> bool {
+    fn penetration_anomaly(
+        &self,
+        world: &PhysicsWorld,
+        hand: &PandaHand,
+        physics: &PhysicsConfig,
+    ) -> bool {
         for k in 0..2 {
-            if self.deepest(k) < -physics.max_penetration {
+            if self.deepest(world, k) < -physics.max_penetration {
                 return true;
             }
             // Parry: the finger shrunk by the tolerance must not overlap the object.
@@ -665,10 +699,10 @@ impl Scene {
                 (b.half_extents.y - physics.max_penetration).max(1e-4),
                 (b.half_extents.z - physics.max_penetration).max(1e-4),
             ));
-            let finger_pose = self.world.bodies[self.fingers[k]].position();
+            let finger_pose = world.bodies[self.fingers[k]].position();
             // Checked against the collision mesh the solver used: this guards against the
             // solver and parry's geometry disagreeing, not against the decimation error.
-            let object = &self.world.colliders[self.object_collider];
+            let object = &world.colliders[self.object_collider];
             let overlap =
                 query::intersection_test(finger_pose, &shrunk, object.position(), object.shape())
                     .map(|r| r.intersecting)
@@ -726,6 +760,317 @@ fn shake_pose(
     None
 }
 
+/// One grasp to simulate: the grasp `object_from_hand` in the object's nominal frame (the hand
+/// goes there in the world), the object placed at `world_from_object` (identity for the nominal
+/// episode, a perturbed pose for a noisy replay), and the friction coefficient.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeSpec {
+    /// The grasp, in the object's nominal frame.
+    pub object_from_hand: Isometry3<f32>,
+    /// Where the object is in the world.
+    pub world_from_object: Isometry3<f32>,
+    /// Friction coefficient of every contact.
+    pub friction: f32,
+}
+
+/// Steps of the hold at the end of the shake over which F is averaged.
+const HOLD_STEPS: u32 = 12;
+
+/// Where an episode is between two steps of its world.
+enum Phase {
+    /// The fingers close; `step` steps of at most the closing time are done.
+    Closing {
+        step: u32,
+        /// Widths of the last STALL_STEPS steps while both fingers pressed (a ring).
+        pressed_widths: [f32; STALL_STEPS],
+        pressed_steps: usize,
+    },
+    /// Lift, shake and hold with gravity on.
+    Shaking {
+        start: Isometry3<f32>,
+        up: Vector3<f32>,
+        hand_from_object0: Isometry3<f32>,
+        t: f32,
+        lost: u32,
+        hold: u32,
+        hold_force: f32,
+    },
+}
+
+/// One grasp episode as a state machine over the steps of a world it may share with others:
+/// [`Episode::start`] sets up the first step, [`Episode::after_step`] reads a step's result and
+/// sets up the next one, until the outcome is known.
+struct Episode {
+    scene: Scene,
+    world_from_hand: Isometry3<f32>,
+    phase: Phase,
+    outcome: GraspOutcome,
+}
+
+impl Episode {
+    /// Runs the pre-checks; a grasp rejected by them returns its outcome, else its bodies are
+    /// inserted in `slot` of `world`, ready for the first closing step.
+    fn start(
+        world: &mut PhysicsWorld,
+        slot: usize,
+        model: &ObjectModel,
+        hand: &PandaHand,
+        physics: &PhysicsConfig,
+        spec: &EpisodeSpec,
+    ) -> Result<Self, GraspOutcome> {
+        let world_from_hand = spec.object_from_hand;
+        let world_from_object = &spec.world_from_object;
+        if table_rejects(model, hand, physics, &world_from_hand) {
+            return Err(GraspOutcome::rejected(GraspStatus::Table));
+        }
+        if let Some(status) = precheck(model, hand, world_from_object, &world_from_hand) {
+            return Err(GraspOutcome::rejected(status));
+        }
+        if physics.table
+            && approach_blocked(model, hand, physics, world_from_object, &world_from_hand)
+        {
+            return Err(GraspOutcome::rejected(GraspStatus::Approach));
+        }
+        // Exact sweep: a grasp whose fingers meet nothing over their travel closes on air. Else
+        // the fingers start (moving) where the first of them touches, less a margin: until then
+        // nothing touches the free object in zero gravity, so the skipped free travel changes
+        // nothing but the time it takes.
+        let sweep = finger_sweep(model, hand, world_from_object, &world_from_hand);
+        let Some(first) = sweep.iter().flatten().copied().reduce(f32::min) else {
+            return Err(GraspOutcome::rejected(GraspStatus::Miss));
+        };
+        let advance = (first - SWEEP_MARGIN).max(0.0);
+        let width0 = (hand.max_width - 2.0 * advance).max(0.0);
+        let scene = Scene::insert(
+            world,
+            slot,
+            model,
+            hand,
+            physics,
+            world_from_object,
+            &world_from_hand,
+            spec.friction,
+            width0,
+        );
+        scene.drive(world, hand, &world_from_hand);
+        Ok(Self {
+            scene,
+            world_from_hand,
+            phase: Phase::Closing {
+                step: 0,
+                pressed_widths: [0.0; STALL_STEPS],
+                pressed_steps: 0,
+            },
+            outcome: GraspOutcome {
+                status: GraspStatus::NoContact,
+                width: 0.0,
+                contact: Point3::origin(),
+                force: 0.0,
+                slip: 0.0,
+                steps: 0,
+            },
+        })
+    }
+
+    /// Reads the result of the step the world just took; returns the outcome once the episode
+    /// is over, else sets up its next step.
+    fn after_step(
+        &mut self,
+        world: &mut PhysicsWorld,
+        hand: &PandaHand,
+        physics: &PhysicsConfig,
+    ) -> Option<GraspOutcome> {
+        self.outcome.steps += 1;
+        let scene = &self.scene;
+        match &mut self.phase {
+            Phase::Closing {
+                step,
+                pressed_widths,
+                pressed_steps,
+            } => {
+                *step += 1;
+                let q = scene.finger_openings(world, hand);
+                let both_press = scene.pressing(world, 0) && scene.pressing(world, 1);
+                let width = q[0] + q[1];
+                let close_steps = (physics.close_time_s / physics.dt).ceil() as u32;
+                // Closed on nothing: the pads meet (a thin part squeezed at the impact can read
+                // a small width for a step or two, but then it is pressed).
+                let mut closed = width < MIN_WIDTH && !both_press;
+                // Stalled: both fingers have pressed for STALL_STEPS steps and the opening
+                // stayed within STALL_RANGE over them (the pair may still sway sideways with
+                // the object). A window rather than a speed: the pressed opening trembles by a
+                // tenth of a millimetre from step to step.
+                if !closed {
+                    if both_press {
+                        pressed_widths[*pressed_steps % STALL_STEPS] = width;
+                        *pressed_steps += 1;
+                        if *pressed_steps >= STALL_STEPS {
+                            let (lo, hi) = pressed_widths
+                                .iter()
+                                .fold((f32::MAX, f32::MIN), |(lo, hi), &w| (lo.min(w), hi.max(w)));
+                            closed = hi - lo < STALL_RANGE;
+                        }
+                    } else {
+                        *pressed_steps = 0;
+                    }
+                }
+                if closed || *step >= close_steps {
+                    return self.finish_closing(world, hand, physics);
+                }
+                scene.drive(world, hand, &self.world_from_hand);
+                None
+            }
+            Phase::Shaking {
+                hand_from_object0,
+                lost,
+                ..
+            } => {
+                let hand_from_object = scene.palm_pose(world).inverse() * scene.object_pose(world);
+                self.outcome.slip = self.outcome.slip.max(
+                    (hand_from_object.translation.vector - hand_from_object0.translation.vector)
+                        .norm(),
+                );
+                if scene.pressing(world, 0) || scene.pressing(world, 1) {
+                    *lost = 0;
+                } else {
+                    *lost += 1;
+                }
+                if *lost >= physics.lost_steps || self.outcome.slip > 0.1 {
+                    self.outcome.status = GraspStatus::Dropped;
+                    return Some(self.outcome.clone());
+                }
+                self.prepare_shake_step(world, hand, physics)
+            }
+        }
+    }
+
+    /// The fingers have stopped: records width and p_g, then starts the shake with gravity on
+    /// and the object free (or ends the episode if the fingers do not hold it).
+    fn finish_closing(
+        &mut self,
+        world: &mut PhysicsWorld,
+        hand: &PandaHand,
+        physics: &PhysicsConfig,
+    ) -> Option<GraspOutcome> {
+        let scene = &self.scene;
+        let q = scene.finger_openings(world, hand);
+        let width = q[0] + q[1];
+        self.outcome.width = width;
+        if width < MIN_WIDTH || !(scene.pressing(world, 0) && scene.pressing(world, 1)) {
+            return Some(self.outcome.clone());
+        }
+        // p_g: the midpoint of the two fingers' mean contact points (so that a finger with more
+        // contact points does not pull it to its side).
+        let mut centroids = [Vector::ZERO; 2];
+        let mut points = Vec::new();
+        for (k, c) in centroids.iter_mut().enumerate() {
+            points.clear();
+            scene.contact_points(world, k, &mut points);
+            if points.is_empty() {
+                return Some(self.outcome.clone());
+            }
+            *c = points.iter().fold(Vector::ZERO, |a, p| a + *p) / points.len() as f32;
+        }
+        let mean = 0.5 * (centroids[0] + centroids[1]);
+        self.outcome.contact = scene.object_pose(world).inverse() * point_from_vec(mean);
+        if scene.penetration_anomaly(world, hand, physics) {
+            self.outcome.status = GraspStatus::Anomaly;
+            return Some(self.outcome.clone());
+        }
+        if let Some(body) = world.bodies.get_mut(scene.object) {
+            body.set_linear_damping(0.0);
+            body.set_angular_damping(0.0);
+            body.set_gravity_scale(1.0, true);
+        }
+        let g = Vector3::from(physics.gravity);
+        let up = if g.norm() > 0.0 {
+            -g.normalize()
+        } else {
+            Vector3::z()
+        };
+        let start = scene.palm_pose(world);
+        self.phase = Phase::Shaking {
+            start,
+            up,
+            hand_from_object0: start.inverse() * scene.object_pose(world),
+            t: 0.0,
+            lost: 0,
+            hold: 0,
+            hold_force: 0.0,
+        };
+        self.prepare_shake_step(world, hand, physics)
+    }
+
+    /// Moves the hand along the shake for the next step; after the shake, holds still for
+    /// [`HOLD_STEPS`] steps averaging F, then judges the grasp.
+    fn prepare_shake_step(
+        &mut self,
+        world: &mut PhysicsWorld,
+        hand: &PandaHand,
+        physics: &PhysicsConfig,
+    ) -> Option<GraspOutcome> {
+        let scene = &self.scene;
+        let Phase::Shaking {
+            start,
+            up,
+            t,
+            hold,
+            hold_force,
+            ..
+        } = &mut self.phase
+        else {
+            return None;
+        };
+        *t += physics.dt;
+        let target = match shake_pose(physics, start, up, *t) {
+            Some(p) => p,
+            None => {
+                if *hold > 0 {
+                    *hold_force +=
+                        0.5 * (scene.finger_force(world, 0) + scene.finger_force(world, 1));
+                }
+                *hold += 1;
+                if *hold > HOLD_STEPS {
+                    let hold_force = *hold_force;
+                    return Some(self.judge(world, hand, physics, hold_force));
+                }
+                scene.palm_pose(world)
+            }
+        };
+        world
+            .bodies
+            .get_mut(scene.palm)
+            .expect("palm body exists")
+            .set_next_kinematic_position(pose_from_isometry(&target));
+        scene.drive(world, hand, &target);
+        None
+    }
+
+    /// The outcome after the hold: held if both fingers still press the object.
+    fn judge(
+        &self,
+        world: &PhysicsWorld,
+        hand: &PandaHand,
+        physics: &PhysicsConfig,
+        hold_force: f32,
+    ) -> GraspOutcome {
+        let scene = &self.scene;
+        let mut outcome = self.outcome.clone();
+        let q = scene.finger_openings(world, hand);
+        let held = scene.pressing(world, 0) && scene.pressing(world, 1) && q[0] + q[1] > MIN_WIDTH;
+        if !held {
+            outcome.status = GraspStatus::Dropped;
+        } else if scene.penetration_anomaly(world, hand, physics) {
+            outcome.status = GraspStatus::Anomaly;
+        } else {
+            // F: the clamping force averaged over the hold at the end of the shake.
+            outcome.force = hold_force / HOLD_STEPS as f32;
+            outcome.status = GraspStatus::Held;
+        }
+        outcome
+    }
+}
+
 /// Simulates one grasp. `world_from_object` places the object (identity for the nominal
 /// episode, a perturbed pose for a noisy replay); `object_from_hand` is the grasp, given in the
 /// object's nominal frame, so the hand goes to `object_from_hand` in the world.
@@ -737,179 +1082,62 @@ pub fn simulate(
     world_from_object: &Isometry3<f32>,
     friction: f32,
 ) -> GraspOutcome {
-    let world_from_hand = *object_from_hand;
-    if table_rejects(model, hand, physics, &world_from_hand) {
-        return GraspOutcome::rejected(GraspStatus::Table);
-    }
-    if let Some(status) = precheck(model, hand, world_from_object, &world_from_hand) {
-        return GraspOutcome::rejected(status);
-    }
-    if physics.table && approach_blocked(model, hand, physics, world_from_object, &world_from_hand)
-    {
-        return GraspOutcome::rejected(GraspStatus::Approach);
-    }
-    // Exact sweep: a grasp whose fingers meet nothing over their travel closes on air. Else
-    // the fingers start (moving) where the first of them touches, less a margin: until then
-    // nothing touches the free object in zero gravity, so the skipped free travel changes
-    // nothing but the time it takes.
-    let sweep = finger_sweep(model, hand, world_from_object, &world_from_hand);
-    let Some(first) = sweep.iter().flatten().copied().reduce(f32::min) else {
-        return GraspOutcome::rejected(GraspStatus::Miss);
-    };
-    let advance = (first - SWEEP_MARGIN).max(0.0);
-    let width0 = (hand.max_width - 2.0 * advance).max(0.0);
-    let mut scene = Scene::new(
-        model,
-        hand,
-        physics,
-        world_from_object,
-        &world_from_hand,
+    let spec = EpisodeSpec {
+        object_from_hand: *object_from_hand,
+        world_from_object: *world_from_object,
         friction,
-        width0,
-    );
-    let dt = physics.dt;
-    let close_steps = (physics.close_time_s / dt).ceil() as u32;
-    let mut steps = 0u32;
-    // Widths of the last STALL_STEPS steps while both fingers pressed (a ring).
-    let mut pressed_widths = [0.0f32; STALL_STEPS];
-    let mut pressed_steps = 0usize;
-    for _ in 0..close_steps {
-        scene.drive(hand, &world_from_hand);
-        scene.world.step();
-        steps += 1;
-        let q = scene.finger_openings(hand);
-        let both_press = scene.pressing(0) && scene.pressing(1);
-        let width = q[0] + q[1];
-        // Closed on nothing: the pads meet (a thin part squeezed at the impact can read a
-        // small width for a step or two, but then it is pressed).
-        if width < MIN_WIDTH && !both_press {
+    };
+    simulate_batch(model, hand, physics, &[spec], 1)
+        .pop()
+        .expect("one outcome per episode")
+}
+
+/// Simulates grasps `lanes` at a time in one world (at most [`MAX_LANES`]), each in its own
+/// collision groups so that they never touch; an episode that ends makes room for the next.
+///
+/// Why: rapier packs contact constraints that share no body into SIMD lanes. One episode's
+/// contacts all act on its object, so alone they fill one lane in four; side by side, the
+/// episodes fill them. Each outcome is the same physics as [`simulate`]'s, but the solver's
+/// order differs with the neighbours, so a grasp at the edge of holding can end differently
+/// (as it can between two substep counts). For a given list and `lanes` the outcomes are
+/// deterministic.
+pub fn simulate_batch(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    specs: &[EpisodeSpec],
+    lanes: usize,
+) -> Vec<GraspOutcome> {
+    let lanes = lanes.clamp(1, MAX_LANES);
+    let mut outcomes: Vec<Option<GraspOutcome>> = vec![None; specs.len()];
+    let mut world = new_world(physics);
+    let mut slots: Vec<Option<(usize, Episode)>> = (0..lanes).map(|_| None).collect();
+    let mut next = 0;
+    loop {
+        for (slot, entry) in slots.iter_mut().enumerate() {
+            while entry.is_none() && next < specs.len() {
+                match Episode::start(&mut world, slot, model, hand, physics, &specs[next]) {
+                    Ok(episode) => *entry = Some((next, episode)),
+                    Err(outcome) => outcomes[next] = Some(outcome),
+                }
+                next += 1;
+            }
+        }
+        if slots.iter().all(Option::is_none) {
             break;
         }
-        // Stalled: both fingers have pressed for STALL_STEPS steps and the opening stayed
-        // within STALL_RANGE over them (the pair may still sway sideways with the object). A
-        // window rather than a speed: the pressed opening trembles by a tenth of a millimetre
-        // from step to step.
-        if !both_press {
-            pressed_steps = 0;
-            continue;
-        }
-        pressed_widths[pressed_steps % STALL_STEPS] = width;
-        pressed_steps += 1;
-        if pressed_steps >= STALL_STEPS {
-            let (lo, hi) = pressed_widths
-                .iter()
-                .fold((f32::MAX, f32::MIN), |(lo, hi), &w| (lo.min(w), hi.max(w)));
-            if hi - lo < STALL_RANGE {
-                break;
+        world.step();
+        for entry in &mut slots {
+            let Some((i, episode)) = entry else { continue };
+            if let Some(outcome) = episode.after_step(&mut world, hand, physics) {
+                episode.scene.remove(&mut world);
+                outcomes[*i] = Some(outcome);
+                *entry = None;
             }
         }
     }
-    let q = scene.finger_openings(hand);
-    let width = q[0] + q[1];
-    let mut outcome = GraspOutcome {
-        status: GraspStatus::NoContact,
-        width,
-        contact: Point3::origin(),
-        force: 0.0,
-        slip: 0.0,
-        steps,
-    };
-    if width < MIN_WIDTH || !(scene.pressing(0) && scene.pressing(1)) {
-        return outcome;
-    }
-    // p_g: the midpoint of the two fingers' mean contact points (so that a finger with more
-    // contact points does not pull it to its side).
-    let mut centroids = [Vector::ZERO; 2];
-    for (k, c) in centroids.iter_mut().enumerate() {
-        let mut points = Vec::new();
-        scene.contact_points(k, &mut points);
-        if points.is_empty() {
-            return outcome;
-        }
-        *c = points.iter().fold(Vector::ZERO, |a, p| a + *p) / points.len() as f32;
-    }
-    let mean = 0.5 * (centroids[0] + centroids[1]);
-    let object_pose = scene.object_pose();
-    outcome.contact = object_pose.inverse() * point_from_vec(mean);
-    if scene.penetration_anomaly(hand, physics) {
-        outcome.status = GraspStatus::Anomaly;
-        return outcome;
-    }
-
-    // Shake with gravity on, the object free.
-    if let Some(body) = scene.world.bodies.get_mut(scene.object) {
-        body.set_linear_damping(0.0);
-        body.set_angular_damping(0.0);
-    }
-    let g = Vector3::from(physics.gravity);
-    scene.world.gravity = Vector::new(g.x, g.y, g.z);
-    let up = if g.norm() > 0.0 {
-        -g.normalize()
-    } else {
-        Vector3::z()
-    };
-    let start = scene.palm_pose();
-    let hand_from_object0 = start.inverse() * scene.object_pose();
-    let mut t = 0.0f32;
-    let mut lost = 0u32;
-    let mut slip = 0.0f32;
-    let hold_steps = 12u32;
-    let mut hold = 0u32;
-    let mut hold_force = 0.0f32;
-    loop {
-        t += dt;
-        let target = match shake_pose(physics, &start, &up, t) {
-            Some(p) => p,
-            None => {
-                if hold > 0 {
-                    hold_force += 0.5 * (scene.finger_force(0) + scene.finger_force(1));
-                }
-                hold += 1;
-                if hold > hold_steps {
-                    break;
-                }
-                scene.palm_pose()
-            }
-        };
-        scene
-            .world
-            .bodies
-            .get_mut(scene.palm)
-            .expect("palm body exists")
-            .set_next_kinematic_position(pose_from_isometry(&target));
-        scene.drive(hand, &target);
-        scene.world.step();
-        steps += 1;
-        let hand_from_object = scene.palm_pose().inverse() * scene.object_pose();
-        slip = slip.max(
-            (hand_from_object.translation.vector - hand_from_object0.translation.vector).norm(),
-        );
-        if scene.pressing(0) || scene.pressing(1) {
-            lost = 0;
-        } else {
-            lost += 1;
-        }
-        if lost >= physics.lost_steps || slip > 0.1 {
-            outcome.status = GraspStatus::Dropped;
-            outcome.slip = slip;
-            outcome.steps = steps;
-            return outcome;
-        }
-    }
-    outcome.steps = steps;
-    outcome.slip = slip;
-    let q = scene.finger_openings(hand);
-    let held = scene.pressing(0) && scene.pressing(1) && q[0] + q[1] > MIN_WIDTH;
-    if !held {
-        outcome.status = GraspStatus::Dropped;
-        return outcome;
-    }
-    if scene.penetration_anomaly(hand, physics) {
-        outcome.status = GraspStatus::Anomaly;
-        return outcome;
-    }
-    // F: the clamping force averaged over the hold at the end of the shake.
-    outcome.force = hold_force / hold_steps as f32;
-    outcome.status = GraspStatus::Held;
-    outcome
+    outcomes
+        .into_iter()
+        .map(|o| o.expect("every episode ends with an outcome"))
+        .collect()
 }

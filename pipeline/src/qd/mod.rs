@@ -12,7 +12,10 @@ pub mod episode;
 pub mod model;
 pub mod search;
 
-pub use episode::{GraspOutcome, GraspStatus, PhysicsConfig, simulate, table_rejects};
+pub use episode::{
+    EpisodeSpec, GraspOutcome, GraspStatus, MAX_LANES, PhysicsConfig, simulate, simulate_batch,
+    table_rejects,
+};
 pub use model::{COLLISION_MESH_ERROR, MassModel, ObjectModel};
 pub use search::{
     Genome, NoiseConfig, QdConfig, QdMethod, QdProgress, QdRun, QdStats, decode_genome,

@@ -1,7 +1,9 @@
 //! The search: QD-Grasp-6DoF's `contact_me_scs` genome, ME-scs and a random baseline.
 
 use super::QdError;
-use super::episode::{GraspOutcome, GraspStatus, PhysicsConfig, simulate, table_rejects};
+use super::episode::{
+    EpisodeSpec, GraspOutcome, GraspStatus, MAX_LANES, PhysicsConfig, simulate_batch, table_rejects,
+};
 use super::model::ObjectModel;
 use crate::archive::{Archive, Grasp};
 use crate::hand::PandaHand;
@@ -295,19 +297,28 @@ pub fn robustness(
     if cfg.replays == 0 {
         return 0.0;
     }
-    let held = (0..cfg.replays)
-        .filter(|&r| replay(model, cfg, object_from_hand, seed, r as u64).success())
+    let specs: Vec<EpisodeSpec> = (0..cfg.replays)
+        .map(|r| replay(model, cfg, object_from_hand, seed, r as u64))
+        .collect();
+    let held = simulate_batch(model, &cfg.hand, &cfg.physics, &specs, MAX_LANES)
+        .iter()
+        .filter(|o| o.success())
         .count();
     held as f32 / cfg.replays as f32
 }
 
+/// Genomes of a search batch simulated in one world, [`MAX_LANES`] side by side: a fixed
+/// split of the batch (never the thread count), so the search stays deterministic for a seed.
+const EVAL_CHUNK: usize = 2 * MAX_LANES;
+
+/// The `replay`-th noisy episode of a grasp: object pose and friction drawn from the seed.
 fn replay(
     model: &ObjectModel,
     cfg: &QdConfig,
     object_from_hand: &Isometry3<f32>,
     seed: u64,
     replay: u64,
-) -> GraspOutcome {
+) -> EpisodeSpec {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ replay.wrapping_mul(0x9E37_79B9_7F4A_7C15));
     let n = cfg.noise.position / 3f32.sqrt();
     let normal = Normal::new(0.0f32, n.max(1e-9)).expect("finite");
@@ -336,15 +347,11 @@ fn replay(
         f0
     };
     let com = model.center_of_mass().coords;
-    let world_from_object = Translation3::from(com + d) * rot * Translation3::from(-com);
-    simulate(
-        model,
-        &cfg.hand,
-        &cfg.physics,
-        object_from_hand,
-        &world_from_object,
+    EpisodeSpec {
+        object_from_hand: *object_from_hand,
+        world_from_object: Translation3::from(com + d) * rot * Translation3::from(-com),
         friction,
-    )
+    }
 }
 
 /// Runs the search and the robustness replays, reporting progress after every batch; when
@@ -417,23 +424,23 @@ pub fn run_search(
                 g
             })
             .collect();
-        let results: Vec<(Isometry3<f32>, GraspOutcome)> = pool.install(|| {
-            genomes
-                .par_iter()
-                .map(|g| {
-                    let pose = decode_genome(&model, cfg, g);
-                    let out = simulate(
-                        &model,
-                        &cfg.hand,
-                        &cfg.physics,
-                        &pose,
-                        &Isometry3::identity(),
-                        cfg.friction,
-                    );
-                    (pose, out)
+        let specs: Vec<EpisodeSpec> = genomes
+            .iter()
+            .map(|g| EpisodeSpec {
+                object_from_hand: decode_genome(&model, cfg, g),
+                world_from_object: Isometry3::identity(),
+                friction: cfg.friction,
+            })
+            .collect();
+        let outcomes: Vec<GraspOutcome> = pool.install(|| {
+            specs
+                .par_chunks(EVAL_CHUNK)
+                .flat_map_iter(|chunk| {
+                    simulate_batch(&model, &cfg.hand, &cfg.physics, chunk, MAX_LANES)
                 })
                 .collect()
         });
+        let results = specs.iter().map(|s| s.object_from_hand).zip(outcomes);
         for (genome, (pose, outcome)) in genomes.into_iter().zip(results) {
             stats.steps += u64::from(outcome.steps);
             *status_counts.entry(outcome.status).or_insert(0) += 1;
