@@ -3,18 +3,20 @@
 //! sampling with the same budget. Budget from `QD_BENCH_EVALS` (default 20,000), objects from
 //! `QD_BENCH_OBJECTS` (default mug,knife,powerdrill,hammer; `none` skips the report). Criterion
 //! then times a fixed set of 100 random-genome evaluations of the mug and the knife (single
-//! thread) against the collision mesh at the default 1 mm and at 0.5 mm.
+//! thread) against the collision mesh at the default 1 mm and at 0.5 mm, one at a time, and at
+//! 1 mm eight side by side in one world as the search runs them.
 
 #![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::Isometry3;
 use rand::SeedableRng as _;
 use std::sync::atomic::AtomicBool;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::qd::{
-    COLLISION_MESH_ERROR, Genome, ObjectModel, QdConfig, QdMethod, decode_genome, evaluate_grasp,
-    random_genome, run_search,
+    COLLISION_MESH_ERROR, EpisodeSpec, Genome, MAX_LANES, ObjectModel, QdConfig, QdMethod,
+    decode_genome, evaluate_grasp, random_genome, run_search, simulate_batch,
 };
 
 fn report() {
@@ -84,6 +86,28 @@ fn bench(c: &mut Criterion) {
                 },
             );
         }
+        // The same genomes at 1 mm, eight episodes side by side in one world (as the search
+        // runs them) against the one-at-a-time baseline above.
+        let model = ObjectModel::new(&object, cfg.physics.density).expect("model");
+        let specs: Vec<EpisodeSpec> = genomes
+            .iter()
+            .map(|g| EpisodeSpec {
+                object_from_hand: decode_genome(&model, &cfg, g),
+                world_from_object: Isometry3::identity(),
+                friction: cfg.friction,
+            })
+            .collect();
+        group.bench_function(
+            format!("{name}_100_random_evaluations_1_thread_mesh_1mm_{MAX_LANES}_lanes"),
+            |b| {
+                b.iter(|| {
+                    simulate_batch(&model, &cfg.hand, &cfg.physics, &specs, MAX_LANES)
+                        .iter()
+                        .filter(|o| o.success())
+                        .count()
+                })
+            },
+        );
     }
     group.finish();
 }
