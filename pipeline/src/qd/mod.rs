@@ -185,6 +185,62 @@ mod tests {
     }
 
     #[test]
+    fn episodes_side_by_side_do_not_touch_each_other() {
+        // Eight copies of the same box grasp in one world, alternately sticky and slippery:
+        // each must end as it does alone (a slot that met another slot's box or took its
+        // friction would not).
+        let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
+        let model = model_of(&object);
+        let hand = PandaHand::default();
+        let physics = PhysicsConfig::default();
+        let specs: Vec<EpisodeSpec> = (0..MAX_LANES)
+            .map(|i| EpisodeSpec {
+                object_from_hand: top_down(0.015, true),
+                world_from_object: Isometry3::identity(),
+                friction: if i % 2 == 0 { 1.0 } else { 0.01 },
+            })
+            .collect();
+        let batched = simulate_batch(&model, &hand, &physics, &specs, MAX_LANES);
+        for (spec, out) in specs.iter().zip(&batched) {
+            let alone = evaluate_grasp(
+                &model,
+                &hand,
+                &physics,
+                &spec.object_from_hand,
+                spec.friction,
+            );
+            assert_eq!(
+                out.status, alone.status,
+                "friction {}: {out:?}",
+                spec.friction
+            );
+            assert!((out.width - 0.04).abs() < 0.002, "width {}", out.width);
+            if spec.friction > 0.5 {
+                assert_eq!(out.status, GraspStatus::Held, "{out:?}");
+                assert!(
+                    (out.force - hand.max_force).abs() < 0.1 * hand.max_force,
+                    "{out:?}"
+                );
+            } else {
+                assert_eq!(out.status, GraspStatus::Dropped, "{out:?}");
+            }
+        }
+        // More episodes than lanes: the slots are refilled, and the order of the outcomes is
+        // the order of the specs.
+        let twice: Vec<EpisodeSpec> = specs.iter().chain(&specs).copied().collect();
+        let refilled = simulate_batch(&model, &hand, &physics, &twice, 3);
+        for (spec, out) in twice.iter().zip(&refilled) {
+            let expected = if spec.friction > 0.5 {
+                GraspStatus::Held
+            } else {
+                GraspStatus::Dropped
+            };
+            assert_eq!(out.status, expected, "{out:?}");
+        }
+        assert!(simulate_batch(&model, &hand, &physics, &[], MAX_LANES).is_empty());
+    }
+
+    #[test]
     fn box_40mm_is_grasped_with_force_near_the_limit() {
         // 40 mm across x, 100 mm along y, 60 mm tall.
         let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
