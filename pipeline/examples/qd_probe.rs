@@ -7,17 +7,19 @@
 //! `PROBE_CLUSTER` (0 or 1: contact clustering), `PROBE_CHZ` (contact stiffness, Hz), `PROBE_PRED`
 //! (prediction distance, m), `PROBE_RECYCLE` (contact recycle distance, m), `PROBE_ERR` (collision
 //! mesh accuracy, m), `PROBE_TABLE=1` (the object on a table), `PROBE_SHAKE` (scale of the shake
-//! periods), `PROBE_XMAX` (only poses with the TCP at x <= this, m), `PROBE_DUMP` (a file to
+//! periods), `PROBE_XMAX` (only poses with the TCP at x <= this, m), `PROBE_LANES` (run the
+//! episodes that many side by side in one world, as the search does), `PROBE_DUMP` (a file to
 //! write each genome's outcome to, one line each, for comparing two settings genome by genome).
 
+use nalgebra::Isometry3;
 use rand::SeedableRng as _;
 use std::collections::BTreeMap;
 use std::time::Instant;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::qd::{
-    COLLISION_MESH_ERROR, EpisodeSpec, ObjectModel, QdConfig, decode_genome, evaluate_grasp,
-    random_genome, simulate_batch,
+    COLLISION_MESH_ERROR, EpisodeSpec, GraspOutcome, ObjectModel, QdConfig, decode_genome,
+    evaluate_grasp, random_genome, simulate_batch,
 };
 
 fn env(key: &str) -> Option<f32> {
@@ -89,52 +91,42 @@ fn main() {
             std::process::exit(1);
         }))
     });
-    if let Some(lanes) = env("PROBE_LANES") {
-        let specs: Vec<EpisodeSpec> = (0..n)
-            .map(|_| EpisodeSpec {
-                object_from_hand: decode_genome(&model, &cfg, &random_genome(&mut rng)),
-                world_from_object: nalgebra::Isometry3::identity(),
+    // The genomes to run, numbered as drawn (PROBE_XMAX skips some, keeping the numbers).
+    let poses: Vec<(usize, Isometry3<f32>)> = (0..n)
+        .map(|i| (i, decode_genome(&model, &cfg, &random_genome(&mut rng))))
+        .filter(|(_, pose)| env("PROBE_XMAX").is_none_or(|xmax| pose.translation.x <= xmax))
+        .collect();
+    let lanes = env("PROBE_LANES").map_or(0, |v| v as usize);
+    let all = Instant::now();
+    // (genome, outcome, seconds): one episode at a time, each timed, or all side by side in
+    // one world with PROBE_LANES (only the total is timed).
+    let results: Vec<(usize, GraspOutcome, f64)> = if lanes > 0 {
+        let specs: Vec<EpisodeSpec> = poses
+            .iter()
+            .map(|(_, pose)| EpisodeSpec {
+                object_from_hand: *pose,
+                world_from_object: Isometry3::identity(),
                 friction: cfg.friction,
             })
             .collect();
-        let all = Instant::now();
-        let outcomes = simulate_batch(&model, &cfg.hand, &cfg.physics, &specs, lanes as usize);
-        let total = all.elapsed().as_secs_f64();
-        for (i, out) in outcomes.iter().enumerate() {
-            if let Some(dump) = dump.as_mut() {
-                use std::io::Write as _;
-                if let Err(e) = writeln!(dump, "{i} {:?}", out.status) {
-                    eprintln!("PROBE_DUMP: {e}");
-                    std::process::exit(1);
-                }
-            }
-            counts.entry(format!("{:?}", out.status)).or_default().0 += 1;
-        }
-        if let Some(mut dump) = dump {
-            use std::io::Write as _;
-            if let Err(e) = dump.flush() {
-                eprintln!("PROBE_DUMP: {e}");
-                std::process::exit(1);
-            }
-        }
-        for (status, (count, _, _)) in &counts {
-            println!("  {status:>10}: {count:5}");
-        }
-        println!(
-            "  {n} genomes in {total:.2} s: {:.0} evals/s on one core ({lanes} lanes)",
-            n as f64 / total
-        );
-        return;
-    }
-    let all = Instant::now();
-    for i in 0..n {
-        let g = random_genome(&mut rng);
-        let pose = decode_genome(&model, &cfg, &g);
-        if env("PROBE_XMAX").is_some_and(|xmax| pose.translation.x > xmax) {
-            continue;
-        }
-        let t = Instant::now();
-        let out = evaluate_grasp(&model, &cfg.hand, &cfg.physics, &pose, cfg.friction);
+        let outcomes = simulate_batch(&model, &cfg.hand, &cfg.physics, &specs, lanes);
+        let secs = all.elapsed().as_secs_f64() / poses.len().max(1) as f64;
+        poses
+            .iter()
+            .zip(outcomes)
+            .map(|((i, _), out)| (*i, out, secs))
+            .collect()
+    } else {
+        poses
+            .iter()
+            .map(|(i, pose)| {
+                let t = Instant::now();
+                let out = evaluate_grasp(&model, &cfg.hand, &cfg.physics, pose, cfg.friction);
+                (*i, out, t.elapsed().as_secs_f64())
+            })
+            .collect()
+    };
+    for (i, out, secs) in &results {
         if let Some(dump) = dump.as_mut() {
             use std::io::Write as _;
             if let Err(e) = writeln!(dump, "{i} {:?}", out.status) {
@@ -145,7 +137,7 @@ fn main() {
         let e = counts.entry(format!("{:?}", out.status)).or_default();
         e.0 += 1;
         e.1 += u64::from(out.steps);
-        e.2 += t.elapsed().as_secs_f64();
+        e.2 += secs;
     }
     let total = all.elapsed().as_secs_f64();
     if let Some(mut dump) = dump {
@@ -156,9 +148,13 @@ fn main() {
         }
     }
     for (status, (count, steps, secs)) in &counts {
+        let mean_steps = *steps as f64 / *count as f64;
+        if lanes > 0 {
+            println!("  {status:>10}: {count:5}  mean steps {mean_steps:6.1}");
+            continue;
+        }
         println!(
-            "  {status:>10}: {count:5}  mean steps {:6.1}  mean {:7.2} ms  ({:5.1} us/step)",
-            *steps as f64 / *count as f64,
+            "  {status:>10}: {count:5}  mean steps {mean_steps:6.1}  mean {:7.2} ms  ({:5.1} us/step)",
             secs * 1e3 / *count as f64,
             if *steps > 0 {
                 secs * 1e6 / *steps as f64
@@ -168,7 +164,12 @@ fn main() {
         );
     }
     println!(
-        "  {n} genomes in {total:.2} s: {:.0} evals/s on one core",
-        n as f64 / total
+        "  {n} genomes in {total:.2} s: {:.0} evals/s on one core{}",
+        n as f64 / total,
+        if lanes > 0 {
+            format!(" ({lanes} side by side)")
+        } else {
+            String::new()
+        }
     );
 }
