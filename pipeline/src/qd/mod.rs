@@ -241,6 +241,31 @@ mod tests {
     }
 
     #[test]
+    fn robustness_counts_the_noisy_replays_that_hold() {
+        let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
+        let model = model_of(&object);
+        let pose = top_down(0.015, true);
+        // 5 mm / 3 degrees of pose noise and friction 0.5-1.0 do not shake a centred grasp of a
+        // 40 mm box loose.
+        let cfg = QdConfig::default();
+        assert_eq!(robustness(&model, &cfg, &pose, 1), 1.0);
+        // At friction 0.01 no replay holds the 0.7 kg box.
+        let slippery = QdConfig {
+            noise: NoiseConfig {
+                friction: [0.01, 0.01],
+                ..NoiseConfig::default()
+            },
+            ..QdConfig::default()
+        };
+        assert_eq!(robustness(&model, &slippery, &pose, 1), 0.0);
+        let none = QdConfig {
+            replays: 0,
+            ..QdConfig::default()
+        };
+        assert_eq!(robustness(&model, &none, &pose, 1), 0.0);
+    }
+
+    #[test]
     fn box_40mm_is_grasped_with_force_near_the_limit() {
         // 40 mm across x, 100 mm along y, 60 mm tall.
         let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);

@@ -484,18 +484,37 @@ pub fn run_search(
         .map(|(k, v)| (format!("{k:?}"), v))
         .collect();
 
-    // Robustness: K noisy replays of every elite, in parallel, seeded per elite.
+    // Robustness: K noisy replays of every elite, seeded per elite.
     let robust_started = Instant::now();
     let elites: Vec<([i32; 3], Elite)> = archive.into_iter().collect();
-    let robustness_values: Vec<f32> = pool.install(|| {
-        elites
-            .par_iter()
-            .enumerate()
-            .map(|(i, (_, e))| {
-                robustness(&model, cfg, &e.pose, cfg.seed.wrapping_add(1 + i as u64))
+    // All the replays of all the elites, side by side in fixed chunks as in the search; elite
+    // i's replays are seeded as `robustness` seeds them.
+    let replay_specs: Vec<EpisodeSpec> = elites
+        .iter()
+        .enumerate()
+        .flat_map(|(i, (_, e))| {
+            let seed = cfg.seed.wrapping_add(1 + i as u64);
+            let model = &model;
+            (0..cfg.replays).map(move |r| replay(model, cfg, &e.pose, seed, r as u64))
+        })
+        .collect();
+    let held: Vec<bool> = pool.install(|| {
+        replay_specs
+            .par_chunks(EVAL_CHUNK)
+            .flat_map_iter(|chunk| {
+                simulate_batch(&model, &cfg.hand, &cfg.physics, chunk, MAX_LANES)
+                    .into_iter()
+                    .map(|o| o.success())
             })
             .collect()
     });
+    let robustness_values: Vec<f32> = if cfg.replays == 0 {
+        vec![0.0; elites.len()]
+    } else {
+        held.chunks(cfg.replays)
+            .map(|c| c.iter().filter(|&&h| h).count() as f32 / cfg.replays as f32)
+            .collect()
+    };
     stats.robustness_s = robust_started.elapsed().as_secs_f64();
     progress(&QdProgress {
         evaluations: stats.evaluations,
