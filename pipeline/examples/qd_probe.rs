@@ -4,7 +4,8 @@
 //!
 //! `cargo run -p tagrasp-pipeline --example qd_probe -- knife 300`. Overrides, for trying
 //! settings without editing code: `PROBE_HZ` (steps per second), `PROBE_SUB` (substeps),
-//! `PROBE_CLUSTER` (0 or 1: contact clustering), `PROBE_CHZ` (contact stiffness, Hz), `PROBE_PRED`
+//! `PROBE_CLUSTER` (0 or 1: contact clustering), `PROBE_TIGHT` (0 or 1: fingers meet only the
+//! triangles that can touch them), `PROBE_CHZ` (contact stiffness, Hz), `PROBE_PRED`
 //! (prediction distance, m), `PROBE_RECYCLE` (contact recycle distance, m), `PROBE_ERR` (collision
 //! mesh accuracy, m), `PROBE_TABLE=1` (the object on a table), `PROBE_SHAKE` (scale of the shake
 //! periods), `PROBE_XMAX` (only poses with the TCP at x <= this, m), `PROBE_LANES` (run the
@@ -40,6 +41,9 @@ fn main() {
     let mut cfg = QdConfig::default();
     if let Some(v) = env("PROBE_CLUSTER") {
         cfg.physics.contact_clustering = v != 0.0;
+    }
+    if let Some(v) = env("PROBE_TIGHT") {
+        cfg.physics.tight_finger_triangles = v != 0.0;
     }
     if let Some(v) = env("PROBE_HZ") {
         cfg.physics.dt = 1.0 / v;

@@ -1,6 +1,7 @@
 //! One grasp episode in rapier3d: pre-checks with parry, close the coupled fingers under the
 //! force limit on the free object, then lift and shake with gravity on.
 
+use super::contact::finger_query_dispatcher;
 use super::convert::{isometry_from_pose, point_from_vec, pose_from_isometry, vec_from_point};
 use super::model::ObjectModel;
 use crate::hand::{HandBox, PandaHand};
@@ -27,6 +28,11 @@ pub struct PhysicsConfig {
     /// unmerged ones as closely as two converged unmerged runs agree with each other.
     #[serde(default = "contact_clustering_default")]
     pub contact_clustering: bool,
+    /// Whether a finger meets only the mesh triangles that can touch it this step
+    /// ([`super::contact::FingerMeshDispatcher`]) instead of every triangle in its bounding
+    /// box grown by a tenth (parry's default): the same contacts, fewer box-triangle tests.
+    #[serde(default = "tight_finger_triangles_default")]
+    pub tight_finger_triangles: bool,
     /// Natural frequency of the contact constraints (Hz); stiff so that 70 N fingers do not
     /// pass through thin walls or squeeze a 1.5 mm wall (at 300 Hz, with the solver converged,
     /// the pads sank 0.3-0.4 mm into it each).
@@ -85,12 +91,17 @@ fn contact_clustering_default() -> bool {
     PhysicsConfig::default().contact_clustering
 }
 
+fn tight_finger_triangles_default() -> bool {
+    PhysicsConfig::default().tight_finger_triangles
+}
+
 impl Default for PhysicsConfig {
     fn default() -> Self {
         Self {
             dt: 1.0 / 120.0,
             substeps: 24,
             contact_clustering: true,
+            tight_finger_triangles: true,
             contact_hz: 600.0,
             contact_damping: 1.0,
             density: 700.0,
@@ -423,6 +434,9 @@ pub const MAX_LANES: usize = (32 / GROUPS_PER_SLOT) as usize;
 /// once its shake begins (its gravity scale goes from 0 to 1).
 fn new_world(physics: &PhysicsConfig) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
+    if physics.tight_finger_triangles {
+        world.narrow_phase = NarrowPhase::with_query_dispatcher(finger_query_dispatcher());
+    }
     let g = physics.gravity;
     world.gravity = Vector::new(g[0], g[1], g[2]);
     let p = &mut world.integration_parameters;

@@ -7,6 +7,7 @@
 //! - [`search`]: the `contact_me_scs` genome of QD-Grasp-6DoF, ME-scs and a random baseline,
 //!   in deterministic parallel batches, then K noisy replays of every elite for its robustness.
 
+pub mod contact;
 pub mod convert;
 pub mod episode;
 pub mod model;
