@@ -4,7 +4,8 @@
 //! `QD_BENCH_OBJECTS` (default mug,knife,powerdrill,hammer; `none` skips the report). Criterion
 //! then times a fixed set of 100 random-genome evaluations of the mug and the knife (single
 //! thread) against the collision mesh at the default 1 mm and at 0.5 mm, one at a time, and at
-//! 1 mm eight side by side in one world as the search runs them.
+//! 1 mm eight side by side in one world as the search runs them, and one at a time with parry's
+//! default finger-mesh triangles (session 5's episode).
 
 #![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
 
@@ -87,8 +88,31 @@ fn bench(c: &mut Criterion) {
             );
         }
         // The same genomes at 1 mm, eight episodes side by side in one world (as the search
-        // runs them) against the one-at-a-time baseline above.
+        // runs them) against the one-at-a-time baseline above, and session 5's episode (one at
+        // a time, every triangle in parry's grown bounds of a finger examined).
         let model = ObjectModel::new(&object, cfg.physics.density).expect("model");
+        let parry_triangles = tagrasp_pipeline::qd::PhysicsConfig {
+            tight_finger_triangles: false,
+            ..cfg.physics.clone()
+        };
+        let poses: Vec<_> = genomes
+            .iter()
+            .map(|g| decode_genome(&model, &cfg, g))
+            .collect();
+        group.bench_function(
+            format!("{name}_100_random_evaluations_1_thread_mesh_1mm_parry_triangles"),
+            |b| {
+                b.iter(|| {
+                    poses
+                        .iter()
+                        .filter(|p| {
+                            evaluate_grasp(&model, &cfg.hand, &parry_triangles, p, cfg.friction)
+                                .success()
+                        })
+                        .count()
+                })
+            },
+        );
         let specs: Vec<EpisodeSpec> = genomes
             .iter()
             .map(|g| EpisodeSpec {
