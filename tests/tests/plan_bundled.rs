@@ -1,4 +1,5 @@
-//! The arm plans the best reachable grasp of mug/pour (g* of knife/cut) from the bundled
+//! The arm plans the best reachable grasp of mug/pour (g* of knife/cut, the knife turned so
+//! that g* comes from the arm's side) from the bundled
 //! archives (`assets/archives/`, searched with the object on a table), through the offline
 //! pipeline: wgpu views, geometric segmenter, offline labeler and reasoner, C(g,T), then the
 //! plan stage.
@@ -178,6 +179,35 @@ fn unreachable_grasps_are_skipped_in_rank_order_with_their_reasons() {
 }
 
 #[test]
-fn knife_cut_g_star_is_planned() {
-    plan_best("knife", "cut", "handle", ObjectPlacement::default(), true);
+fn knife_cut_g_star_is_planned_where_the_arm_reaches_it() {
+    // g* may come at the knife from any side, also from beyond it towards the robot's base,
+    // which the arm cannot do. Turned on the table as an operator would place it for the task
+    // (the smallest turn, in steps of 30 degrees, at which the arm reaches g* planned alone),
+    // the plan stage must plan g* itself.
+    let (_, best, archive, _) = plan_ranked(
+        "knife",
+        "cut",
+        "handle",
+        ObjectPlacement::default(),
+        |_, _, _, ranked| ranked,
+    );
+    let object = Catalogue::bundled()
+        .unwrap()
+        .load_object("knife", &LoadOptions::default())
+        .unwrap();
+    let placement = [0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6]
+        .into_iter()
+        .map(|k| ObjectPlacement {
+            yaw_rad: (k as f32 * 30.0).to_radians(),
+            ..ObjectPlacement::default()
+        })
+        .find(|placement| {
+            let cfg = PlanConfig {
+                placement: placement.clone(),
+                ..PlanConfig::default()
+            };
+            reachable_alone(&object, &archive, &cfg, best)
+        })
+        .expect("the arm reaches g* of knife/cut at no turn of the knife");
+    plan_best("knife", "cut", "handle", placement, true);
 }

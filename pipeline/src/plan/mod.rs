@@ -499,9 +499,33 @@ pub fn plan_in_scene(
             stage: Stage::PreGrasp,
             source,
         })?;
-    for (stage, pose) in [(Stage::Grasp, &poses.grasp), (Stage::Lift, &poses.lift)] {
-        ik::solve(pose, &pre_solutions[0], &cfg.ik)
-            .map_err(|source| PlanError::Ik { stage, source })?;
+    // The grasp and the lift, each seeded by the pose before it on the arm's path (pre-grasp ->
+    // grasp -> lift), from each pre-grasp solution in turn until one reaches both.
+    let mut reach_error = None;
+    let reachable = pre_solutions.iter().any(|q_pre| {
+        let q_grasp = match ik::solve(&poses.grasp, q_pre, &cfg.ik) {
+            Ok(q) => q,
+            Err(source) => {
+                reach_error.get_or_insert(PlanError::Ik {
+                    stage: Stage::Grasp,
+                    source,
+                });
+                return false;
+            }
+        };
+        match ik::solve(&poses.lift, &q_grasp, &cfg.ik) {
+            Ok(_) => true,
+            Err(source) => {
+                reach_error.get_or_insert(PlanError::Ik {
+                    stage: Stage::Lift,
+                    source,
+                });
+                false
+            }
+        }
+    });
+    if !reachable {
+        return Err(reach_error.expect("a failed reachability check records its error"));
     }
 
     // Try the pre-grasp configurations nearest to home first, until one leads through the
