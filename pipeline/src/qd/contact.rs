@@ -177,9 +177,11 @@ fn separated(cuboid: &Cuboid, [a, b, c]: [Vector; 3], prediction: Real) -> bool 
     let normal = (b - a).cross(c - a);
     let length = normal.length();
     // A degenerate triangle goes to parry, which knows what to do with it.
-    length > Real::EPSILON
-        && (normal / length).dot(a).abs()
-            > cuboid.half_extents.dot((normal / length).abs()) + prediction
+    if length <= Real::EPSILON {
+        return false;
+    }
+    let normal = normal / length;
+    normal.dot(a).abs() > cuboid.half_extents.dot(normal.abs()) + prediction
 }
 
 /// One manifold per triangle of `mesh` that can touch `cuboid` (placed at `mesh_from_box`),

@@ -294,17 +294,48 @@ pub fn robustness(
     object_from_hand: &Isometry3<f32>,
     seed: u64,
 ) -> f32 {
-    if cfg.replays == 0 {
+    let specs: Vec<EpisodeSpec> = replays(model, cfg, object_from_hand, seed).collect();
+    held_share(&simulate_batch(
+        model,
+        &cfg.hand,
+        &cfg.physics,
+        &specs,
+        MAX_LANES,
+    ))
+}
+
+/// The share of `outcomes` that held (0 for none).
+fn held_share(outcomes: &[GraspOutcome]) -> f32 {
+    if outcomes.is_empty() {
         return 0.0;
     }
-    let specs: Vec<EpisodeSpec> = (0..cfg.replays)
-        .map(|r| replay(model, cfg, object_from_hand, seed, r as u64))
-        .collect();
-    let held = simulate_batch(model, &cfg.hand, &cfg.physics, &specs, MAX_LANES)
-        .iter()
-        .filter(|o| o.success())
-        .count();
-    held as f32 / cfg.replays as f32
+    outcomes.iter().filter(|o| o.success()).count() as f32 / outcomes.len() as f32
+}
+
+/// The `cfg.replays` noisy episodes of a grasp, seeded with `seed`.
+fn replays<'a>(
+    model: &'a ObjectModel,
+    cfg: &'a QdConfig,
+    object_from_hand: &'a Isometry3<f32>,
+    seed: u64,
+) -> impl Iterator<Item = EpisodeSpec> + 'a {
+    (0..cfg.replays).map(move |r| replay(model, cfg, object_from_hand, seed, r as u64))
+}
+
+/// Simulates `specs` on `pool` in fixed chunks of [`EVAL_CHUNK`], one world each; the
+/// outcomes come back in the order of `specs`.
+fn simulate_in_chunks(
+    pool: &rayon::ThreadPool,
+    model: &ObjectModel,
+    cfg: &QdConfig,
+    specs: &[EpisodeSpec],
+) -> Vec<GraspOutcome> {
+    pool.install(|| {
+        specs
+            .par_chunks(EVAL_CHUNK)
+            .flat_map_iter(|chunk| simulate_batch(model, &cfg.hand, &cfg.physics, chunk, MAX_LANES))
+            .collect()
+    })
 }
 
 /// Genomes of a search batch simulated in one world, [`MAX_LANES`] side by side: a fixed
@@ -432,14 +463,7 @@ pub fn run_search(
                 friction: cfg.friction,
             })
             .collect();
-        let outcomes: Vec<GraspOutcome> = pool.install(|| {
-            specs
-                .par_chunks(EVAL_CHUNK)
-                .flat_map_iter(|chunk| {
-                    simulate_batch(&model, &cfg.hand, &cfg.physics, chunk, MAX_LANES)
-                })
-                .collect()
-        });
+        let outcomes = simulate_in_chunks(&pool, &model, cfg, &specs);
         let results = specs.iter().map(|s| s.object_from_hand).zip(outcomes);
         for (genome, (pose, outcome)) in genomes.into_iter().zip(results) {
             stats.steps += u64::from(outcome.steps);
@@ -492,28 +516,13 @@ pub fn run_search(
     let replay_specs: Vec<EpisodeSpec> = elites
         .iter()
         .enumerate()
-        .flat_map(|(i, (_, e))| {
-            let seed = cfg.seed.wrapping_add(1 + i as u64);
-            let model = &model;
-            (0..cfg.replays).map(move |r| replay(model, cfg, &e.pose, seed, r as u64))
-        })
+        .flat_map(|(i, (_, e))| replays(&model, cfg, &e.pose, cfg.seed.wrapping_add(1 + i as u64)))
         .collect();
-    let held: Vec<bool> = pool.install(|| {
-        replay_specs
-            .par_chunks(EVAL_CHUNK)
-            .flat_map_iter(|chunk| {
-                simulate_batch(&model, &cfg.hand, &cfg.physics, chunk, MAX_LANES)
-                    .into_iter()
-                    .map(|o| o.success())
-            })
-            .collect()
-    });
+    let replayed = simulate_in_chunks(&pool, &model, cfg, &replay_specs);
     let robustness_values: Vec<f32> = if cfg.replays == 0 {
         vec![0.0; elites.len()]
     } else {
-        held.chunks(cfg.replays)
-            .map(|c| c.iter().filter(|&&h| h).count() as f32 / cfg.replays as f32)
-            .collect()
+        replayed.chunks(cfg.replays).map(held_share).collect()
     };
     stats.robustness_s = robust_started.elapsed().as_secs_f64();
     progress(&QdProgress {
