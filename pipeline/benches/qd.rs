@@ -5,7 +5,9 @@
 //! then times a fixed set of 100 random-genome evaluations of the mug and the knife (single
 //! thread) against the collision mesh at the default 1 mm and at 0.5 mm, one at a time, and at
 //! 1 mm eight side by side in one world as the search runs them, and one at a time with parry's
-//! default finger-mesh triangles (session 5's episode).
+//! default finger-mesh triangles (session 5's episode). `QD_BENCH_BASELINE=1` adds report rows
+//! with session 6's solver settings (`session6_solver`), the baseline of the ratios in
+//! BENCHMARKS.md; criterion always times that solver eight side by side.
 
 #![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
 
@@ -16,9 +18,19 @@ use std::sync::atomic::AtomicBool;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::qd::{
-    COLLISION_MESH_ERROR, EpisodeSpec, Genome, MAX_LANES, ObjectModel, QdConfig, QdMethod,
-    decode_genome, evaluate_grasp, random_genome, run_search, simulate_batch,
+    COLLISION_MESH_ERROR, EpisodeSpec, Genome, MAX_LANES, ObjectModel, PhysicsConfig, QdConfig,
+    QdMethod, decode_genome, evaluate_grasp, random_genome, run_search, simulate_batch,
 };
+
+/// Session 6's solver: 24 substeps of one relaxation pass each, friction only in that pass.
+fn session6_solver() -> PhysicsConfig {
+    PhysicsConfig {
+        substeps: 24,
+        stabilization_iterations: 1,
+        friction_in_bias_pass: false,
+        ..PhysicsConfig::default()
+    }
+}
 
 fn report() {
     let evals: u64 = std::env::var("QD_BENCH_EVALS")
@@ -27,24 +39,33 @@ fn report() {
         .unwrap_or(20_000);
     let objects = std::env::var("QD_BENCH_OBJECTS")
         .unwrap_or_else(|_| "mug,knife,powerdrill,hammer".to_owned());
+    let baseline = std::env::var("QD_BENCH_BASELINE").is_ok_and(|v| v == "1");
     let threads = rayon::current_num_threads();
     println!(
-        "| object | method | evals | wall s | evals/s/core | successes/1000 | cells | status counts |"
+        "| object | solver | method | evals | wall s | evals/s/core | successes/1000 | cells | status counts |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let mut solvers = vec![("default", PhysicsConfig::default())];
+    if baseline {
+        solvers.push(("session 6", session6_solver()));
+    }
     for name in objects.split(',').filter(|n| *n != "none") {
         let object = resolve_object(name, None, &LoadOptions::default()).expect("bundled object");
-        for method in [QdMethod::MeScs, QdMethod::Random] {
+        for ((solver, physics), method) in solvers
+            .iter()
+            .flat_map(|s| [QdMethod::MeScs, QdMethod::Random].map(|m| (s, m)))
+        {
             let cfg = QdConfig {
                 evaluations: evals,
                 method,
+                physics: physics.clone(),
                 ..QdConfig::default()
             };
             let t = std::time::Instant::now();
             let run = run_search(&object, &cfg, &|_| {}, &AtomicBool::new(false)).expect("search");
             let wall = t.elapsed().as_secs_f64();
             println!(
-                "| {name} | {method:?} | {evals} | {wall:.1} | {:.0} | {:.1} | {} | {:?} |",
+                "| {name} | {solver} | {method:?} | {evals} | {wall:.1} | {:.0} | {:.1} | {} | {:?} |",
                 evals as f64 / run.stats.search_s / threads as f64,
                 run.stats.successes as f64 * 1000.0 / evals as f64,
                 run.archive.grasps.len(),
@@ -91,7 +112,7 @@ fn bench(c: &mut Criterion) {
         // runs them) against the one-at-a-time baseline above, and session 5's episode (one at
         // a time, every triangle in parry's grown bounds of a finger examined).
         let model = ObjectModel::new(&object, cfg.physics.density).expect("model");
-        let parry_triangles = tagrasp_pipeline::qd::PhysicsConfig {
+        let parry_triangles = PhysicsConfig {
             tight_finger_triangles: false,
             ..cfg.physics.clone()
         };
@@ -121,17 +142,22 @@ fn bench(c: &mut Criterion) {
                 friction: cfg.friction,
             })
             .collect();
-        group.bench_function(
-            format!("{name}_100_random_evaluations_1_thread_mesh_1mm_{MAX_LANES}_lanes"),
-            |b| {
-                b.iter(|| {
-                    simulate_batch(&model, &cfg.hand, &cfg.physics, &specs, MAX_LANES)
-                        .iter()
-                        .filter(|o| o.success())
-                        .count()
-                })
-            },
-        );
+        for (label, physics) in [
+            ("", cfg.physics.clone()),
+            ("_session6_solver", session6_solver()),
+        ] {
+            group.bench_function(
+                format!("{name}_100_random_evaluations_1_thread_mesh_1mm_{MAX_LANES}_lanes{label}"),
+                |b| {
+                    b.iter(|| {
+                        simulate_batch(&model, &cfg.hand, &physics, &specs, MAX_LANES)
+                            .iter()
+                            .filter(|o| o.success())
+                            .count()
+                    })
+                },
+            );
+        }
     }
     group.finish();
 }

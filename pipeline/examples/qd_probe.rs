@@ -4,7 +4,8 @@
 //!
 //! `cargo run -p tagrasp-pipeline --example qd_probe -- knife 300`. Overrides, for trying
 //! settings without editing code: `PROBE_HZ` (steps per second), `PROBE_SUB` (substeps),
-//! `PROBE_CLUSTER` (0 or 1: contact clustering), `PROBE_TIGHT` (0 or 1: fingers meet only the
+//! `PROBE_STAB` (relaxation passes per substep), `PROBE_FBIAS` (0 or 1: friction in the
+//! position-correcting pass), `PROBE_CLUSTER` (0 or 1: contact clustering), `PROBE_TIGHT` (0 or 1: fingers meet only the
 //! triangles that can touch them), `PROBE_CHZ` (contact stiffness, Hz), `PROBE_PRED`
 //! (prediction distance, m), `PROBE_RECYCLE` (contact recycle distance, m), `PROBE_ERR` (collision
 //! mesh accuracy, m), `PROBE_TABLE=1` (the object on a table), `PROBE_SHAKE` (scale of the shake
@@ -50,6 +51,12 @@ fn main() {
     }
     if let Some(v) = env("PROBE_SUB") {
         cfg.physics.substeps = v as usize;
+    }
+    if let Some(v) = env("PROBE_STAB") {
+        cfg.physics.stabilization_iterations = v as usize;
+    }
+    if let Some(v) = env("PROBE_FBIAS") {
+        cfg.physics.friction_in_bias_pass = v != 0.0;
     }
     if let Some(v) = env("PROBE_CHZ") {
         cfg.physics.contact_hz = v;
@@ -167,8 +174,10 @@ fn main() {
             }
         );
     }
+    let all_steps: u64 = results.iter().map(|(_, out, _)| u64::from(out.steps)).sum();
     println!(
-        "  {n} genomes in {total:.2} s: {:.0} evals/s on one core{}",
+        "  {n} genomes in {total:.2} s ({:.1} us per episode step): {:.0} evals/s on one core{}",
+        total * 1e6 / all_steps.max(1) as f64,
         n as f64 / total,
         if lanes > 0 {
             format!(" ({lanes} side by side)")

@@ -36,13 +36,15 @@ fn held(
         .collect()
 }
 
-#[test]
-fn knife_outcomes_agree_with_many_more_substeps() {
-    let object = bundled("knife");
+/// Held counts of `n` random genomes of `name` at the default settings and at
+/// [`REFERENCE_SUBSTEPS`]: asserts that the default holds at least 85 % of what the
+/// reference holds and at most 10 % more.
+fn outcomes_agree_with_many_more_substeps(name: &str, n: usize, seed: u64) {
+    let object = bundled(name);
     let cfg = QdConfig::default();
     let model = ObjectModel::new(&object, cfg.physics.density).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-    let genomes: Vec<Genome> = (0..200).map(|_| random_genome(&mut rng)).collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let genomes: Vec<Genome> = (0..n).map(|_| random_genome(&mut rng)).collect();
     let reference = PhysicsConfig {
         substeps: REFERENCE_SUBSTEPS,
         ..cfg.physics.clone()
@@ -61,22 +63,35 @@ fn knife_outcomes_agree_with_many_more_substeps() {
         .filter(|(a, b)| **a && !**b)
         .count();
     eprintln!(
-        "knife: {reference_held} held at {REFERENCE_SUBSTEPS} substeps, {both} of them also at {}, \
-         {default_only} held only at {}",
+        "{name}: {reference_held} held at {REFERENCE_SUBSTEPS} substeps, {both} of them also at \
+         {}, {default_only} held only at {}",
         cfg.physics.substeps, cfg.physics.substeps
     );
-    // A fifth of the genomes hold at least: the comparison means something.
-    assert!(reference_held >= 40, "{reference_held}");
+    // Enough genomes hold for the comparison to mean something.
+    assert!(reference_held >= 40, "{name}: {reference_held}");
     let recall = both as f64 / reference_held as f64;
     let extra = default_only as f64 / reference_held as f64;
     assert!(
         recall >= 0.85,
-        "only {both} of {reference_held} reference grasps held"
+        "{name}: only {both} of {reference_held} reference grasps held"
     );
     assert!(
         extra <= 0.1,
-        "{default_only} grasps held that the reference drops"
+        "{name}: {default_only} grasps held that the reference drops"
     );
+}
+
+#[test]
+fn knife_outcomes_agree_with_many_more_substeps() {
+    outcomes_agree_with_many_more_substeps("knife", 200, 1);
+}
+
+/// The mug is pinched on its thin wall, rim and handle: with friction solved only in the
+/// relaxation pass (rapier's default) and 24 substeps, the settings before this test dropped
+/// a fifth to a third of the grasps that many more substeps hold (81 % recall).
+#[test]
+fn mug_outcomes_agree_with_many_more_substeps() {
+    outcomes_agree_with_many_more_substeps("mug", 800, 1);
 }
 
 /// The search simulates grasps side by side in one world (`simulate_batch`): each one must

@@ -20,6 +20,8 @@ pub struct PhysicsConfig {
     /// Solver substeps per step. The outcome of a grasp is only trusted once it no longer
     /// changes with more: at 8, a third to two thirds of the grasps that hold at 32 or 64
     /// were dropped (the pinched object kept sliding while the solver had not converged).
+    /// With [`Self::friction_in_bias_pass`] and two [`Self::stabilization_iterations`], 16
+    /// hold nine in ten of the grasps that 64 hold, at the cost of 24 without them.
     pub substeps: usize,
     /// Whether the solver merges a finger's contact manifolds of nearly the same normal into
     /// one of at most four points (rapier's contact clustering). A pad pressed on a mesh has
@@ -28,6 +30,17 @@ pub struct PhysicsConfig {
     /// unmerged ones as closely as two converged unmerged runs agree with each other.
     #[serde(default = "contact_clustering_default")]
     pub contact_clustering: bool,
+    /// Relaxation passes per substep after the position-correcting one (rapier's stabilization
+    /// iterations): they converge the velocities of the squeezed object within a substep, at
+    /// a fraction of a substep's cost.
+    #[serde(default = "stabilization_iterations_default")]
+    pub stabilization_iterations: usize,
+    /// Whether friction is solved in the position-correcting pass of each substep as well as
+    /// in the relaxation passes. Off (rapier's default), the pads press the object back into
+    /// place without friction, and a pinched object creeps a little each substep: with it on,
+    /// the outcomes come nearer those of a solver given many more substeps.
+    #[serde(default = "friction_in_bias_pass_default")]
+    pub friction_in_bias_pass: bool,
     /// Whether a finger meets only the mesh triangles that can touch it this step
     /// ([`super::contact::FingerMeshDispatcher`]) instead of every triangle in its bounding
     /// box grown by a tenth (parry's default): the same contacts, fewer box-triangle tests.
@@ -91,6 +104,14 @@ fn contact_clustering_default() -> bool {
     PhysicsConfig::default().contact_clustering
 }
 
+fn stabilization_iterations_default() -> usize {
+    PhysicsConfig::default().stabilization_iterations
+}
+
+fn friction_in_bias_pass_default() -> bool {
+    PhysicsConfig::default().friction_in_bias_pass
+}
+
 fn tight_finger_triangles_default() -> bool {
     PhysicsConfig::default().tight_finger_triangles
 }
@@ -99,8 +120,10 @@ impl Default for PhysicsConfig {
     fn default() -> Self {
         Self {
             dt: 1.0 / 120.0,
-            substeps: 24,
+            substeps: 16,
             contact_clustering: true,
+            stabilization_iterations: 2,
+            friction_in_bias_pass: true,
             tight_finger_triangles: true,
             contact_hz: 600.0,
             contact_damping: 1.0,
@@ -450,6 +473,8 @@ fn new_world(physics: &PhysicsConfig) -> PhysicsWorld {
     p.normalized_contact_recycle_distance = physics.contact_recycle_distance;
     p.normalized_allowed_linear_error = 0.001;
     p.contact_clustering = physics.contact_clustering;
+    p.num_internal_stabilization_iterations = physics.stabilization_iterations;
+    p.friction_in_bias_pass = physics.friction_in_bias_pass;
     world
 }
 

@@ -299,14 +299,19 @@ mod tests {
     fn off_centre_box_is_held_and_the_closing_stalls_early() {
         // The TCP 10 mm off the 40 mm box's mid-plane: the first finger pushes the box until the
         // other touches; the pair then holds it steady at the force limit, and the closing ends
-        // well before its 0.6 s (72 steps) limit. The lift and shake take 115 steps.
-        let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
+        // well before its 0.6 s (72 steps) limit. The lift and shake take 115 steps. The box is
+        // 24 mm tall and the pads cover its whole height, so the push goes through its centre
+        // of mass: pushed above it (the TCP 15 mm below the top of a 60 mm box), the floating
+        // box tips by a few degrees before the second pad meets it, and is held tipped (2.2 mm
+        // wider than it is at any substep count).
+        let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.012), 3000);
         let model = model_of(&object);
         let hand = PandaHand::default();
-        let pose = Translation3::new(0.01, 0.0, 0.0) * top_down(0.015, true);
+        let pose = Translation3::new(0.01, 0.0, 0.0) * top_down(-0.004, true);
         let out = evaluate_grasp(&model, &hand, &PhysicsConfig::default(), &pose, 1.0);
         assert_eq!(out.status, GraspStatus::Held, "{out:?}");
-        assert!((out.width - 0.04).abs() < 0.002, "width {}", out.width);
+        assert!((out.width - 0.04).abs() < 5e-4, "{out:?}");
+        assert!(out.contact.coords.norm() < 0.002, "p_g {:?}", out.contact);
         assert!(
             (out.force - hand.max_force).abs() < 0.1 * hand.max_force,
             "force {}",
