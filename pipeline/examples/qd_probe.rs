@@ -5,13 +5,14 @@
 //! `cargo run -p tagrasp-pipeline --example qd_probe -- knife 300`. Overrides, for trying
 //! settings without editing code: `PROBE_HZ` (steps per second), `PROBE_SUB` (substeps),
 //! `PROBE_STAB` (relaxation passes per substep), `PROBE_FBIAS` (0 or 1: friction in the
-//! position-correcting pass), `PROBE_CLUSTER` (0 or 1: contact clustering), `PROBE_TIGHT` (0 or 1: fingers meet only the
-//! triangles that can touch them), `PROBE_CHZ` (contact stiffness, Hz), `PROBE_PRED`
-//! (prediction distance, m), `PROBE_RECYCLE` (contact recycle distance, m), `PROBE_ERR` (collision
-//! mesh accuracy, m), `PROBE_TABLE=1` (the object on a table), `PROBE_SHAKE` (scale of the shake
-//! periods), `PROBE_XMAX` (only poses with the TCP at x <= this, m), `PROBE_LANES` (run the
-//! episodes that many side by side in one world, as the search does), `PROBE_DUMP` (a file to
-//! write each genome's outcome to, one line each, for comparing two settings genome by genome).
+//! position-correcting pass), `PROBE_CLUSTER` (0 or 1: contact clustering), `PROBE_TIGHT` (0
+//! or 1: fingers meet only the triangles that can touch them), `PROBE_CHZ` (contact
+//! stiffness, Hz), `PROBE_PRED` (prediction distance, m), `PROBE_RECYCLE` (contact recycle
+//! distance, m), `PROBE_ERR` (collision mesh accuracy, m), `PROBE_TABLE=1` (the object on a
+//! table), `PROBE_SHAKE` (scale of the shake periods), `PROBE_XMAX` (only poses with the TCP at
+//! x <= this, m), `PROBE_LANES` (run the episodes that many side by side in one world, as the
+//! search does), `PROBE_DUMP` (a file to write each genome's outcome to, one line each, for
+//! comparing two settings genome by genome).
 
 use nalgebra::Isometry3;
 use rand::SeedableRng as _;
