@@ -39,11 +39,11 @@ fn held(
 /// Held counts of `n` random genomes of `name` at the default settings and at
 /// [`REFERENCE_SUBSTEPS`]: asserts that the default holds at least 85 % of what the
 /// reference holds and at most 10 % more.
-fn outcomes_agree_with_many_more_substeps(name: &str, n: usize, seed: u64) {
+fn outcomes_agree_with_many_more_substeps(name: &str, n: usize) {
     let object = bundled(name);
     let cfg = QdConfig::default();
     let model = ObjectModel::new(&object, cfg.physics.density).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let genomes: Vec<Genome> = (0..n).map(|_| random_genome(&mut rng)).collect();
     let reference = PhysicsConfig {
         substeps: REFERENCE_SUBSTEPS,
@@ -83,15 +83,15 @@ fn outcomes_agree_with_many_more_substeps(name: &str, n: usize, seed: u64) {
 
 #[test]
 fn knife_outcomes_agree_with_many_more_substeps() {
-    outcomes_agree_with_many_more_substeps("knife", 200, 1);
+    outcomes_agree_with_many_more_substeps("knife", 200);
 }
 
 /// The mug is pinched on its thin wall, rim and handle: with friction solved only in the
 /// relaxation pass (rapier's default) and 24 substeps, the settings before this test dropped
-/// a fifth to a third of the grasps that many more substeps hold (81 % recall).
+/// a fifth to a third of the grasps that many more substeps hold (here 55 of 66, 83 %).
 #[test]
 fn mug_outcomes_agree_with_many_more_substeps() {
-    outcomes_agree_with_many_more_substeps("mug", 800, 1);
+    outcomes_agree_with_many_more_substeps("mug", 800);
 }
 
 /// The search simulates grasps side by side in one world (`simulate_batch`): each one must
