@@ -180,7 +180,9 @@ pub fn score_archive(
             k_dist: config.k_dist,
         });
     }
-    let all = PointIndex::new(&object.points).ok_or(ScoreError::NoPoints)?;
+    if object.points.is_empty() {
+        return Err(ScoreError::NoPoints);
+    }
     vocabulary.validate(object.points.len())?;
     let label_index = |which, label: &str| {
         vocabulary
@@ -200,8 +202,14 @@ pub fn score_archive(
         .filter(|&(_, &l)| l == task_li)
         .map(|(p, _)| *p)
         .collect();
+    let (all, task_index) = rayon::join(
+        || PointIndex::new(&object.points),
+        || PointIndex::new(&task_points),
+    );
     // The partition invariant guarantees the task part has points.
-    let task_index = PointIndex::new(&task_points).ok_or(ScoreError::NoPoints)?;
+    let (Some(all), Some(task_index)) = (all, task_index) else {
+        return Err(ScoreError::NoPoints);
+    };
     let max_force = archive
         .grasps
         .iter()
@@ -270,6 +278,7 @@ mod tests {
     use super::*;
     use crate::{Grasp, GripperSpec};
     use nalgebra::{Isometry3, Vector3};
+    use rand::Rng as _;
 
     /// A rod along x from 0 to 0.2 m: x < 0.1 is "handle", the rest "head".
     fn rod() -> (Object, Vocabulary) {
@@ -349,6 +358,105 @@ mod tests {
         assert!((best.score - (400.0 + 0.01)).abs() < 1e-3);
         let second = &r.entries[1];
         assert!((second.score - (300.0 + 0.08)).abs() < 1e-3);
+    }
+
+    #[test]
+    fn labels_and_d_task_are_those_of_a_linear_scan() {
+        // A noisy tube 0.2 m long in three parts, and contacts both on it and far off it (up
+        // to 0.15 m away, where the bounded search matters most), in random archive order.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let points: Vec<Point3<f32>> = (0..3000)
+            .map(|_| {
+                let x = rng.random_range(0.0..0.2f32);
+                let a = rng.random_range(0.0..std::f32::consts::TAU);
+                let r = 0.02 + rng.random_range(-0.002..0.002f32);
+                Point3::new(x, r * a.cos(), r * a.sin())
+            })
+            .collect();
+        let point_label: Vec<u32> = points
+            .iter()
+            .map(|p| u32::from(p.x >= 0.08) + u32::from(p.x >= 0.15))
+            .collect();
+        let grasps: Vec<Grasp> = (0..2000)
+            .map(|i| {
+                let contact = if i % 3 == 0 {
+                    Point3::new(
+                        rng.random_range(-0.15..0.35f32),
+                        rng.random_range(-0.15..0.15f32),
+                        rng.random_range(-0.15..0.15f32),
+                    )
+                } else {
+                    points[rng.random_range(0..points.len())]
+                        + Vector3::new(0.0, 0.0, rng.random_range(-0.003..0.003f32))
+                };
+                Grasp {
+                    contact,
+                    ..grasp(0.0, rng.random_range(10.0..70.0))
+                }
+            })
+            .collect();
+        let object = Object {
+            name: "tube".into(),
+            normals: vec![Vector3::z(); points.len()],
+            points,
+            ..Default::default()
+        };
+        let vocabulary = Vocabulary {
+            labels: vec!["handle".into(), "body".into(), "head".into()],
+            point_label,
+        };
+        let a = archive(grasps);
+        let r = score_archive(
+            &object,
+            &vocabulary,
+            &a,
+            "handle",
+            "head",
+            &ScoreConfig::default(),
+        )
+        .unwrap();
+        assert_eq!(r.entries.len(), a.grasps.len());
+        let mut seen = vec![false; a.grasps.len()];
+        for e in &r.entries {
+            seen[e.archive_index] = true;
+            let c = a.grasps[e.archive_index].contact;
+            let distance = |p: &Point3<f32>| (p - c).norm();
+            let nearest = (0..object.points.len())
+                .min_by(|&i, &j| {
+                    distance(&object.points[i]).total_cmp(&distance(&object.points[j]))
+                })
+                .unwrap();
+            let d_task = object
+                .points
+                .iter()
+                .zip(&vocabulary.point_label)
+                .filter(|&(_, &l)| l == 2)
+                .map(|(p, _)| distance(p))
+                .fold(f32::INFINITY, f32::min);
+            assert_eq!(
+                e.grasped_label, vocabulary.point_label[nearest],
+                "grasp {}",
+                e.archive_index
+            );
+            assert!(
+                (e.d_task - d_task).abs() < 1e-6,
+                "grasp {}: d_task {} vs {d_task}",
+                e.archive_index,
+                e.d_task
+            );
+            let expected = if e.grasped_label == 0 {
+                10.0 * a.grasps[e.archive_index].force + d_task
+            } else {
+                0.0
+            };
+            assert!(
+                (e.score - expected).abs() < 1e-3,
+                "grasp {}",
+                e.archive_index
+            );
+        }
+        assert!(seen.iter().all(|&s| s), "every grasp is ranked once");
+        assert!(r.entries.windows(2).all(|w| w[0].score >= w[1].score));
     }
 
     #[test]
