@@ -178,12 +178,81 @@ fn a_missing_file_is_an_error_in_the_window() {
     h.state_mut().open_object(ObjectSource::File {
         path: "/nonexistent/thing.stl".into(),
         name: "thing".into(),
+        unit: Default::default(),
     });
     settle(&mut h);
     let app = h.state();
     let last = app.messages.last().expect("an error is shown");
     assert!(last.is_error && last.text.contains("thing.stl"), "{last:?}");
     assert!(app.document.object.is_none());
+}
+
+/// A binary STL of an axis-aligned cube `size` across (in the file's units), from the origin.
+fn cube_stl(size: f32) -> Vec<u8> {
+    let corner =
+        |i: usize| [i & 1, (i >> 1) & 1, (i >> 2) & 1].map(|b| if b == 1 { size } else { 0.0 });
+    // Two triangles per face, counter-clockwise seen from outside.
+    let faces = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let mut bytes = vec![0u8; 80];
+    bytes.extend_from_slice(&12u32.to_le_bytes());
+    for [a, b, c, d] in faces {
+        for t in [[a, b, c], [a, c, d]] {
+            bytes.extend_from_slice(&[0u8; 12]);
+            for v in t {
+                for x in corner(v) {
+                    bytes.extend_from_slice(&x.to_le_bytes());
+                }
+            }
+            bytes.extend_from_slice(&[0u8; 2]);
+        }
+    }
+    bytes
+}
+
+#[test]
+fn a_millimetre_file_opens_at_its_size_with_its_unit() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("block_mm.stl");
+    std::fs::write(&path, cube_stl(40.0)).unwrap();
+    let mut h = harness(GuiOptions::default());
+    // Typed path, metres: 69 m across is refused, naming the file and the option.
+    h.state_mut().panels.open_path = path.display().to_string();
+    h.state_mut().panels.open_name = "block".into();
+    h.run();
+    h.get_by_label("Open").click();
+    settle(&mut h);
+    let last = h
+        .state()
+        .messages
+        .last()
+        .expect("an error is shown")
+        .clone();
+    assert!(
+        last.is_error && last.text.contains("block_mm.stl") && last.text.contains("--units mm"),
+        "{last:?}"
+    );
+    assert!(h.state().document.object.is_none());
+    // The same file in millimetres: a 40 mm block.
+    h.state_mut().panels.open_unit = tagrasp_pipeline::input::LengthUnit::Millimetre;
+    h.run();
+    h.get_by_label("Open").click();
+    settle(&mut h);
+    let app = h.state();
+    let object = app.document.object.as_ref().expect("the block is open");
+    assert_eq!(object.name, "block");
+    let expected = 0.04 * 3f32.sqrt();
+    assert!(
+        (object.diagonal() - expected).abs() < 1e-4,
+        "{}",
+        object.diagonal()
+    );
 }
 
 #[test]

@@ -4,7 +4,7 @@
 use nalgebra::{Point3, Vector3};
 use std::path::{Path, PathBuf};
 use tagrasp_pipeline::catalogue::{Catalogue, CatalogueError};
-use tagrasp_pipeline::input::{InputError, LoadOptions, load_object, signed_volume};
+use tagrasp_pipeline::input::{InputError, LengthUnit, LoadOptions, load_object, signed_volume};
 use tagrasp_pipeline::{Object, TriMesh};
 
 const HALF: f32 = 0.05;
@@ -874,6 +874,63 @@ fn units_out_of_range_are_reported_with_the_size() {
     let km = write(dir.path(), "km.stl", &binary_stl(&scaled(1e-3), b""));
     let err = expect_error(&km, &o, "kilometres");
     assert!(err.to_string().contains("1.732e-4 m across"), "{err}");
+}
+
+#[test]
+fn files_in_other_units_are_converted_to_metres() {
+    let dir = tempfile::tempdir().unwrap();
+    // The test cube written in millimetres is the metre cube once the unit is given.
+    let mm: Vec<[Point3<f32>; 3]> = cube_triangles()
+        .iter()
+        .map(|t| t.map(|p| p * 1000.0))
+        .collect();
+    let path = write(dir.path(), "cube_mm.stl", &binary_stl(&mm, b""));
+    let o = LoadOptions {
+        unit: LengthUnit::Millimetre,
+        ..opts(500)
+    };
+    let object = load_object(&path, "cube", &o).unwrap();
+    assert_is_cube(&object, 500);
+    // A cloud in inches: the same sphere as in metres, within float rounding.
+    let (points, _) = sphere(400, Vector3::new(0.1, 0.0, 0.0));
+    let xyz: String = points
+        .iter()
+        .map(|p| format!("{} {} {}\n", p.x / 0.0254, p.y / 0.0254, p.z / 0.0254))
+        .collect();
+    let path = write(dir.path(), "sphere_in.xyz", xyz.as_bytes());
+    let o = LoadOptions {
+        unit: LengthUnit::Inch,
+        ..opts(400)
+    };
+    assert_same_points(&load_object(&path, "ball", &o).unwrap(), &points, 1e-6);
+    // Without the unit the millimetre file is refused as too large, naming the option; the
+    // metre file with a wrong unit, as too small.
+    expect_error(&dir.path().join("cube_mm.stl"), &opts(500), "--units mm");
+    let mm_cube = write(
+        dir.path(),
+        "cube_m.stl",
+        &binary_stl(&cube_triangles(), b""),
+    );
+    let o = LoadOptions {
+        unit: LengthUnit::Millimetre,
+        ..opts(500)
+    };
+    expect_error(&mm_cube, &o, "smaller than 1 mm");
+    // The CLI's spellings.
+    for (text, unit) in [
+        ("m", LengthUnit::Metre),
+        ("CM", LengthUnit::Centimetre),
+        (" mm", LengthUnit::Millimetre),
+        ("in", LengthUnit::Inch),
+    ] {
+        assert_eq!(text.parse::<LengthUnit>(), Ok(unit));
+        assert_eq!(unit.to_string().parse::<LengthUnit>(), Ok(unit));
+    }
+    let err = "ft".parse::<LengthUnit>().unwrap_err();
+    assert!(
+        err.contains("\"ft\"") && err.contains("m, cm, mm, in"),
+        "{err}"
+    );
 }
 
 #[test]

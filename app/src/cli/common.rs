@@ -3,7 +3,7 @@
 use anyhow::Context as _;
 use std::path::PathBuf;
 use tagrasp_pipeline::catalogue::resolve_object;
-use tagrasp_pipeline::input::LoadOptions;
+use tagrasp_pipeline::input::{LengthUnit, LoadOptions};
 use tagrasp_pipeline::views::{ViewError, ViewOptions, render_views};
 use tagrasp_pipeline::{Object, PcaFrame, ViewImage};
 use tagrasp_render::{AdapterPreference, GpuContext, HeadlessRenderer, create_headless_context};
@@ -26,6 +26,10 @@ pub struct ObjectArgs {
     /// Seed of the sampling (same seed, same points).
     #[arg(long, value_name = "S", default_value_t = 0)]
     pub seed: u64,
+    /// The length unit of the --mesh file's coordinates (m, cm, mm or in): CAD exports are
+    /// often in millimetres. The object is converted to metres as it is read.
+    #[arg(long, value_name = "UNIT", default_value_t = LengthUnit::Metre)]
+    pub units: LengthUnit,
 }
 
 // The subcommands that flatten `ObjectArgs` are written by other modules; until they exist the
@@ -37,6 +41,7 @@ impl ObjectArgs {
         LoadOptions {
             num_points: self.points,
             seed: self.seed,
+            unit: self.units,
             ..LoadOptions::default()
         }
     }
@@ -48,6 +53,11 @@ impl ObjectArgs {
         anyhow::ensure!(
             !name.is_empty(),
             "--object needs a name (a bundled object, or the category of the object in --mesh)"
+        );
+        anyhow::ensure!(
+            self.mesh.is_some() || self.units == LengthUnit::Metre,
+            "--units {} applies to a --mesh file; the bundled objects are in metres",
+            self.units
         );
         resolve_object(name, self.mesh.as_deref(), &self.load_options())
             .with_context(|| format!("cannot load object {name:?}"))
@@ -113,6 +123,12 @@ mod tests {
         assert_eq!(b.mesh, Some(PathBuf::from("m.stl")));
         assert_eq!(b.load_options().num_points, 500);
         assert_eq!(b.load_options().seed, 3);
+        assert_eq!(a.units, LengthUnit::Metre);
+        let mm = parse(&["--object", "x", "--mesh", "m.stl", "--units", "mm"]);
+        assert_eq!(mm.load_options().unit, LengthUnit::Millimetre);
+        let bad = Cli::try_parse_from(["tagrasp", "--object", "x", "--units", "ft"]);
+        let err = bad.err().expect("an unknown unit is refused").to_string();
+        assert!(err.contains("unknown length unit \"ft\""), "{err}");
         assert!(
             Cli::try_parse_from(["tagrasp"]).is_err(),
             "--object is required"
@@ -141,6 +157,15 @@ mod tests {
             .join(": ");
         assert!(line.contains("missing.stl"), "{line}");
         assert!(line.contains("no such file"), "{line}");
+    }
+
+    #[test]
+    fn units_apply_to_mesh_files_only() {
+        let err = parse(&["--object", "mug", "--units", "mm"])
+            .load()
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("--units mm applies to a --mesh file"), "{err}");
     }
 
     #[test]

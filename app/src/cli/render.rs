@@ -94,6 +94,7 @@ mod tests {
                 mesh: mesh.map(PathBuf::from),
                 points: 3000,
                 seed: 1,
+                units: tagrasp_pipeline::input::LengthUnit::Metre,
             },
             out: out.to_path_buf(),
             size: 64,

@@ -69,6 +69,8 @@ pub struct PanelState {
     pub open_path: String,
     /// Category name for an object file.
     pub open_name: String,
+    /// Length unit of the object files opened next (dialog, typed path or dropped).
+    pub open_unit: tagrasp_pipeline::input::LengthUnit,
     /// Show the "unsaved changes" dialog.
     pub confirm_close: bool,
     /// Plan playback running.
@@ -680,7 +682,8 @@ impl GuiApp {
             let path = file.path().to_path_buf();
             if !path.as_os_str().is_empty() {
                 let name = object_name_from_path(&path);
-                self.open_object(ObjectSource::File { path, name });
+                let unit = self.panels.open_unit;
+                self.open_object(ObjectSource::File { path, name, unit });
             }
         }
     }

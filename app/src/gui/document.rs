@@ -4,6 +4,7 @@
 use super::edits::{EditError, EditHistory, VocabEdit};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
+use tagrasp_pipeline::input::LengthUnit;
 use tagrasp_pipeline::plan::Plan;
 use tagrasp_pipeline::{Archive, Object, PcaFrame, TaskParts, Vocabulary};
 
@@ -19,6 +20,9 @@ pub enum ObjectSource {
         path: PathBuf,
         /// The object's category name.
         name: String,
+        /// The length unit of the file's coordinates (metres when absent).
+        #[serde(default)]
+        unit: LengthUnit,
     },
 }
 

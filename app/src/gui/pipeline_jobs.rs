@@ -59,7 +59,7 @@ pub fn bundled_objects() -> anyhow::Result<Vec<BundledObject>> {
 /// Loads an object through the pipeline's input stage: a bundled one by name or a file.
 /// Returns it with its Table I tasks.
 pub fn load_object(source: &ObjectSource) -> anyhow::Result<(Object, Vec<String>)> {
-    let options = tagrasp_pipeline::input::LoadOptions::default();
+    let mut options = tagrasp_pipeline::input::LoadOptions::default();
     match source {
         ObjectSource::Bundled(name) => {
             let catalogue = tagrasp_pipeline::catalogue::Catalogue::bundled()?;
@@ -67,8 +67,11 @@ pub fn load_object(source: &ObjectSource) -> anyhow::Result<(Object, Vec<String>
             let object = tagrasp_pipeline::input::load_object(&entry.mesh, &entry.name, &options)?;
             Ok((object, entry.tasks.clone()))
         }
-        ObjectSource::File { path, name } => Ok((
-            tagrasp_pipeline::input::load_object(path, name, &options)?,
+        ObjectSource::File { path, name, unit } => Ok((
+            {
+                options.unit = *unit;
+                tagrasp_pipeline::input::load_object(path, name, &options)?
+            },
             Vec::new(),
         )),
     }

@@ -50,6 +50,9 @@ pub struct LoadOptions {
     pub seed: u64,
     /// Files larger than this are refused before they are read (default 512 MiB).
     pub max_file_bytes: u64,
+    /// The length unit of the file's coordinates (default metres): CAD exports are often in
+    /// millimetres. The object is converted to metres as it is read.
+    pub unit: LengthUnit,
 }
 
 impl Default for LoadOptions {
@@ -58,6 +61,83 @@ impl Default for LoadOptions {
             num_points: 20_000,
             seed: 0,
             max_file_bytes: 512 * 1024 * 1024,
+            unit: LengthUnit::Metre,
+        }
+    }
+}
+
+/// The length unit of an input file's coordinates; serialised as its symbol (`"mm"`).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+pub enum LengthUnit {
+    /// Metres (tagrasp's own unit).
+    #[default]
+    #[serde(rename = "m")]
+    Metre,
+    /// Centimetres.
+    #[serde(rename = "cm")]
+    Centimetre,
+    /// Millimetres (most CAD exports).
+    #[serde(rename = "mm")]
+    Millimetre,
+    /// Inches.
+    #[serde(rename = "in")]
+    Inch,
+}
+
+impl LengthUnit {
+    /// Every unit, in the order the CLI lists them.
+    pub const ALL: [Self; 4] = [Self::Metre, Self::Centimetre, Self::Millimetre, Self::Inch];
+
+    /// Metres in one of this unit.
+    pub fn metres(self) -> f32 {
+        match self {
+            Self::Metre => 1.0,
+            Self::Centimetre => 0.01,
+            Self::Millimetre => 0.001,
+            Self::Inch => 0.0254,
+        }
+    }
+
+    /// The unit's symbol, as `--units` takes it.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Self::Metre => "m",
+            Self::Centimetre => "cm",
+            Self::Millimetre => "mm",
+            Self::Inch => "in",
+        }
+    }
+}
+
+impl std::fmt::Display for LengthUnit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.symbol())
+    }
+}
+
+impl std::str::FromStr for LengthUnit {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let s = s.trim();
+        Self::ALL
+            .into_iter()
+            .find(|u| u.symbol().eq_ignore_ascii_case(s))
+            .ok_or_else(|| {
+                let symbols: Vec<&str> = Self::ALL.iter().map(|u| u.symbol()).collect();
+                format!("unknown length unit {s:?} (one of {})", symbols.join(", "))
+            })
+    }
+}
+
+/// Converts coordinates in `unit` to metres, in place.
+fn to_metres(points: &mut [Point3<f32>], unit: LengthUnit) {
+    if unit != LengthUnit::Metre {
+        let k = unit.metres();
+        for p in points {
+            p.coords *= k;
         }
     }
 }
@@ -446,7 +526,7 @@ fn check_units(points: &[Point3<f32>], path: &Path) -> Result<(), InputError> {
     };
     let diagonal_m = (hi - lo).norm();
     let hint = if diagonal_m > MAX_DIAGONAL_M {
-        "larger than 10 m, looks like millimetres (or centimetres)"
+        "larger than 10 m, looks like millimetres or centimetres (give the file's unit: --units mm, or File units in the GUI)"
     } else if diagonal_m < MIN_DIAGONAL_M {
         "smaller than 1 mm, looks like kilometres (or a scale error)"
     } else {
@@ -548,6 +628,8 @@ fn object_from_mesh(
             other => parse_error(path, format, None, other.to_string()),
         });
     }
+    let mut mesh = mesh;
+    to_metres(&mut mesh.vertices, opts.unit);
     let welded = weld_mesh(&mesh);
     drop(mesh);
     if welded.triangles.is_empty() {
@@ -609,6 +691,8 @@ fn object_from_cloud(
             min: MIN_POINTS,
         });
     }
+    let mut points = points;
+    to_metres(&mut points, opts.unit);
     check_units(&points, path)?;
     let kept: Vec<usize> = if points.len() > opts.num_points {
         let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);

@@ -83,7 +83,8 @@ impl GuiApp {
             .pick_file()
         {
             let name = crate::gui::app::object_name_from_path(&path);
-            self.open_object(crate::gui::document::ObjectSource::File { path, name });
+            let unit = self.panels.open_unit;
+            self.open_object(crate::gui::document::ObjectSource::File { path, name, unit });
         }
     }
 

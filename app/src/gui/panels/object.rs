@@ -3,6 +3,7 @@
 use crate::gui::app::GuiApp;
 use crate::gui::document::ObjectSource;
 use std::path::PathBuf;
+use tagrasp_pipeline::input::LengthUnit;
 
 impl GuiApp {
     pub(crate) fn object_panel(&mut self, ui: &mut egui::Ui) {
@@ -43,8 +44,22 @@ impl GuiApp {
                         } else {
                             self.panels.open_name.trim().to_owned()
                         };
-                        self.open_object(ObjectSource::File { path, name });
+                        let unit = self.panels.open_unit;
+                        self.open_object(ObjectSource::File { path, name, unit });
                     }
+                });
+                ui.horizontal(|ui| {
+                    egui::ComboBox::from_label("file units")
+                        .selected_text(self.panels.open_unit.symbol())
+                        .show_ui(ui, |ui| {
+                            for unit in LengthUnit::ALL {
+                                ui.selectable_value(
+                                    &mut self.panels.open_unit,
+                                    unit,
+                                    unit.symbol(),
+                                );
+                            }
+                        });
                 });
                 if let Some(o) = &self.document.object {
                     ui.label(format!(
