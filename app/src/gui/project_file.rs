@@ -92,4 +92,21 @@ mod tests {
         );
         assert!(missing.contains("none.json"), "{missing}");
     }
+
+    #[test]
+    fn a_file_source_keeps_its_unit_and_older_files_read_as_metres() {
+        let mm = ObjectSource::File {
+            path: "bracket.stl".into(),
+            name: "bracket".into(),
+            unit: tagrasp_pipeline::input::LengthUnit::Millimetre,
+        };
+        let json = serde_json::to_string(&mm).unwrap();
+        assert!(json.contains(r#""unit":"mm""#), "{json}");
+        assert_eq!(serde_json::from_str::<ObjectSource>(&json).unwrap(), mm);
+        let older = r#"{"file":{"path":"bracket.stl","name":"bracket"}}"#;
+        let ObjectSource::File { unit, .. } = serde_json::from_str(older).unwrap() else {
+            panic!("a file source");
+        };
+        assert_eq!(unit, tagrasp_pipeline::input::LengthUnit::Metre);
+    }
 }
