@@ -330,6 +330,19 @@ mod tests {
         }
     }
 
+    /// The ranking for grasping the handle to use the head, at the paper's gains.
+    fn rank(object: &Object, vocabulary: &Vocabulary, archive: &Archive) -> Ranking {
+        score_archive(
+            object,
+            vocabulary,
+            archive,
+            "handle",
+            "head",
+            &ScoreConfig::default(),
+        )
+        .unwrap()
+    }
+
     #[test]
     fn off_grasp_part_scores_zero_and_force_and_distance_win() {
         let (object, vocabulary) = rod();
@@ -339,15 +352,7 @@ mod tests {
             grasp(0.02, 30.0), // handle, farther from the head: wins over the previous
             grasp(0.09, 40.0), // handle, more force: best
         ]);
-        let r = score_archive(
-            &object,
-            &vocabulary,
-            &a,
-            "handle",
-            "head",
-            &ScoreConfig::default(),
-        )
-        .unwrap();
+        let r = rank(&object, &vocabulary, &a);
         let order: Vec<usize> = r.entries.iter().map(|e| e.archive_index).collect();
         assert_eq!(order, vec![3, 2, 1, 0]);
         assert_eq!(r.entries[3].score, 0.0);
@@ -406,15 +411,7 @@ mod tests {
             point_label,
         };
         let a = archive(grasps);
-        let r = score_archive(
-            &object,
-            &vocabulary,
-            &a,
-            "handle",
-            "head",
-            &ScoreConfig::default(),
-        )
-        .unwrap();
+        let r = rank(&object, &vocabulary, &a);
         assert_eq!(r.entries.len(), a.grasps.len());
         let mut seen = vec![false; a.grasps.len()];
         for e in &r.entries {
@@ -485,15 +482,7 @@ mod tests {
         };
         let r = score_archive(&object, &vocabulary, &a, "handle", "head", &far).unwrap();
         assert_eq!(r.best().unwrap().archive_index, 1);
-        let r = score_archive(
-            &object,
-            &vocabulary,
-            &a,
-            "handle",
-            "head",
-            &ScoreConfig::default(),
-        )
-        .unwrap();
+        let r = rank(&object, &vocabulary, &a);
         assert_eq!(r.best().unwrap().archive_index, 0);
     }
 
@@ -503,15 +492,7 @@ mod tests {
         let mut failed = grasp(0.0, 70.0);
         failed.success = false;
         let a = archive(vec![grasp(0.05, 30.0), failed, grasp(0.05, 30.0)]);
-        let r = score_archive(
-            &object,
-            &vocabulary,
-            &a,
-            "handle",
-            "head",
-            &ScoreConfig::default(),
-        )
-        .unwrap();
+        let r = rank(&object, &vocabulary, &a);
         let order: Vec<usize> = r.entries.iter().map(|e| e.archive_index).collect();
         assert_eq!(order, vec![0, 2, 1]);
         assert_eq!(r.entries[2].score, 0.0);
@@ -525,15 +506,7 @@ mod tests {
             .collect();
         grasps.push(grasp(0.05, 50.0));
         let a = archive(grasps);
-        let r = score_archive(
-            &object,
-            &vocabulary,
-            &a,
-            "handle",
-            "head",
-            &ScoreConfig::default(),
-        )
-        .unwrap();
+        let r = rank(&object, &vocabulary, &a);
         let c1 = r.control_group(&a, 3, 7);
         let c2 = r.control_group(&a, 3, 7);
         assert_eq!(c1, c2);

@@ -181,6 +181,13 @@ impl GuiApp {
         });
     }
 
+    /// Opens the object file `path` as the category `name`, in the panel's file unit (the
+    /// file dialog, a typed path and a dropped file all come here).
+    pub fn open_object_file(&mut self, path: PathBuf, name: String) {
+        let unit = self.panels.open_unit;
+        self.open_object(ObjectSource::File { path, name, unit });
+    }
+
     /// Opens an object in the background.
     pub fn open_object(&mut self, source: ObjectSource) {
         self.opened_at = Some(Instant::now());
@@ -682,8 +689,7 @@ impl GuiApp {
             let path = file.path().to_path_buf();
             if !path.as_os_str().is_empty() {
                 let name = object_name_from_path(&path);
-                let unit = self.panels.open_unit;
-                self.open_object(ObjectSource::File { path, name, unit });
+                self.open_object_file(path, name);
             }
         }
     }

@@ -59,21 +59,23 @@ pub fn bundled_objects() -> anyhow::Result<Vec<BundledObject>> {
 /// Loads an object through the pipeline's input stage: a bundled one by name or a file.
 /// Returns it with its Table I tasks.
 pub fn load_object(source: &ObjectSource) -> anyhow::Result<(Object, Vec<String>)> {
-    let mut options = tagrasp_pipeline::input::LoadOptions::default();
+    use tagrasp_pipeline::input::LoadOptions;
     match source {
         ObjectSource::Bundled(name) => {
             let catalogue = tagrasp_pipeline::catalogue::Catalogue::bundled()?;
             let entry = catalogue.find(name)?;
+            let options = LoadOptions::default();
             let object = tagrasp_pipeline::input::load_object(&entry.mesh, &entry.name, &options)?;
             Ok((object, entry.tasks.clone()))
         }
-        ObjectSource::File { path, name, unit } => Ok((
-            {
-                options.unit = *unit;
-                tagrasp_pipeline::input::load_object(path, name, &options)?
-            },
-            Vec::new(),
-        )),
+        ObjectSource::File { path, name, unit } => {
+            let options = LoadOptions {
+                unit: *unit,
+                ..LoadOptions::default()
+            };
+            let object = tagrasp_pipeline::input::load_object(path, name, &options)?;
+            Ok((object, Vec::new()))
+        }
     }
 }
 

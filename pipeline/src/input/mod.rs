@@ -606,7 +606,7 @@ pub fn weld_mesh(mesh: &TriMesh) -> TriMesh {
 }
 
 fn object_from_mesh(
-    mesh: TriMesh,
+    mut mesh: TriMesh,
     format: Format,
     path: &Path,
     name: &str,
@@ -628,7 +628,6 @@ fn object_from_mesh(
             other => parse_error(path, format, None, other.to_string()),
         });
     }
-    let mut mesh = mesh;
     to_metres(&mut mesh.vertices, opts.unit);
     let welded = weld_mesh(&mesh);
     drop(mesh);
@@ -670,7 +669,7 @@ fn object_from_mesh(
 }
 
 fn object_from_cloud(
-    points: Vec<Point3<f32>>,
+    mut points: Vec<Point3<f32>>,
     file_normals: Option<Vec<Vector3<f32>>>,
     path: &Path,
     name: &str,
@@ -691,7 +690,6 @@ fn object_from_cloud(
             min: MIN_POINTS,
         });
     }
-    let mut points = points;
     to_metres(&mut points, opts.unit);
     check_units(&points, path)?;
     let kept: Vec<usize> = if points.len() > opts.num_points {

@@ -83,8 +83,7 @@ impl GuiApp {
             .pick_file()
         {
             let name = crate::gui::app::object_name_from_path(&path);
-            let unit = self.panels.open_unit;
-            self.open_object(crate::gui::document::ObjectSource::File { path, name, unit });
+            self.open_object_file(path, name);
         }
     }
 

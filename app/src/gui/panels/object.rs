@@ -44,8 +44,7 @@ impl GuiApp {
                         } else {
                             self.panels.open_name.trim().to_owned()
                         };
-                        let unit = self.panels.open_unit;
-                        self.open_object(ObjectSource::File { path, name, unit });
+                        self.open_object_file(path, name);
                     }
                 });
                 ui.horizontal(|ui| {
