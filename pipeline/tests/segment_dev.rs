@@ -6,38 +6,6 @@ mod segment_support;
 use segment_support::*;
 use tagrasp_pipeline::eval::{PartRegions, part_ious};
 use tagrasp_pipeline::label::lexicon::same_part;
-use tagrasp_pipeline::label::offline::OfflineLabeler;
-use tagrasp_pipeline::label::{LabelInput, Labeler};
-use tagrasp_pipeline::project::project;
-use tagrasp_pipeline::segment::{GeometricSegmenter, Segmenter, segment_masks};
-use tagrasp_pipeline::{Object, PcaFrame, Vocabulary};
-
-fn vocabulary_of(object: &Object) -> Vocabulary {
-    let frame = PcaFrame::from_points(&object.points).unwrap();
-    let views = point_views(object, &frame, 160);
-    let segmentation = GeometricSegmenter::default()
-        .segment(object, &frame, &views)
-        .unwrap();
-    let masks = segment_masks(object.points.len(), &views, &segmentation);
-    let labeler = OfflineLabeler;
-    let candidates = labeler.candidate_labels(&object.name, &views[0]).unwrap();
-    let input = LabelInput {
-        object_name: &object.name,
-        candidates: &candidates,
-        object,
-        frame: &frame,
-        views: &views,
-        segmentation: &segmentation,
-        masks: &masks,
-    };
-    let labels = labeler.label_segments(&input).unwrap();
-    assert_eq!(labels.len(), segmentation.segments.len());
-    assert!(
-        labels.iter().all(|l| candidates.contains(l)),
-        "{labels:?} not in {candidates:?}"
-    );
-    project(object, &views, &segmentation, &labels).unwrap()
-}
 
 #[test]
 fn dev_set_part_iou_and_names() {

@@ -12,7 +12,7 @@ pub enum Feature {
     Appendage,
     /// The band around an open end of a hollow body.
     OpenEnd,
-    /// The main body of a compact object, or the largest segment.
+    /// The main body of a compact object, or the largest stretch along the main axis.
     Body,
     /// At an end of the main axis (not a middle stretch).
     End,

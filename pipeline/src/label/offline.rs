@@ -92,10 +92,12 @@ fn feature_value(feature: Feature, i: usize, all: &[SegmentFeatures]) -> f32 {
     match feature {
         Feature::Appendage => f32::from(u8::from(f.hint == Some(SegmentHint::Appendage))),
         Feature::OpenEnd => f32::from(u8::from(f.hint == Some(SegmentHint::OpenEnd))),
+        // A round body's body, or the largest stretch along the main axis (a bottle's body
+        // below its neck); never an appendage or an open end.
         Feature::Body => match f.hint {
             Some(SegmentHint::Body) => 1.0,
+            Some(SegmentHint::Axial { .. }) | None => f32::from(u8::from(largest == Some(i))),
             Some(_) => 0.0,
-            None => f32::from(u8::from(largest == Some(i))),
         },
         Feature::End => match f.hint {
             Some(SegmentHint::Axial { index, count }) => {

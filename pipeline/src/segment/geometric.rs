@@ -14,9 +14,11 @@
 //!      rim).
 //! 2. **Profile along the main axis.** Otherwise, for an elongated object, the cross-section
 //!    width and thickness (robust extents along the second and third PCA axes, in log scale) are
-//!    measured in bins along the first axis, and the object is split where this profile steps
-//!    (least-squares change points: handle vs blade, head, bowl, tines, shaft), recursively, with
-//!    a minimum length per piece so that tiny pieces are never made.
+//!    measured in bins along the first axis, and the object is split where this two-channel
+//!    profile steps (least-squares change points: handle vs blade, head, bowl, tines, shaft),
+//!    with a minimum length per piece so that tiny pieces are never made. Width and thickness
+//!    are kept apart: a spatula's thin wide blade and its thick narrow handle have about the
+//!    same cross-section area, but both channels step there.
 //!
 //! Anything else is one body. The output is groups of points with a [`SegmentHint`] each.
 
@@ -350,20 +352,25 @@ impl GeometricSegmenter {
         }
         let floor = 1e-3 * diag.max(1e-6);
         let extent = |v: &[f32]| (percentile(v, 0.95) - percentile(v, 0.05)).max(floor).ln();
-        // Log of the cross-section's size: width times thickness.
-        let measured: Vec<Option<f32>> = (0..bins)
-            .map(|b| (ys[b].len() >= 8).then(|| extent(&ys[b]) + extent(&zs[b])))
+        // The cross-section's size and aspect: the logs of width times thickness and of width
+        // over thickness.
+        let measured: Vec<Option<[f32; 2]>> = (0..bins)
+            .map(|b| {
+                (ys[b].len() >= 8).then(|| {
+                    let (w, t) = (extent(&ys[b]), extent(&zs[b]));
+                    [w + t, w - t]
+                })
+            })
             .collect();
         if measured.iter().all(Option::is_none) {
             return Vec::new();
         }
-        let profile: Vec<f32> = (0..bins)
+        let profile: Vec<[f32; 2]> = (0..bins)
             .map(|b| {
                 (0..bins)
                     .filter_map(|c| measured[c].map(|m| (b.abs_diff(c), m)))
                     .min_by_key(|&(d, _)| d)
-                    .map(|(_, m)| m)
-                    .unwrap_or(0.0)
+                    .map_or([0.0; 2], |(_, m)| m)
             })
             .collect();
         let min_bins = ((o.min_piece_fraction * bins as f32).ceil() as usize).max(1);
@@ -399,31 +406,40 @@ impl GeometricSegmenter {
     }
 }
 
-/// Change points of the best piecewise-constant fit of `profile` with 1, 2 or 3 pieces (at most
-/// `max_pieces`): two pieces when they explain at least `min_explained` of the variance, three
-/// when they explain clearly more than two (a middle stretch such as a neck); every piece at
-/// least `min_bins` long and every step at least `min_step`.
-fn best_cuts(
-    profile: &[f32],
+/// Change points of the best piecewise-constant fit of the multi-channel `profile` (least
+/// squares summed over the channels) with 1, 2 or 3 pieces (at most `max_pieces`): two pieces
+/// when they explain at least `min_explained` of the variance, three when they explain clearly
+/// more than two (a middle stretch such as a neck); every piece at least `min_bins` long and
+/// every step at least `min_step`, summed over the channels (so a step of width and thickness
+/// together counts as a step of their product, and opposite steps do not cancel).
+fn best_cuts<const C: usize>(
+    profile: &[[f32; C]],
     min_bins: usize,
     min_step: f32,
     min_explained: f32,
     max_pieces: usize,
 ) -> Vec<usize> {
     let n = profile.len();
-    // Prefix sums for O(1) piece costs.
-    let mut s1 = vec![0.0f64; n + 1];
-    let mut s2 = vec![0.0f64; n + 1];
-    for (i, &v) in profile.iter().enumerate() {
-        s1[i + 1] = s1[i] + f64::from(v);
-        s2[i + 1] = s2[i] + f64::from(v) * f64::from(v);
+    // Prefix sums per channel for O(1) piece costs.
+    let mut s1 = vec![[0.0f64; C]; n + 1];
+    let mut s2 = vec![[0.0f64; C]; n + 1];
+    for (i, v) in profile.iter().enumerate() {
+        for c in 0..C {
+            let x = f64::from(v[c]);
+            s1[i + 1][c] = s1[i][c] + x;
+            s2[i + 1][c] = s2[i][c] + x * x;
+        }
     }
     let sse = |a: usize, b: usize| {
         let len = (b - a) as f64;
-        let sum = s1[b] - s1[a];
-        (s2[b] - s2[a]) - sum * sum / len
+        (0..C)
+            .map(|c| {
+                let sum = s1[b][c] - s1[a][c];
+                (s2[b][c] - s2[a][c]) - sum * sum / len
+            })
+            .sum::<f64>()
     };
-    let mean = |a: usize, b: usize| ((s1[b] - s1[a]) / (b - a) as f64) as f32;
+    let mean = |a: usize, b: usize, c: usize| (s1[b][c] - s1[a][c]) / (b - a) as f64;
     let total = sse(0, n);
     if total <= 1e-12 || n < 2 * min_bins || max_pieces < 2 {
         return Vec::new();
@@ -432,9 +448,12 @@ fn best_cuts(
         let mut bounds = vec![0];
         bounds.extend_from_slice(cuts);
         bounds.push(n);
-        bounds
-            .windows(3)
-            .all(|w| (mean(w[0], w[1]) - mean(w[1], w[2])).abs() >= min_step)
+        bounds.windows(3).all(|w| {
+            let step: f64 = (0..C)
+                .map(|c| (mean(w[0], w[1], c) - mean(w[1], w[2], c)).abs())
+                .sum();
+            step >= f64::from(min_step)
+        })
     };
     let two = (min_bins..=n - min_bins)
         .map(|k| (k, sse(0, k) + sse(k, n)))

@@ -5,8 +5,12 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use std::path::PathBuf;
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::input::LoadOptions;
+use tagrasp_pipeline::label::offline::OfflineLabeler;
+use tagrasp_pipeline::label::{LabelInput, Labeler};
+use tagrasp_pipeline::project::project;
+use tagrasp_pipeline::segment::{GeometricSegmenter, Segmenter, segment_masks};
 use tagrasp_pipeline::view::NO_POINT;
-use tagrasp_pipeline::{Object, OrthoCamera, PcaFrame, ViewImage};
+use tagrasp_pipeline::{Object, OrthoCamera, PcaFrame, ViewImage, Vocabulary};
 
 /// The repository root.
 pub fn repo_root() -> PathBuf {
@@ -108,4 +112,33 @@ pub fn point_views(object: &Object, frame: &PcaFrame, size: u32) -> Vec<ViewImag
             }
         })
         .collect()
+}
+
+/// The default segmenter and the offline labeler on `object` (candidates from its name),
+/// projected to a label per point.
+pub fn vocabulary_of(object: &Object) -> Vocabulary {
+    let frame = PcaFrame::from_points(&object.points).unwrap();
+    let views = point_views(object, &frame, 160);
+    let segmentation = GeometricSegmenter::default()
+        .segment(object, &frame, &views)
+        .unwrap();
+    let masks = segment_masks(object.points.len(), &views, &segmentation);
+    let labeler = OfflineLabeler;
+    let candidates = labeler.candidate_labels(&object.name, &views[0]).unwrap();
+    let input = LabelInput {
+        object_name: &object.name,
+        candidates: &candidates,
+        object,
+        frame: &frame,
+        views: &views,
+        segmentation: &segmentation,
+        masks: &masks,
+    };
+    let labels = labeler.label_segments(&input).unwrap();
+    assert_eq!(labels.len(), segmentation.segments.len());
+    assert!(
+        labels.iter().all(|l| candidates.contains(l)),
+        "{labels:?} not in {candidates:?}"
+    );
+    project(object, &views, &segmentation, &labels).unwrap()
 }

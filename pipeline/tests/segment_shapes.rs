@@ -1,0 +1,137 @@
+//! The default segmenter and offline labeler on shapes built here (not in the repository's
+//! meshes): each part is known by construction, so the split is checked point by point.
+
+mod segment_support;
+
+use segment_support::vocabulary_of;
+use std::fmt::Write as _;
+use tagrasp_pipeline::input::{LoadOptions, load_object};
+
+/// The 12 triangles of an axis-aligned box from `lo` to `hi` (m).
+fn box_triangles(lo: [f32; 3], hi: [f32; 3]) -> Vec<[[f32; 3]; 3]> {
+    let corner = |i: usize| {
+        [
+            if i & 1 == 0 { lo[0] } else { hi[0] },
+            if i & 2 == 0 { lo[1] } else { hi[1] },
+            if i & 4 == 0 { lo[2] } else { hi[2] },
+        ]
+    };
+    // Faces as corner quads, counter-clockwise seen from outside.
+    let faces = [
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+    ];
+    faces
+        .iter()
+        .flat_map(|f| {
+            [
+                [corner(f[0]), corner(f[1]), corner(f[2])],
+                [corner(f[0]), corner(f[2]), corner(f[3])],
+            ]
+        })
+        .collect()
+}
+
+/// A closed cylinder about z of radius `r` from `z0` to `z1` (m), `n` sides.
+fn cylinder_triangles(r: f32, z0: f32, z1: f32, n: usize) -> Vec<[[f32; 3]; 3]> {
+    let at = |k: usize, z: f32| {
+        let a = std::f32::consts::TAU * k as f32 / n as f32;
+        [r * a.cos(), r * a.sin(), z]
+    };
+    (0..n)
+        .flat_map(|k| {
+            let (a0, a1, b0, b1) = (at(k, z0), at(k + 1, z0), at(k, z1), at(k + 1, z1));
+            [
+                [a0, a1, b1],
+                [a0, b1, b0],
+                [[0.0, 0.0, z0], a1, a0],
+                [[0.0, 0.0, z1], b0, b1],
+            ]
+        })
+        .collect()
+}
+
+/// Writes `triangles` as an ASCII STL and loads it as object `name` (20,000 points).
+fn object_of(name: &str, triangles: &[[[f32; 3]; 3]]) -> tagrasp_pipeline::Object {
+    let mut stl = String::from("solid shape\n");
+    for t in triangles {
+        stl.push_str(" facet normal 0 0 0\n  outer loop\n");
+        for v in t {
+            writeln!(stl, "   vertex {} {} {}", v[0], v[1], v[2]).unwrap();
+        }
+        stl.push_str("  endloop\n endfacet\n");
+    }
+    stl.push_str("endsolid shape\n");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join(format!("{name}.stl"));
+    std::fs::write(&path, stl).unwrap();
+    load_object(&path, name, &LoadOptions::default()).unwrap()
+}
+
+/// Share of the points above / below `z_cut` that carry `above` / `below`.
+fn agreement(
+    object: &tagrasp_pipeline::Object,
+    vocabulary: &tagrasp_pipeline::Vocabulary,
+    z_cut: f32,
+    above: &str,
+    below: &str,
+) -> f32 {
+    let right = object
+        .points
+        .iter()
+        .zip(&vocabulary.point_label)
+        .filter(|(p, l)| {
+            let want = if p.z > z_cut { above } else { below };
+            vocabulary.labels[**l as usize] == want
+        })
+        .count();
+    right as f32 / object.points.len() as f32
+}
+
+#[test]
+fn a_flat_wide_blade_on_a_thick_narrow_handle_is_split_at_the_step() {
+    // A spatula: a 12 x 20 mm handle 140 mm long, then a 3 x 70 mm blade 90 mm long. The two
+    // cross-sections have nearly the same area (240 vs 210 mm^2), so only width and thickness
+    // apart show the step.
+    let mm = 0.001;
+    let mut triangles = box_triangles([-6.0 * mm, -10.0 * mm, 0.0], [6.0 * mm, 10.0 * mm, 0.14]);
+    triangles.extend(box_triangles(
+        [-1.5 * mm, -35.0 * mm, 0.14],
+        [1.5 * mm, 35.0 * mm, 0.23],
+    ));
+    let object = object_of("spatula", &triangles);
+    let vocabulary = vocabulary_of(&object);
+    let mut labels = vocabulary.labels.clone();
+    labels.sort();
+    assert_eq!(
+        labels,
+        ["handle", "head"],
+        "{:?}",
+        vocabulary.points_per_label()
+    );
+    let share = agreement(&object, &vocabulary, 0.14, "head", "handle");
+    assert!(share > 0.95, "{share}");
+}
+
+#[test]
+fn a_bottle_is_labelled_body_below_its_neck() {
+    // A 70 mm bottle 150 mm tall with a 24 mm neck 45 mm long: the long wide stretch is the
+    // body, the short narrow one at the end is the top (cap or neck).
+    let mut triangles = cylinder_triangles(0.035, 0.0, 0.15, 48);
+    triangles.extend(cylinder_triangles(0.012, 0.15, 0.195, 24));
+    let object = object_of("bottle", &triangles);
+    let vocabulary = vocabulary_of(&object);
+    assert_eq!(vocabulary.labels.len(), 2, "{:?}", vocabulary.labels);
+    let top = vocabulary
+        .labels
+        .iter()
+        .find(|l| *l != "body")
+        .unwrap_or_else(|| panic!("no body among {:?}", vocabulary.labels));
+    assert!(top == "cap" || top == "neck", "{top}");
+    let share = agreement(&object, &vocabulary, 0.15, top, "body");
+    assert!(share > 0.95, "{share}");
+}
