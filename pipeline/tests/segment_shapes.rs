@@ -135,3 +135,91 @@ fn a_bottle_is_labelled_body_below_its_neck() {
     let share = agreement(&object, &vocabulary, 0.15, top, "body");
     assert!(share > 0.95, "{share}");
 }
+
+/// A flat ring in the x-y plane centred at (`cx`, `cy`): radii `r_in` to `r_out`, `z` from
+/// `z0` to `z1` (m), `n` sides.
+fn ring_triangles(
+    (cx, cy): (f32, f32),
+    r_in: f32,
+    r_out: f32,
+    (z0, z1): (f32, f32),
+    n: usize,
+) -> Vec<[[f32; 3]; 3]> {
+    let at = |k: usize, r: f32, z: f32| {
+        let a = std::f32::consts::TAU * k as f32 / n as f32;
+        [cx + r * a.cos(), cy + r * a.sin(), z]
+    };
+    (0..n)
+        .flat_map(|k| {
+            let (o0, o1) = (at(k, r_out, z0), at(k + 1, r_out, z0));
+            let (o2, o3) = (at(k, r_out, z1), at(k + 1, r_out, z1));
+            let (i0, i1) = (at(k, r_in, z0), at(k + 1, r_in, z0));
+            let (i2, i3) = (at(k, r_in, z1), at(k + 1, r_in, z1));
+            [
+                [o0, o1, o3],
+                [o0, o3, o2],
+                [i0, i3, i1],
+                [i0, i2, i3],
+                [i0, i1, o1],
+                [i0, o1, o0],
+                [i2, o3, i3],
+                [i2, o2, o3],
+            ]
+        })
+        .collect()
+}
+
+#[test]
+fn scissors_are_held_by_their_finger_loops() {
+    // Two finger loops (22 mm holes) side by side, a neck to the pivot, and two thin blades:
+    // the loops are wider and as flat as the blades, so only the holes say which is the handle.
+    let mm = 0.001;
+    let mut triangles = ring_triangles((0.0, 18.0 * mm), 11.0 * mm, 17.0 * mm, (0.0, 6.0 * mm), 32);
+    triangles.extend(ring_triangles(
+        (0.0, -18.0 * mm),
+        11.0 * mm,
+        17.0 * mm,
+        (0.0, 6.0 * mm),
+        32,
+    ));
+    triangles.extend(box_triangles(
+        [17.0 * mm, -8.0 * mm, 0.0],
+        [45.0 * mm, 8.0 * mm, 6.0 * mm],
+    ));
+    triangles.extend(box_triangles(
+        [45.0 * mm, -7.0 * mm, 1.0 * mm],
+        [135.0 * mm, 7.0 * mm, 3.0 * mm],
+    ));
+    triangles.extend(box_triangles(
+        [45.0 * mm, -7.0 * mm, 3.0 * mm],
+        [135.0 * mm, 7.0 * mm, 5.0 * mm],
+    ));
+    let object = object_of("scissors", &triangles);
+    let vocabulary = vocabulary_of(&object);
+    let mut labels = vocabulary.labels.clone();
+    labels.sort();
+    assert_eq!(
+        labels,
+        ["blade", "handle"],
+        "{:?}",
+        vocabulary.points_per_label()
+    );
+    let label_at = |x_from: f32, x_to: f32| {
+        let mut counts = std::collections::BTreeMap::<&str, usize>::new();
+        for (p, l) in object.points.iter().zip(&vocabulary.point_label) {
+            if p.x >= x_from && p.x < x_to {
+                *counts
+                    .entry(vocabulary.labels[*l as usize].as_str())
+                    .or_default() += 1;
+            }
+        }
+        counts
+    };
+    let loops = label_at(-1.0, 17.0 * mm);
+    let blades = label_at(60.0 * mm, 1.0);
+    let share = |c: &std::collections::BTreeMap<&str, usize>, l: &str| {
+        c.get(l).copied().unwrap_or(0) as f32 / c.values().sum::<usize>().max(1) as f32
+    };
+    assert!(share(&loops, "handle") > 0.95, "loops {loops:?}");
+    assert!(share(&blades, "blade") > 0.95, "blades {blades:?}");
+}

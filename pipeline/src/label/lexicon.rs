@@ -28,6 +28,9 @@ pub enum Feature {
     Long,
     /// Short along the main axis.
     Short,
+    /// Lines the rim of a through-hole a finger fits in (scissors' finger loops), compared with
+    /// the other segments.
+    Loop,
     /// Many points.
     Big,
 }
@@ -47,6 +50,14 @@ use Feature::*;
 
 const GRIP: &[(Feature, f32)] = &[
     (Appendage, 3.0),
+    (Narrow, 1.0),
+    (Long, 1.0),
+    (Thick, 0.5),
+    (End, 0.5),
+];
+/// A handle made of finger loops: the loops weigh as much as sticking out of a round body.
+const LOOP_GRIP: &[(Feature, f32)] = &[
+    (Loop, 3.0),
     (Narrow, 1.0),
     (Long, 1.0),
     (Thick, 0.5),
@@ -389,6 +400,23 @@ pub fn part_word(label: &str) -> Option<&'static PartWord> {
         .iter()
         .find(|p| p.name == l)
         .or_else(|| PARTS.iter().find(|p| p.synonyms.contains(&l.as_str())))
+}
+
+/// Categories (by their first name) held by finger loops: their handle is the part around the
+/// through-holes the fingers go in, however flat and wide it is. (Elsewhere a through-hole can be
+/// the working end, as a ring spanner's.)
+const LOOP_HANDLED: &[&str] = &["scissors"];
+
+/// How part `label` of an object of `category` tends to look: the part word's prototype, or the
+/// finger-loop handle for a category held by its loops. `None` for a word the lexicon lacks.
+pub fn prototype(category: Option<&Category>, label: &str) -> Option<&'static [(Feature, f32)]> {
+    let word = part_word(label)?;
+    let looped = category.is_some_and(|c| LOOP_HANDLED.contains(&c.names[0]));
+    Some(if looped && word.name == "handle" {
+        LOOP_GRIP
+    } else {
+        word.prototype
+    })
 }
 
 /// Whether two labels name the same part (equal, or one is a lexicon synonym of the other).

@@ -4,16 +4,18 @@
 //!   (matched on the object name), or the generic parts (`handle`, `head`, `body`, `rim`).
 //! - Labels: each segment gets features in [0, 1] from its points in the PCA frame (relative
 //!   width and thickness across the main axis, flatness, length along it, size, whether it is at
-//!   an end) and from the segmenter's hint (appendage, open end, body). Each candidate part has a
+//!   an end, how much of it lines a finger-sized through-hole of the object) and from the
+//!   segmenter's hint (appendage, open end, body). Each candidate part has a
 //!   prototype (weights over these features, e.g. a blade is flat, a handle sticks out or is the
 //!   narrow long stretch, a rim is an open end). The labels are the assignment that maximises the
 //!   total match, under two rules: as many distinct labels as possible are used, and along the
 //!   main axis each label covers one contiguous run of stretches.
 
-use super::lexicon::{self, Feature};
+use super::lexicon::{self, Category, Feature};
 use super::{LabelError, LabelInput, Labeler, check_text, normalize_label};
 use crate::ViewImage;
 use crate::segment::{SegmentHint, point_segments};
+use nalgebra::Point3;
 
 /// The offline labeler (see the module documentation).
 #[derive(Clone, Copy, Debug, Default)]
@@ -32,6 +34,9 @@ pub struct SegmentFeatures {
     pub width: f32,
     /// Robust extent along the third PCA axis (m).
     pub thickness: f32,
+    /// Points of the segment on the rims of the object's finger-sized through-holes, as a share
+    /// of the most any segment has there (0 where the object has none; see [`hole_rims`]).
+    pub loops: f32,
     /// The segmenter's hint.
     pub hint: Option<SegmentHint>,
 }
@@ -42,19 +47,33 @@ pub fn segment_features(input: &LabelInput<'_>) -> Vec<SegmentFeatures> {
     let of_point = point_segments(n, input.views, input.segmentation);
     let pca_from_object = input.frame.object_from_pca.inverse();
     let count = input.segmentation.segments.len();
+    let local: Vec<Point3<f32>> = input
+        .object
+        .points
+        .iter()
+        .map(|p| pca_from_object * p)
+        .collect();
     let mut coords: Vec<[Vec<f32>; 3]> = vec![[Vec::new(), Vec::new(), Vec::new()]; count];
     for (i, s) in of_point.iter().enumerate() {
         if let Some(s) = s {
-            let p = pca_from_object * input.object.points[i];
             for k in 0..3 {
-                coords[*s as usize][k].push(p[k]);
+                coords[*s as usize][k].push(local[i][k]);
             }
         }
     }
+    let on_rim = hole_rims(&local);
+    let mut rim_points = vec![0usize; count];
+    for (s, _) in of_point.iter().zip(&on_rim).filter(|(_, rim)| **rim) {
+        if let Some(s) = s {
+            rim_points[*s as usize] += 1;
+        }
+    }
+    let most_on_rims = rim_points.iter().copied().max().unwrap_or(0).max(1);
     coords
         .iter_mut()
         .zip(&input.segmentation.segments)
-        .map(|(c, seg)| {
+        .zip(&rim_points)
+        .map(|((c, seg), &rim)| {
             let extent = |v: &mut Vec<f32>| {
                 if v.is_empty() {
                     return 0.0;
@@ -74,10 +93,101 @@ pub fn segment_features(input: &LabelInput<'_>) -> Vec<SegmentFeatures> {
                 length: extent(&mut c[0]),
                 width: extent(&mut c[1]),
                 thickness: extent(&mut c[2]),
+                loops: rim as f32 / most_on_rims as f32,
                 hint: seg.hint,
             }
         })
         .collect()
+}
+
+/// Smallest through-hole a finger goes in (m^2): about 10 x 10 mm, measured inside the closed
+/// outline (a hanging hole is smaller, a finger loop larger).
+const FINGER_HOLE_AREA: f32 = 1.0e-4;
+
+/// Which of `points` (in the PCA frame) lie on the rim of a finger-sized through-hole of the
+/// object seen along its least-variance axis (the paper's view): the points are rasterised on the
+/// first two axes at a cell of a few point spacings, the outline is closed by one cell against
+/// sampling gaps, the empty regions the border cannot reach are holes, and the points within
+/// two cells of a hole of at least [`FINGER_HOLE_AREA`] are on its rim.
+pub fn hole_rims(points: &[Point3<f32>]) -> Vec<bool> {
+    let n = points.len();
+    let mut on_rim = vec![false; n];
+    if n < 100 {
+        return on_rim;
+    }
+    let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+    for p in points {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let extent = [hi[0] - lo[0], hi[1] - lo[1]];
+    // A few point spacings (the points cover both faces of a flat object) and at most 256 cells.
+    let spacing = (extent[0] * extent[1] / n as f32).sqrt();
+    let cell = (2.5 * spacing).max(extent[0].max(extent[1]) / 256.0);
+    if !(cell > 0.0 && cell.is_finite()) {
+        return on_rim;
+    }
+    // A free ring of cells around the outline, so that the flood from the border goes all round.
+    let size = |e: f32| (e / cell) as usize + 3;
+    let (w, h) = (size(extent[0]), size(extent[1]));
+    let cell_of = |p: &Point3<f32>| {
+        let x = ((p.x - lo[0]) / cell) as usize + 1;
+        let y = ((p.y - lo[1]) / cell) as usize + 1;
+        y.min(h - 2) * w + x.min(w - 2)
+    };
+    let mut occupied = vec![false; w * h];
+    for p in points {
+        occupied[cell_of(p)] = true;
+    }
+    let near = |c: usize, r: usize, grid: &[bool]| {
+        let (x, y) = (c % w, c / w);
+        (y.saturating_sub(r)..(y + r + 1).min(h))
+            .any(|yy| (x.saturating_sub(r)..(x + r + 1).min(w)).any(|xx| grid[yy * w + xx]))
+    };
+    let closed: Vec<bool> = (0..w * h).map(|c| near(c, 1, &occupied)).collect();
+    // Empty regions, 4-connected: the one that touches the border is outside, the others holes.
+    let mut region = vec![usize::MAX; w * h];
+    let mut hole = vec![false; w * h];
+    let mut stack = Vec::new();
+    for start in 0..w * h {
+        if closed[start] || region[start] != usize::MAX {
+            continue;
+        }
+        region[start] = start;
+        stack.push(start);
+        let mut cells = Vec::new();
+        let mut touches_border = false;
+        while let Some(c) = stack.pop() {
+            cells.push(c);
+            let (x, y) = (c % w, c / w);
+            touches_border |= x == 0 || y == 0 || x + 1 == w || y + 1 == h;
+            let neighbours = [
+                (x > 0).then(|| c - 1),
+                (x + 1 < w).then(|| c + 1),
+                (y > 0).then(|| c - w),
+                (y + 1 < h).then(|| c + w),
+            ];
+            for d in neighbours.into_iter().flatten() {
+                if !closed[d] && region[d] == usize::MAX {
+                    region[d] = start;
+                    stack.push(d);
+                }
+            }
+        }
+        if !touches_border && cells.len() as f32 * cell * cell >= FINGER_HOLE_AREA {
+            for c in cells {
+                hole[c] = true;
+            }
+        }
+    }
+    if hole.iter().any(|&h| h) {
+        for (p, rim) in points.iter().zip(&mut on_rim) {
+            *rim = near(cell_of(p), 2, &hole);
+        }
+    }
+    on_rim
 }
 
 /// The value of `feature` for segment `i` among `all`.
@@ -112,14 +222,21 @@ fn feature_value(feature: Feature, i: usize, all: &[SegmentFeatures]) -> f32 {
         Feature::Long => f.length / max(|s| s.length),
         Feature::Short => 1.0 - f.length / max(|s| s.length),
         Feature::Big => f.size / max(|s| s.size),
+        Feature::Loop => f.loops,
     }
 }
 
-/// How well segment `i` matches part `label` (its lexicon prototype; 0 for unknown words).
-pub fn match_score(label: &str, i: usize, all: &[SegmentFeatures]) -> f32 {
-    lexicon::part_word(label)
-        .map(|w| {
-            w.prototype
+/// How well segment `i` matches part `label` of an object of `category` (the lexicon's
+/// prototype; 0 for unknown words).
+pub fn match_score(
+    category: Option<&Category>,
+    label: &str,
+    i: usize,
+    all: &[SegmentFeatures],
+) -> f32 {
+    lexicon::prototype(category, label)
+        .map(|prototype| {
+            prototype
                 .iter()
                 .map(|&(f, wt)| wt * feature_value(f, i, all))
                 .sum()
@@ -127,8 +244,13 @@ pub fn match_score(label: &str, i: usize, all: &[SegmentFeatures]) -> f32 {
         .unwrap_or(0.0)
 }
 
-/// The best assignment of `candidates` to segments (see the module documentation).
-pub fn assign(candidates: &[String], features: &[SegmentFeatures]) -> Vec<usize> {
+/// The best assignment of `candidates` to the segments of an object of `category` (see the
+/// module documentation).
+pub fn assign(
+    category: Option<&Category>,
+    candidates: &[String],
+    features: &[SegmentFeatures],
+) -> Vec<usize> {
     let (n, k) = (features.len(), candidates.len());
     if n == 0 || k == 0 {
         return Vec::new();
@@ -137,7 +259,7 @@ pub fn assign(candidates: &[String], features: &[SegmentFeatures]) -> Vec<usize>
         .map(|i| {
             candidates
                 .iter()
-                .map(|c| match_score(c, i, features))
+                .map(|c| match_score(category, c, i, features))
                 .collect()
         })
         .collect();
@@ -232,11 +354,53 @@ impl Labeler for OfflineLabeler {
             candidates = lexicon::parts_for(input.object_name);
         }
         let features = segment_features(input);
-        let assignment = assign(&candidates, &features);
+        let category = lexicon::category_of(input.object_name);
+        let assignment = assign(category, &candidates, &features);
         tracing::debug!(?features, ?assignment, "offline labels");
         Ok(assignment
             .into_iter()
             .map(|l| candidates[l].clone())
             .collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points on both faces of a 100 x 60 mm plate (in the x-y plane), 1 mm apart, less those
+    /// within `hole_radius` of the origin.
+    fn plate(hole_radius: f32) -> Vec<Point3<f32>> {
+        let mut points = Vec::new();
+        for i in 0..100 {
+            for j in 0..60 {
+                let (x, y) = (i as f32 * 0.001 - 0.05, j as f32 * 0.001 - 0.03);
+                if x.hypot(y) >= hole_radius {
+                    points.push(Point3::new(x, y, 0.0));
+                    points.push(Point3::new(x, y, 0.002));
+                }
+            }
+        }
+        points
+    }
+
+    #[test]
+    fn only_finger_sized_holes_have_rims() {
+        assert!(!hole_rims(&plate(0.0)).contains(&true), "a solid plate");
+        assert!(
+            !hole_rims(&plate(0.003)).contains(&true),
+            "a 6 mm hanging hole"
+        );
+        let points = plate(0.011);
+        let rims = hole_rims(&points);
+        let on_rim: Vec<f32> = points
+            .iter()
+            .zip(&rims)
+            .filter(|(_, r)| **r)
+            .map(|(p, _)| p.x.hypot(p.y))
+            .collect();
+        assert!(on_rim.len() > 100, "{}", on_rim.len());
+        // The rim is the ring next to the 22 mm hole, not the plate's outer edge.
+        assert!(on_rim.iter().all(|&r| r < 0.011 + 0.008), "{on_rim:?}");
     }
 }

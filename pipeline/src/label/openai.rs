@@ -196,7 +196,11 @@ impl Labeler for OpenAiLabeler {
             pngs.push(png_bytes(&img).map_err(LabelError::Image)?);
         }
         // Fallback labels for segments no image shows.
-        let fallback = assign(&candidates, &segment_features(input));
+        let fallback = assign(
+            super::lexicon::category_of(input.object_name),
+            &candidates,
+            &segment_features(input),
+        );
         let mut labels: Vec<String> = (0..count)
             .map(|s| candidates[fallback.get(s).copied().unwrap_or(0)].clone())
             .collect();
