@@ -1,6 +1,7 @@
 //! Segmentation time per object (default geometric segmenter, 20k points, one core) against a
-//! baseline measured in the same run (the PCA frame of the same points), and the dev set's mean
-//! part IoU (printed once).
+//! baseline measured in the same run (the PCA frame of the same points), the segmenter with the
+//! offline labeler and the projection to points (`segment_and_label`, views at 256 px), and the
+//! dev set's mean part IoU (printed once).
 
 #![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
 
@@ -81,8 +82,12 @@ fn print_dev_iou(objects: &[Object]) {
 }
 
 fn bench(c: &mut Criterion) {
-    let objects: Vec<Object> = DEV.iter().map(|(n, m)| object(n, m)).collect();
+    let mut objects: Vec<Object> = DEV.iter().map(|(n, m)| object(n, m)).collect();
     print_dev_iou(&objects);
+    // Scissors: the labeler also looks for finger-sized through-holes there.
+    objects.push(object("scissors", "037_scissors.stl"));
+    let context = create_headless_context(AdapterPreference::Cpu).expect("an adapter");
+    let renderer = HeadlessRenderer::new(&context).expect("renderer");
     let segmenter = GeometricSegmenter::default();
     let mut group = c.benchmark_group("segment");
     group.sample_size(20);
@@ -96,6 +101,20 @@ fn bench(c: &mut Criterion) {
                 segmenter
                     .segment(std::hint::black_box(o), &frame, &[])
                     .expect("segment")
+            })
+        });
+        let (frame, views) =
+            render_views(o, &ViewOptions::with_size(256), &renderer).expect("views");
+        group.bench_function(format!("segment_and_label/{}", o.name), |b| {
+            b.iter(|| {
+                segment_and_label(
+                    std::hint::black_box(o),
+                    &frame,
+                    &views,
+                    &segmenter,
+                    &OfflineLabeler,
+                )
+                .expect("segment")
             })
         });
     }
