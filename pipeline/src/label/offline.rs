@@ -148,14 +148,14 @@ pub fn hole_rims(points: &[Point3<f32>]) -> Vec<bool> {
     };
     let closed: Vec<bool> = (0..w * h).map(|c| near(c, 1, &occupied)).collect();
     // Empty regions, 4-connected: the one that touches the border is outside, the others holes.
-    let mut region = vec![usize::MAX; w * h];
+    let mut seen = vec![false; w * h];
     let mut hole = vec![false; w * h];
     let mut stack = Vec::new();
     for start in 0..w * h {
-        if closed[start] || region[start] != usize::MAX {
+        if closed[start] || seen[start] {
             continue;
         }
-        region[start] = start;
+        seen[start] = true;
         stack.push(start);
         let mut cells = Vec::new();
         let mut touches_border = false;
@@ -170,8 +170,8 @@ pub fn hole_rims(points: &[Point3<f32>]) -> Vec<bool> {
                 (y + 1 < h).then(|| c + w),
             ];
             for d in neighbours.into_iter().flatten() {
-                if !closed[d] && region[d] == usize::MAX {
-                    region[d] = start;
+                if !closed[d] && !seen[d] {
+                    seen[d] = true;
                     stack.push(d);
                 }
             }

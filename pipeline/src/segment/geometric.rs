@@ -14,11 +14,12 @@
 //!      rim).
 //! 2. **Profile along the main axis.** Otherwise, for an elongated object, the cross-section
 //!    width and thickness (robust extents along the second and third PCA axes, in log scale) are
-//!    measured in bins along the first axis, and the object is split where this two-channel
-//!    profile steps (least-squares change points: handle vs blade, head, bowl, tines, shaft),
-//!    with a minimum length per piece so that tiny pieces are never made. Width and thickness
-//!    are kept apart: a spatula's thin wide blade and its thick narrow handle have about the
-//!    same cross-section area, but both channels step there.
+//!    measured in bins along the first axis as two channels, the cross-section's size (log of
+//!    width times thickness) and aspect (log of width over thickness), and the object is split
+//!    where this profile steps (least-squares change points: handle vs blade, head, bowl, tines,
+//!    shaft), with a minimum length per piece so that tiny pieces are never made. The aspect is
+//!    what shows a spatula's thin wide blade on its thick narrow handle: their cross-section
+//!    areas are about the same.
 //!
 //! Anything else is one body. The output is groups of points with a [`SegmentHint`] each.
 
