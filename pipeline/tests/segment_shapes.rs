@@ -223,3 +223,50 @@ fn scissors_are_held_by_their_finger_loops() {
     assert!(share(&loops, "handle") > 0.95, "loops {loops:?}");
     assert!(share(&blades, "blade") > 0.95, "blades {blades:?}");
 }
+
+#[test]
+fn a_combination_spanner_has_a_head_at_both_ends() {
+    // A ring end (18 mm hole) and an open end, 32 mm across, on either side of a 14 mm bar: the
+    // two ends are one part, the bar between them another.
+    let mm = 0.001;
+    let mut triangles = ring_triangles((0.0, 0.0), 9.0 * mm, 16.0 * mm, (0.0, 8.0 * mm), 32);
+    triangles.extend(box_triangles(
+        [16.0 * mm, -7.0 * mm, 1.0 * mm],
+        [160.0 * mm, 7.0 * mm, 7.0 * mm],
+    ));
+    triangles.extend(box_triangles(
+        [160.0 * mm, -16.0 * mm, 0.0],
+        [168.0 * mm, 16.0 * mm, 8.0 * mm],
+    ));
+    for y in [-16.0, 6.0] {
+        triangles.extend(box_triangles(
+            [168.0 * mm, y * mm, 0.0],
+            [190.0 * mm, (y + 10.0) * mm, 8.0 * mm],
+        ));
+    }
+    let object = object_of("spanner", &triangles);
+    let vocabulary = vocabulary_of(&object);
+    let mut labels = vocabulary.labels.clone();
+    labels.sort();
+    assert_eq!(
+        labels,
+        ["handle", "head"],
+        "{:?}",
+        vocabulary.points_per_label()
+    );
+    let right = object
+        .points
+        .iter()
+        .zip(&vocabulary.point_label)
+        .filter(|(p, l)| {
+            let want = if p.x < 16.0 * mm || p.x > 160.0 * mm {
+                "head"
+            } else {
+                "handle"
+            };
+            vocabulary.labels[**l as usize] == want
+        })
+        .count();
+    let share = right as f32 / object.points.len() as f32;
+    assert!(share > 0.9, "{share}");
+}

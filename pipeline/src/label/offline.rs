@@ -9,7 +9,8 @@
 //!   prototype (weights over these features, e.g. a blade is flat, a handle sticks out or is the
 //!   narrow long stretch, a rim is an open end). The labels are the assignment that maximises the
 //!   total match, under two rules: as many distinct labels as possible are used, and along the
-//!   main axis each label covers one contiguous run of stretches.
+//!   main axis each label covers one contiguous run of stretches (except a two-ended tool's
+//!   three stretches, where both ends may share the label that matches each of them best).
 
 use super::lexicon::{self, Category, Feature};
 use super::{LabelError, LabelInput, Labeler, check_text, normalize_label};
@@ -288,7 +289,9 @@ pub fn assign(
             let mut used: Vec<usize> = current.clone();
             used.sort_unstable();
             used.dedup();
-            if used.len() < want_distinct || !contiguous(&current, &axial) {
+            if used.len() < want_distinct
+                || !(contiguous(&current, &axial) || two_ended(&current, &axial, &score))
+            {
                 continue;
             }
             let s: f32 = current.iter().enumerate().map(|(i, &l)| score[i][l]).sum();
@@ -306,6 +309,24 @@ pub fn assign(
             })
             .collect()
     })
+}
+
+/// Whether the labels are those of a two-ended tool (a combination spanner's open and ring
+/// ends on either side of its bar): three stretches labelled `[a, b, a]`, where `a` is the best
+/// match of both ends and `b` that of the middle. The one exception to [`contiguous`].
+fn two_ended(labels: &[usize], axial: &[(u16, usize)], score: &[Vec<f32>]) -> bool {
+    let [(_, first), (_, middle), (_, last)] = axial else {
+        return false;
+    };
+    let best = |i: usize| {
+        (0..score[i].len()).max_by(|&a, &b| score[i][a].total_cmp(&score[i][b]).then(b.cmp(&a)))
+    };
+    let (a, b) = (labels[*first], labels[*middle]);
+    a != b
+        && labels[*last] == a
+        && best(*first) == Some(a)
+        && best(*last) == Some(a)
+        && best(*middle) == Some(b)
 }
 
 /// Whether each label covers one contiguous run of the axial stretches.
