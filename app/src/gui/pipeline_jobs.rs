@@ -349,6 +349,9 @@ pub struct RunningJob {
     pub cancel: Arc<AtomicBool>,
     /// Progress in [0, 1], if it reports any.
     pub progress: Arc<Mutex<Option<f32>>>,
+    /// Its thread, joined once it says it is done: by then its last repaint request is made,
+    /// so a frame that sees the job gone is not followed by one more wake-up from it.
+    thread: Option<std::thread::JoinHandle<()>>,
 }
 
 /// What a job's closure gets: a way to report, and the cancel flag.
@@ -435,6 +438,7 @@ impl Jobs {
                 started: Instant::now(),
                 cancel: handle.cancel.clone(),
                 progress: handle.progress.clone(),
+                thread: None,
             },
         );
         tracing::info!(job = %name, "started");
@@ -458,15 +462,22 @@ impl Jobs {
                     ctx.request_repaint();
                 }
             });
-        if let Err(err) = spawned {
-            let _ = self.sender.send((
-                id,
-                Some(JobOutput::Failed {
-                    job: "starting a thread".into(),
-                    error: err.to_string(),
-                }),
-            ));
-            let _ = self.sender.send((id, None));
+        match spawned {
+            Ok(thread) => {
+                if let Some(job) = self.running.get_mut(&id) {
+                    job.thread = Some(thread);
+                }
+            }
+            Err(err) => {
+                let _ = self.sender.send((
+                    id,
+                    Some(JobOutput::Failed {
+                        job: "starting a thread".into(),
+                        error: err.to_string(),
+                    }),
+                ));
+                let _ = self.sender.send((id, None));
+            }
         }
         id
     }
@@ -499,6 +510,11 @@ impl Jobs {
             None => {
                 if let Some(job) = self.running.remove(&id) {
                     tracing::info!(job = %job.name, elapsed_s = job.started.elapsed().as_secs_f64(), "finished");
+                    // The thread has sent its last message; all it has left to do is wake the
+                    // UI, so this returns at once.
+                    if let Some(thread) = job.thread {
+                        let _ = thread.join();
+                    }
                 }
             }
         }
