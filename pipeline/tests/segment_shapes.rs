@@ -72,24 +72,26 @@ fn object_of(name: &str, triangles: &[[[f32; 3]; 3]]) -> tagrasp_pipeline::Objec
     load_object(&path, name, &LoadOptions::default()).unwrap()
 }
 
-/// Share of the points above / below `z_cut` that carry `above` / `below`.
-fn agreement(
+/// Share of the points that carry the label `want` gives for their position.
+fn agreement<'a>(
     object: &tagrasp_pipeline::Object,
     vocabulary: &tagrasp_pipeline::Vocabulary,
-    z_cut: f32,
-    above: &str,
-    below: &str,
+    want: impl Fn(&nalgebra::Point3<f32>) -> &'a str,
 ) -> f32 {
     let right = object
         .points
         .iter()
         .zip(&vocabulary.point_label)
-        .filter(|(p, l)| {
-            let want = if p.z > z_cut { above } else { below };
-            vocabulary.labels[**l as usize] == want
-        })
+        .filter(|(p, l)| vocabulary.labels[**l as usize] == want(p))
         .count();
     right as f32 / object.points.len() as f32
+}
+
+/// Asserts that the vocabulary's labels are `expected` (sorted), showing the counts if not.
+fn assert_labels(vocabulary: &tagrasp_pipeline::Vocabulary, expected: &[&str]) {
+    let mut labels = vocabulary.labels.clone();
+    labels.sort();
+    assert_eq!(labels, expected, "{:?}", vocabulary.points_per_label());
 }
 
 #[test]
@@ -105,15 +107,10 @@ fn a_flat_wide_blade_on_a_thick_narrow_handle_is_split_at_the_step() {
     ));
     let object = object_of("spatula", &triangles);
     let vocabulary = vocabulary_of(&object);
-    let mut labels = vocabulary.labels.clone();
-    labels.sort();
-    assert_eq!(
-        labels,
-        ["handle", "head"],
-        "{:?}",
-        vocabulary.points_per_label()
-    );
-    let share = agreement(&object, &vocabulary, 0.14, "head", "handle");
+    assert_labels(&vocabulary, &["handle", "head"]);
+    let share = agreement(&object, &vocabulary, |p| {
+        if p.z > 0.14 { "head" } else { "handle" }
+    });
     assert!(share > 0.95, "{share}");
 }
 
@@ -132,7 +129,9 @@ fn a_bottle_is_labelled_body_below_its_neck() {
         .find(|l| *l != "body")
         .unwrap_or_else(|| panic!("no body among {:?}", vocabulary.labels));
     assert!(top == "cap" || top == "neck", "{top}");
-    let share = agreement(&object, &vocabulary, 0.15, top, "body");
+    let share = agreement(&object, &vocabulary, |p| {
+        if p.z > 0.15 { top.as_str() } else { "body" }
+    });
     assert!(share > 0.95, "{share}");
 }
 
@@ -196,14 +195,7 @@ fn scissors_are_held_by_their_finger_loops() {
     ));
     let object = object_of("scissors", &triangles);
     let vocabulary = vocabulary_of(&object);
-    let mut labels = vocabulary.labels.clone();
-    labels.sort();
-    assert_eq!(
-        labels,
-        ["blade", "handle"],
-        "{:?}",
-        vocabulary.points_per_label()
-    );
+    assert_labels(&vocabulary, &["blade", "handle"]);
     let label_at = |x_from: f32, x_to: f32| {
         let mut counts = std::collections::BTreeMap::<&str, usize>::new();
         for (p, l) in object.points.iter().zip(&vocabulary.point_label) {
@@ -246,27 +238,13 @@ fn a_combination_spanner_has_a_head_at_both_ends() {
     }
     let object = object_of("spanner", &triangles);
     let vocabulary = vocabulary_of(&object);
-    let mut labels = vocabulary.labels.clone();
-    labels.sort();
-    assert_eq!(
-        labels,
-        ["handle", "head"],
-        "{:?}",
-        vocabulary.points_per_label()
-    );
-    let right = object
-        .points
-        .iter()
-        .zip(&vocabulary.point_label)
-        .filter(|(p, l)| {
-            let want = if p.x < 16.0 * mm || p.x > 160.0 * mm {
-                "head"
-            } else {
-                "handle"
-            };
-            vocabulary.labels[**l as usize] == want
-        })
-        .count();
-    let share = right as f32 / object.points.len() as f32;
+    assert_labels(&vocabulary, &["handle", "head"]);
+    let share = agreement(&object, &vocabulary, |p| {
+        if p.x < 16.0 * mm || p.x > 160.0 * mm {
+            "head"
+        } else {
+            "handle"
+        }
+    });
     assert!(share > 0.9, "{share}");
 }

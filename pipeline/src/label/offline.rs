@@ -300,15 +300,13 @@ pub fn assign(
             }
         }
     }
-    best.map(|(_, a)| a).unwrap_or_else(|| {
-        (0..n)
-            .map(|i| {
-                (0..k)
-                    .max_by(|&a, &b| score[i][a].total_cmp(&score[i][b]).then(b.cmp(&a)))
-                    .unwrap_or(0)
-            })
-            .collect()
-    })
+    best.map(|(_, a)| a)
+        .unwrap_or_else(|| (0..n).map(|i| best_label(&score[i]).unwrap_or(0)).collect())
+}
+
+/// The candidate a segment's scores favour (the earlier one among equals).
+fn best_label(scores: &[f32]) -> Option<usize> {
+    (0..scores.len()).max_by(|&a, &b| scores[a].total_cmp(&scores[b]).then(b.cmp(&a)))
 }
 
 /// Whether the labels are those of a two-ended tool (a combination spanner's open and ring
@@ -318,9 +316,7 @@ fn two_ended(labels: &[usize], axial: &[(u16, usize)], score: &[Vec<f32>]) -> bo
     let [(_, first), (_, middle), (_, last)] = axial else {
         return false;
     };
-    let best = |i: usize| {
-        (0..score[i].len()).max_by(|&a, &b| score[i][a].total_cmp(&score[i][b]).then(b.cmp(&a)))
-    };
+    let best = |i: usize| best_label(&score[i]);
     let (a, b) = (labels[*first], labels[*middle]);
     a != b
         && labels[*last] == a
