@@ -49,6 +49,63 @@ fn dev_set_part_iou_and_names() {
     );
 }
 
+/// Mean part IoU of the development set's objects given as `points` of each mesh (the rest as
+/// the default segmenter and labeler make them).
+fn dev_set_mean_iou(objects: impl Fn(&str) -> tagrasp_pipeline::Object) -> f64 {
+    let gt = PartRegions::load(&repo_root().join("../shared/gt/parts.json"))
+        .or_else(|_| PartRegions::load(std::path::Path::new("/work/shared/gt/parts.json")))
+        .expect("gt/parts.json");
+    let mut ious = Vec::new();
+    for (name, gt_object) in &gt.objects {
+        let object = objects(name);
+        let vocabulary = vocabulary_of(&object);
+        let gt_part = gt_object.label_points(&object.points);
+        let names: Vec<String> = gt_object.parts.iter().map(|p| p.name.clone()).collect();
+        for s in part_ious(
+            &names,
+            &gt_part,
+            &vocabulary.labels,
+            &vocabulary.point_label,
+        ) {
+            println!(
+                "{name}: gt {} -> {:?} IoU {:.3}",
+                s.gt_part, s.best_label, s.iou
+            );
+            ious.push(s.iou);
+        }
+    }
+    ious.iter().sum::<f64>() / ious.len() as f64
+}
+
+#[test]
+fn dev_set_as_point_clouds_without_normals_segments_as_well_as_the_meshes() {
+    // The meshes' sample points written as bare XYZ files: the loader estimates and orients the
+    // normals (a mug's inner wall must face inwards for its rim to be found).
+    let dir = tempfile::tempdir().unwrap();
+    let from_cloud = |name: &str| {
+        let object = load_object(name, 20_000);
+        let path = dir.path().join(format!("{name}.xyz"));
+        let text: String = object
+            .points
+            .iter()
+            .map(|p| format!("{} {} {}\n", p.x, p.y, p.z))
+            .collect();
+        std::fs::write(&path, text).unwrap();
+        let opts = tagrasp_pipeline::input::LoadOptions {
+            num_points: 20_000,
+            ..Default::default()
+        };
+        tagrasp_pipeline::input::load_object(&path, name, &opts).unwrap()
+    };
+    let cloud = dev_set_mean_iou(from_cloud);
+    let mesh = dev_set_mean_iou(|name| load_object(name, 20_000));
+    println!("mean part IoU: point clouds {cloud:.3}, meshes {mesh:.3}");
+    assert!(
+        cloud >= mesh - 0.05,
+        "point clouds {cloud:.3} vs meshes {mesh:.3}"
+    );
+}
+
 #[test]
 fn every_bundled_object_is_a_partition() {
     for (name, _) in bundled_objects() {

@@ -6,8 +6,8 @@
 //! dropped) and is sampled area-weighted into `num_points` points with triangle normals
 //! ([`crate::sampling::sample_surface`]). A point cloud (PLY without faces, PCD, XYZ) keeps its
 //! points, subsampled to `num_points` when it has more; its normals come from the file when given
-//! (`nx ny nz` / `normal_x ...`), else from a PCA of the k nearest neighbours, oriented away from the
-//! centroid ([`normals::estimate_normals`]).
+//! (`nx ny nz` / `normal_x ...`), else from a robust plane through the k nearest neighbours,
+//! oriented towards the views that see the point ([`normals::estimate_normals`]).
 //!
 //! Every failure is an [`InputError`] whose message starts with the file name; no input makes this
 //! module panic.
