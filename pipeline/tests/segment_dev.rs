@@ -79,15 +79,25 @@ fn dev_set_mean_iou(objects: impl Fn(&str) -> tagrasp_pipeline::Object) -> f64 {
 
 #[test]
 fn dev_set_as_point_clouds_without_normals_segments_as_well_as_the_meshes() {
-    // The meshes' sample points written as bare XYZ files: the loader estimates and orients the
-    // normals (a mug's inner wall must face inwards for its rim to be found).
+    // The meshes' sample points written as bare XYZ files, as sampled and with 0.5 mm of noise:
+    // the loader estimates and orients the normals (a mug's inner wall must face inwards for its
+    // rim to be found). Measured: 0.964 and 0.957, meshes 0.964; normals oriented away from the
+    // centroid gave 0.749 without noise.
     let dir = tempfile::tempdir().unwrap();
-    let from_cloud = |name: &str| {
+    let from_cloud = |name: &str, noise: f32| {
+        use rand::SeedableRng as _;
+        use rand_distr::Distribution as _;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let jitter = rand_distr::Normal::new(0.0f32, noise.max(1e-12)).unwrap();
         let object = load_object(name, 20_000);
         let path = dir.path().join(format!("{name}.xyz"));
         let text: String = object
             .points
             .iter()
+            .map(|p| {
+                p.coords
+                    .map(|c| c + noise.signum() * jitter.sample(&mut rng))
+            })
             .map(|p| format!("{} {} {}\n", p.x, p.y, p.z))
             .collect();
         std::fs::write(&path, text).unwrap();
@@ -97,12 +107,19 @@ fn dev_set_as_point_clouds_without_normals_segments_as_well_as_the_meshes() {
         };
         tagrasp_pipeline::input::load_object(&path, name, &opts).unwrap()
     };
-    let cloud = dev_set_mean_iou(from_cloud);
+    let cloud = dev_set_mean_iou(|name| from_cloud(name, 0.0));
+    let noisy = dev_set_mean_iou(|name| from_cloud(name, 0.0005));
     let mesh = dev_set_mean_iou(|name| load_object(name, 20_000));
-    println!("mean part IoU: point clouds {cloud:.3}, meshes {mesh:.3}");
+    println!(
+        "mean part IoU: point clouds {cloud:.3}, with 0.5 mm noise {noisy:.3}, meshes {mesh:.3}"
+    );
     assert!(
         cloud >= mesh - 0.05,
         "point clouds {cloud:.3} vs meshes {mesh:.3}"
+    );
+    assert!(
+        noisy >= mesh - 0.05,
+        "point clouds with 0.5 mm noise {noisy:.3} vs meshes {mesh:.3}"
     );
 }
 

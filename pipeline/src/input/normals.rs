@@ -23,6 +23,9 @@ const VIEW_DIRECTIONS: usize = 48;
 /// alone (a cosine below 1) may be a glimpse through a gap of the front surface.
 const SEED_VOTE: f64 = 1.0;
 
+/// A plane is fitted to neighbours reaching at least this many times the cloud's noise.
+const NOISE_REACH: f64 = 10.0;
+
 /// Iterations of the robust (reweighted) plane fit.
 const PLANE_ITERATIONS: usize = 3;
 
@@ -43,10 +46,10 @@ struct LocalPlane {
 /// [`estimate_normals`] for the points `cloud[queries[i]]` only, with neighbours from the whole
 /// cloud.
 ///
-/// 1. **Direction**: the least-variance axis of the `k` nearest neighbours (PCA), refined by a
-///    reweighted fit that starts from the plane through the point itself, so that neighbours from
-///    the other side of a thin wall (a mug's inner and outer surface are a few millimetres apart)
-///    weigh little.
+/// 1. **Direction**: the least-variance axis of the `k` nearest neighbours (PCA; more of them in a
+///    noisy cloud, so that they reach ten times the noise), refined by a reweighted fit that
+///    starts from the plane through the point itself, so that neighbours from the other side of a
+///    thin wall (a mug's inner and outer surface are a few millimetres apart) weigh little.
 /// 2. **Orientation**: the side from which the point is seen. The cloud is depth-buffered along
 ///    48 directions; where a point is in front (within a tolerance that grows with the slope of
 ///    its plane) it votes for the normal that faces that view. This orients a mug's or a bowl's
@@ -75,21 +78,24 @@ pub(crate) fn estimate_normals_at(
     let point = |i: usize| cloud[i].coords.cast::<f64>();
 
     // Pass 1: plain PCA planes, for the cloud's spacing and noise.
-    let first: Vec<Neighbourhood> = queries
-        .par_iter()
-        .map(|&q| {
-            let found = tree.nearest_n::<SquaredEuclidean>(&coords[q], k);
-            let reach = found
-                .iter()
-                .map(|n| n.distance)
-                .fold(0.0f32, f32::max)
-                .sqrt() as f64;
-            let neighbours: Vec<usize> = found.iter().map(|n| n.item as usize).collect();
-            let weights = vec![1.0; neighbours.len()];
-            let plane = weighted_plane(&neighbours, &weights, &point);
-            (neighbours, plane, reach)
-        })
-        .collect();
+    let neighbourhoods = |k: NonZeroUsize| -> Vec<Neighbourhood> {
+        queries
+            .par_iter()
+            .map(|&q| {
+                let found = tree.nearest_n::<SquaredEuclidean>(&coords[q], k);
+                let reach = found
+                    .iter()
+                    .map(|n| n.distance)
+                    .fold(0.0f32, f32::max)
+                    .sqrt() as f64;
+                let neighbours: Vec<usize> = found.iter().map(|n| n.item as usize).collect();
+                let weights = vec![1.0; neighbours.len()];
+                let plane = weighted_plane(&neighbours, &weights, &point);
+                (neighbours, plane, reach)
+            })
+            .collect()
+    };
+    let mut first = neighbourhoods(k);
     // Spacing: a disc of the k-th neighbour's radius holds k points.
     let mut spacings: Vec<f64> = first
         .iter()
@@ -103,6 +109,18 @@ pub(crate) fn estimate_normals_at(
         .filter_map(|(_, plane, _)| plane.map(|(_, var)| var.sqrt()))
         .collect();
     let rough_noise = quantile(&mut spreads, 0.2);
+    // A noisy cloud needs wider neighbourhoods for accurate planes: one reaching NOISE_REACH
+    // times the noise (the count grows with the square of the reach), at most 4k.
+    let mut reaches: Vec<f64> = first.iter().map(|(_, _, reach)| *reach).collect();
+    let reach = quantile(&mut reaches, 0.5);
+    let wanted = NOISE_REACH * rough_noise;
+    if reach > 0.0 && wanted > reach {
+        let wide = (k.get() as f64 * (wanted / reach).powi(2)).ceil() as usize;
+        let wide = wide.min(4 * k.get()).min(cloud.len());
+        if let Some(wide) = NonZeroUsize::new(wide).filter(|w| *w > k) {
+            first = neighbourhoods(wide);
+        }
+    }
     // Residual scale of the reweighted fit: the noise, but never finer than a fraction of the
     // spacing (a curved surface is not flat over a neighbourhood).
     let scale = (2.0 * rough_noise).max(0.25 * spacing);
@@ -564,9 +582,9 @@ mod tests {
 
     #[test]
     fn a_thin_walled_cup_gets_its_inner_wall_facing_inwards() {
-        // Measured: 0.6 deg and 3 % flipped without noise, 10 deg and 9 % with 0.5 mm; PCA oriented
-        // away from the centroid got 11 deg and 45 % (the whole inner wall) without noise.
-        for (noise, max_angle, max_flipped) in [(0.0, 2.0, 0.06), (0.0005, 14.0, 0.15)] {
+        // Measured: 0.6 deg and 3 % flipped without noise, 4.9 deg and 2.3 % with 0.5 mm; PCA
+        // oriented away from the centroid got 11 deg and 45 % (the whole inner wall) without noise.
+        for (noise, max_angle, max_flipped) in [(0.0, 2.0, 0.06), (0.0005, 8.0, 0.06)] {
             let (cloud, truth) = cup_cloud(20_000, noise, 1);
             let estimated = estimate_normals(&cloud, NORMAL_NEIGHBOURS);
             let (angle, flipped) = normal_errors(&estimated, &truth);
