@@ -124,6 +124,54 @@ fn dev_set_as_point_clouds_without_normals_segments_as_well_as_the_meshes() {
 }
 
 #[test]
+fn every_bundled_object_segments_as_a_point_cloud_as_from_its_mesh() {
+    // The same points, once with the mesh's normals and once as a bare XYZ file (as sampled, and
+    // with 0.5 mm of noise): the labels must agree point by point, by name.
+    use rand::SeedableRng as _;
+    use rand_distr::Distribution as _;
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let jitter = rand_distr::Normal::new(0.0f32, 0.0005).unwrap();
+    for ((name, _), noise) in bundled_objects()
+        .into_iter()
+        .flat_map(|o| [(o.clone(), 0.0f32), (o, 1.0)])
+    {
+        let object = load_object(&name, 20_000);
+        let path = dir.path().join(format!("{name}.xyz"));
+        let text: String = object
+            .points
+            .iter()
+            .map(|p| p.coords.map(|c| c + noise * jitter.sample(&mut rng)))
+            .map(|p| format!("{} {} {}\n", p.x, p.y, p.z))
+            .collect();
+        std::fs::write(&path, text).unwrap();
+        let opts = tagrasp_pipeline::input::LoadOptions {
+            num_points: 20_000,
+            ..Default::default()
+        };
+        let cloud = tagrasp_pipeline::input::load_object(&path, &name, &opts).unwrap();
+        assert_eq!(cloud.points.len(), object.points.len());
+        let from_mesh = vocabulary_of(&object);
+        let from_cloud = vocabulary_of(&cloud);
+        let same = from_mesh
+            .point_label
+            .iter()
+            .zip(&from_cloud.point_label)
+            .filter(|(a, b)| from_mesh.labels[**a as usize] == from_cloud.labels[**b as usize])
+            .count();
+        let share = same as f64 / object.points.len() as f64;
+        println!(
+            "{name} (noise {noise}): mesh {:?} cloud {:?} agree {share:.3}",
+            from_mesh.labels, from_cloud.labels
+        );
+        // Measured: at least 0.999 as sampled; with noise at least 0.994, but 0.872 for the
+        // scissors (the rims of their finger holes).
+        let least = if noise > 0.0 { 0.85 } else { 0.99 };
+        assert!(share >= least, "{name} (noise {noise}): {share:.3} agree");
+    }
+}
+
+#[test]
 fn every_bundled_object_is_a_partition() {
     for (name, _) in bundled_objects() {
         let object = load_object(&name, 5_000);
