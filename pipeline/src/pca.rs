@@ -1,6 +1,22 @@
 //! Principal-axis frame of a point set: the frame the paper renders its view in.
 
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{
+    Isometry3, Matrix3, Point3, RealField, Rotation3, Translation3, UnitQuaternion, Vector3,
+};
+
+/// Two unit vectors `(u, v)` that span the plane across the unit `axis`, with `(u, v, axis)`
+/// right-handed and `u` a deterministic function of `axis` (from whichever of x or y is the
+/// less parallel to it).
+pub fn plane_basis<T: RealField + Copy>(axis: &Vector3<T>) -> (Vector3<T>, Vector3<T>) {
+    let helper = if axis.x.abs() < nalgebra::convert(0.9) {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let u = axis.cross(&helper).normalize();
+    let v = axis.cross(&u);
+    (u, v)
+}
 
 /// The PCA frame of a point cloud: origin at the centroid, x along the largest-variance axis,
 /// z along the least-variance axis (the paper's camera direction), right-handed.

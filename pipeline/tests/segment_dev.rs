@@ -3,6 +3,7 @@
 
 mod segment_support;
 
+use rand::SeedableRng as _;
 use segment_support::*;
 use tagrasp_pipeline::eval::{PartRegions, part_ious};
 use tagrasp_pipeline::label::lexicon::same_part;
@@ -49,6 +50,36 @@ fn dev_set_part_iou_and_names() {
     );
 }
 
+/// `object`'s points written to a bare XYZ file in `dir` (each coordinate moved by Gaussian noise
+/// of `noise_m`, drawn from `rng` even when it is 0) and read back: the loader estimates and
+/// orients the normals, as for a scan.
+fn as_bare_cloud(
+    object: &tagrasp_pipeline::Object,
+    dir: &std::path::Path,
+    noise_m: f32,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> tagrasp_pipeline::Object {
+    use rand_distr::Distribution as _;
+    let path = dir.join(format!("{}.xyz", object.name));
+    let text: String = object
+        .points
+        .iter()
+        .map(|p| {
+            p.coords.map(|c| {
+                let z: f32 = rand_distr::StandardNormal.sample(rng);
+                c + noise_m * z
+            })
+        })
+        .map(|p| format!("{} {} {}\n", p.x, p.y, p.z))
+        .collect();
+    std::fs::write(&path, text).unwrap();
+    let opts = tagrasp_pipeline::input::LoadOptions {
+        num_points: 20_000,
+        ..Default::default()
+    };
+    tagrasp_pipeline::input::load_object(&path, &object.name, &opts).unwrap()
+}
+
 /// Mean part IoU of the development set's objects given as `points` of each mesh (the rest as
 /// the default segmenter and labeler make them).
 fn dev_set_mean_iou(objects: impl Fn(&str) -> tagrasp_pipeline::Object) -> f64 {
@@ -84,28 +115,9 @@ fn dev_set_as_point_clouds_without_normals_segments_as_well_as_the_meshes() {
     // rim to be found). Measured: 0.964 and 0.957, meshes 0.964; normals oriented away from the
     // centroid gave 0.749 without noise.
     let dir = tempfile::tempdir().unwrap();
-    let from_cloud = |name: &str, noise: f32| {
-        use rand::SeedableRng as _;
-        use rand_distr::Distribution as _;
+    let from_cloud = |name: &str, noise_m: f32| {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let jitter = rand_distr::Normal::new(0.0f32, noise.max(1e-12)).unwrap();
-        let object = load_object(name, 20_000);
-        let path = dir.path().join(format!("{name}.xyz"));
-        let text: String = object
-            .points
-            .iter()
-            .map(|p| {
-                p.coords
-                    .map(|c| c + noise.signum() * jitter.sample(&mut rng))
-            })
-            .map(|p| format!("{} {} {}\n", p.x, p.y, p.z))
-            .collect();
-        std::fs::write(&path, text).unwrap();
-        let opts = tagrasp_pipeline::input::LoadOptions {
-            num_points: 20_000,
-            ..Default::default()
-        };
-        tagrasp_pipeline::input::load_object(&path, name, &opts).unwrap()
+        as_bare_cloud(&load_object(name, 20_000), dir.path(), noise_m, &mut rng)
     };
     let cloud = dev_set_mean_iou(|name| from_cloud(name, 0.0));
     let noisy = dev_set_mean_iou(|name| from_cloud(name, 0.0005));
@@ -127,29 +139,14 @@ fn dev_set_as_point_clouds_without_normals_segments_as_well_as_the_meshes() {
 fn every_bundled_object_segments_as_a_point_cloud_as_from_its_mesh() {
     // The same points, once with the mesh's normals and once as a bare XYZ file (as sampled, and
     // with 0.5 mm of noise): the labels must agree point by point, by name.
-    use rand::SeedableRng as _;
-    use rand_distr::Distribution as _;
     let dir = tempfile::tempdir().unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-    let jitter = rand_distr::Normal::new(0.0f32, 0.0005).unwrap();
-    for ((name, _), noise) in bundled_objects()
+    for ((name, _), noise_m) in bundled_objects()
         .into_iter()
-        .flat_map(|o| [(o.clone(), 0.0f32), (o, 1.0)])
+        .flat_map(|o| [(o.clone(), 0.0f32), (o, 0.0005)])
     {
         let object = load_object(&name, 20_000);
-        let path = dir.path().join(format!("{name}.xyz"));
-        let text: String = object
-            .points
-            .iter()
-            .map(|p| p.coords.map(|c| c + noise * jitter.sample(&mut rng)))
-            .map(|p| format!("{} {} {}\n", p.x, p.y, p.z))
-            .collect();
-        std::fs::write(&path, text).unwrap();
-        let opts = tagrasp_pipeline::input::LoadOptions {
-            num_points: 20_000,
-            ..Default::default()
-        };
-        let cloud = tagrasp_pipeline::input::load_object(&path, &name, &opts).unwrap();
+        let cloud = as_bare_cloud(&object, dir.path(), noise_m, &mut rng);
         assert_eq!(cloud.points.len(), object.points.len());
         let from_mesh = vocabulary_of(&object);
         let from_cloud = vocabulary_of(&cloud);
@@ -161,13 +158,16 @@ fn every_bundled_object_segments_as_a_point_cloud_as_from_its_mesh() {
             .count();
         let share = same as f64 / object.points.len() as f64;
         println!(
-            "{name} (noise {noise}): mesh {:?} cloud {:?} agree {share:.3}",
+            "{name} (noise {noise_m} m): mesh {:?} cloud {:?} agree {share:.3}",
             from_mesh.labels, from_cloud.labels
         );
         // Measured: at least 0.999 as sampled; with noise at least 0.994, but 0.872 for the
         // scissors (the rims of their finger holes).
-        let least = if noise > 0.0 { 0.85 } else { 0.99 };
-        assert!(share >= least, "{name} (noise {noise}): {share:.3} agree");
+        let least = if noise_m > 0.0 { 0.85 } else { 0.99 };
+        assert!(
+            share >= least,
+            "{name} (noise {noise_m} m): {share:.3} agree"
+        );
     }
 }
 

@@ -270,32 +270,20 @@ fn visibility_votes(
     for (&q, plane) in queries.iter().zip(planes) {
         splat_normals[q] = plane.as_ref().map(|p| p.normal);
     }
-    let golden = std::f64::consts::PI * (3.0 - 5.0f64.sqrt());
-    let directions: Vec<Vector3<f64>> = (0..VIEW_DIRECTIONS)
-        .map(|i| {
-            let z = 1.0 - 2.0 * (i as f64 + 0.5) / VIEW_DIRECTIONS as f64;
-            let r = (1.0 - z * z).sqrt();
-            let a = golden * i as f64;
-            Vector3::new(r * a.cos(), r * a.sin(), z)
-        })
-        .collect();
-    let per_view: Vec<Vec<f64>> = directions
+    let per_view: Vec<Vec<f64>> = fibonacci_directions(VIEW_DIRECTIONS)
         .par_iter()
         .map(|d| {
-            let helper = if d.x.abs() < 0.9 {
-                Vector3::x()
-            } else {
-                Vector3::y()
-            };
-            let u = d.cross(&helper).normalize();
-            let v = d.cross(&u);
-            let project = |p: &Point3<f32>| {
-                let p = p.coords.cast::<f64>();
-                (p.dot(&u), p.dot(&v), p.dot(d))
-            };
+            let (u, v) = crate::pca::plane_basis(d);
+            // Every point across the view (a, b) and its depth towards the viewer, once.
+            let projected: Vec<(f64, f64, f64)> = cloud
+                .iter()
+                .map(|p| {
+                    let p = p.coords.cast::<f64>();
+                    (p.dot(&u), p.dot(&v), p.dot(d))
+                })
+                .collect();
             let (mut lo_a, mut lo_b, mut hi_a, mut hi_b) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
-            for p in cloud {
-                let (a, b, _) = project(p);
+            for &(a, b, _) in &projected {
                 lo_a = lo_a.min(a);
                 lo_b = lo_b.min(b);
                 hi_a = hi_a.max(a);
@@ -313,8 +301,7 @@ fn visibility_votes(
                 )
             };
             let mut front = vec![f64::MIN; width * height];
-            for (i, p) in cloud.iter().enumerate() {
-                let (a, b, depth) = project(p);
+            for (i, &(a, b, depth)) in projected.iter().enumerate() {
                 let (x, y) = cell_xy(a, b);
                 let c = y * width + x;
                 front[c] = front[c].max(depth);
@@ -345,7 +332,7 @@ fn visibility_votes(
                     if cos.abs() < 0.5 {
                         return 0.0;
                     }
-                    let (a, b, depth) = project(&cloud[q]);
+                    let (a, b, depth) = projected[q];
                     let (x, y) = cell_xy(a, b);
                     let slope = (1.0 - cos * cos).sqrt() / cos.abs();
                     let seen = depth >= front[y * width + x] - (tolerance + 0.5 * cell * slope);
@@ -356,6 +343,19 @@ fn visibility_votes(
         .collect();
     (0..queries.len())
         .map(|i| per_view.iter().map(|v| v[i]).sum())
+        .collect()
+}
+
+/// `n` unit vectors spread evenly over the sphere (a Fibonacci spiral from +z to -z).
+fn fibonacci_directions(n: usize) -> Vec<Vector3<f64>> {
+    let golden = std::f64::consts::PI * (3.0 - 5.0f64.sqrt());
+    (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let r = (1.0 - z * z).sqrt();
+            let a = golden * i as f64;
+            Vector3::new(r * a.cos(), r * a.sin(), z)
+        })
         .collect()
 }
 
@@ -458,16 +458,10 @@ mod tests {
     #[test]
     fn sphere_normals_point_outwards_radially() {
         // A Fibonacci sphere of radius 0.1 m centred at (1, 2, 3).
-        let n = 2000;
         let centre = Vector3::new(1.0f32, 2.0, 3.0);
-        let golden = std::f32::consts::PI * (3.0 - 5.0f32.sqrt());
-        let cloud: Vec<Point3<f32>> = (0..n)
-            .map(|i| {
-                let y = 1.0 - 2.0 * (i as f32 + 0.5) / n as f32;
-                let r = (1.0 - y * y).sqrt();
-                let theta = golden * i as f32;
-                Point3::from(centre + Vector3::new(r * theta.cos(), y, r * theta.sin()) * 0.1)
-            })
+        let cloud: Vec<Point3<f32>> = fibonacci_directions(2000)
+            .iter()
+            .map(|d| Point3::from(centre + d.cast::<f32>() * 0.1))
             .collect();
         let normals = estimate_normals(&cloud, NORMAL_NEIGHBOURS);
         for (p, nrm) in cloud.iter().zip(&normals) {

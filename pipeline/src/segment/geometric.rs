@@ -527,14 +527,7 @@ fn fit_round_axis(
             break;
         }
     }
-    // A basis of the plane across the axis.
-    let helper = if axis.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let u = axis.cross(&helper).normalize();
-    let v = axis.cross(&u);
+    let (u, v) = crate::pca::plane_basis(&axis);
     // For each usable point: its position across the axis and the direction across its normal line.
     let lines: Vec<(Vector2<f32>, Vector2<f32>)> = points
         .iter()
