@@ -4,6 +4,7 @@
 //!
 //! `cargo run -p tagrasp-pipeline --example qd_probe -- knife 300`. Overrides, for trying
 //! settings without editing code: `PROBE_HZ` (steps per second), `PROBE_SUB` (substeps),
+//! `PROBE_SHAKE_HZ` and `PROBE_SHAKE_SUB` (the same for the lift and shake),
 //! `PROBE_STAB` (relaxation passes per substep), `PROBE_FBIAS` (0 or 1: friction in the
 //! position-correcting pass), `PROBE_CLUSTER` (0 or 1: contact clustering), `PROBE_TIGHT` (0
 //! or 1: fingers meet only the triangles that can touch them), `PROBE_CHZ` (contact
@@ -52,6 +53,12 @@ fn main() {
     }
     if let Some(v) = env("PROBE_SUB") {
         cfg.physics.substeps = v as usize;
+    }
+    if let Some(v) = env("PROBE_SHAKE_HZ") {
+        cfg.physics.shake_dt = 1.0 / v;
+    }
+    if let Some(v) = env("PROBE_SHAKE_SUB") {
+        cfg.physics.shake_substeps = v as usize;
     }
     if let Some(v) = env("PROBE_STAB") {
         cfg.physics.stabilization_iterations = v as usize;

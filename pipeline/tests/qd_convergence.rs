@@ -17,8 +17,14 @@ use tagrasp_pipeline::qd::{
     decode_genome, evaluate_grasp, random_genome, simulate_batch,
 };
 
-/// Substeps of the reference: outcomes at 32 and at 64 agree on 96 % of the genomes.
+/// Substeps of the reference's closing steps: outcomes at 32 and at 64 agree on 96 % of the
+/// genomes.
 const REFERENCE_SUBSTEPS: usize = 64;
+
+/// Substeps of the reference's shaking steps: the same substep length as its closing ones.
+fn reference_shake_substeps(physics: &PhysicsConfig) -> usize {
+    (REFERENCE_SUBSTEPS as f32 * physics.shake_dt / physics.dt).round() as usize
+}
 
 fn held(
     model: &ObjectModel,
@@ -47,6 +53,7 @@ fn outcomes_agree_with_many_more_substeps(name: &str, n: usize) {
     let genomes: Vec<Genome> = (0..n).map(|_| random_genome(&mut rng)).collect();
     let reference = PhysicsConfig {
         substeps: REFERENCE_SUBSTEPS,
+        shake_substeps: reference_shake_substeps(&cfg.physics),
         ..cfg.physics.clone()
     };
     let by_default = held(&model, &cfg, &cfg.physics, &genomes);
@@ -63,9 +70,9 @@ fn outcomes_agree_with_many_more_substeps(name: &str, n: usize) {
         .filter(|(a, b)| **a && !**b)
         .count();
     eprintln!(
-        "{name}: {reference_held} held at {REFERENCE_SUBSTEPS} substeps, {both} of them also at \
-         {}, {default_only} held only at {}",
-        cfg.physics.substeps, cfg.physics.substeps
+        "{name}: {reference_held} held at {REFERENCE_SUBSTEPS} / {} substeps (closing / shake), \
+         {both} of them also at {} / {}, {default_only} held only there",
+        reference.shake_substeps, cfg.physics.substeps, cfg.physics.shake_substeps
     );
     // Enough genomes hold for the comparison to mean something.
     assert!(reference_held >= 40, "{name}: {reference_held}");

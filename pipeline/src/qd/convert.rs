@@ -41,6 +41,11 @@ pub fn isometry_from_pose(pose: &Pose) -> Isometry3<f32> {
     )
 }
 
+/// A glam rotation as a nalgebra unit quaternion.
+pub fn rotation_from_quat(q: &Rotation) -> UnitQuaternion<f32> {
+    UnitQuaternion::from_quaternion(Quaternion::new(q.w, q.x, q.y, q.z))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,11 +1,21 @@
 //! One grasp episode in rapier3d: pre-checks with parry, close the coupled fingers under the
 //! force limit on the free object, then lift and shake with gravity on.
+//!
+//! The episode is simulated in the hand's frame ([`super::frame`]): the palm is fixed, the
+//! driven finger slides on its one free axis under the gripper's motor, and the lift and shake
+//! reach the object as the moving frame's inertial forces. The fingers close in a world
+//! stepped finely; the closed grasp is then carried, bodies and velocities, into a world with
+//! longer steps for the lift and shake.
 
 use super::contact::finger_query_dispatcher;
-use super::convert::{isometry_from_pose, point_from_vec, pose_from_isometry, vec_from_point};
+use super::convert::{
+    isometry_from_pose, point_from_vec, pose_from_isometry, rotation_from_quat, vec_from_point,
+    vec_from_vector, vector_from_vec,
+};
+use super::frame::{FrameStep, HandMotion};
 use super::model::ObjectModel;
 use crate::hand::{HandBox, PandaHand};
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, Translation3, UnitQuaternion, Vector3};
 use rapier3d::geometry::NEW_CONTACT_BIT;
 use rapier3d::parry::query;
 use rapier3d::parry::shape::Cuboid;
@@ -15,14 +25,21 @@ use serde::{Deserialize, Serialize};
 /// Settings of the simulated episode.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PhysicsConfig {
-    /// Time step (s).
+    /// Time step while the fingers close (s): short, so that a closing finger moves less
+    /// than [`Self::prediction_distance`] and more per step.
     pub dt: f32,
-    /// Solver substeps per step. The outcome of a grasp is only trusted once it no longer
-    /// changes with more: at 8, a third to two thirds of the grasps that hold at 32 or 64
-    /// were dropped (the pinched object kept sliding while the solver had not converged).
-    /// With [`Self::friction_in_bias_pass`] and two [`Self::stabilization_iterations`], 16
-    /// hold nine in ten of the grasps that 64 hold, at the cost of 24 without them.
+    /// Solver substeps per closing step. The outcome of a grasp is only trusted once it no
+    /// longer changes with more: with the defaults, the grasps held are 95 % of those held
+    /// with ten times the substeps (knife and mug; see BENCHMARKS.md).
     pub substeps: usize,
+    /// Time step of the lift and shake (s). The closed grasp is carried into a world of its
+    /// own for them: the shake reaches the object as the hand frame's inertial forces,
+    /// smooth over a step, so longer steps than the closing fingers need keep the outcomes.
+    #[serde(default = "shake_dt_default")]
+    pub shake_dt: f32,
+    /// Solver substeps per step of the lift and shake.
+    #[serde(default = "shake_substeps_default")]
+    pub shake_substeps: usize,
     /// Whether the solver merges a finger's contact manifolds of nearly the same normal into
     /// one of at most four points (rapier's contact clustering). A pad pressed on a mesh has
     /// one manifold per triangle under it, each one a sequential constraint on the object;
@@ -85,7 +102,8 @@ pub struct PhysicsConfig {
     /// its contacts (m; 0 disables recycling). Small, so that closing fingers are re-examined
     /// every step or two while a steady grasp is not recomputed from scratch.
     pub contact_recycle_distance: f32,
-    /// Steps without any finger contact after which the object counts as lost.
+    /// Closing steps ([`Self::dt`]) without any finger contact after which the object counts
+    /// as lost during the shake (the shake's steps are counted for as long).
     pub lost_steps: u32,
     /// Distance of the pre-grasp pose back along the approach (m): with [`Self::table`], the
     /// open hand must come straight in from there, as the arm's plan does.
@@ -98,6 +116,14 @@ pub struct PhysicsConfig {
     /// Deepest finger-object penetration still trusted (m); deeper contacts mark the episode
     /// as an anomaly (not a success).
     pub max_penetration: f32,
+}
+
+fn shake_dt_default() -> f32 {
+    PhysicsConfig::default().shake_dt
+}
+
+fn shake_substeps_default() -> usize {
+    PhysicsConfig::default().shake_substeps
 }
 
 fn contact_clustering_default() -> bool {
@@ -120,7 +146,9 @@ impl Default for PhysicsConfig {
     fn default() -> Self {
         Self {
             dt: 1.0 / 120.0,
-            substeps: 16,
+            substeps: 12,
+            shake_dt: 1.0 / 60.0,
+            shake_substeps: 24,
             contact_clustering: true,
             stabilization_iterations: 2,
             friction_in_bias_pass: true,
@@ -453,18 +481,18 @@ const GROUPS_PER_SLOT: u32 = 4;
 /// Most episodes [`simulate_batch`] runs side by side in one world.
 pub const MAX_LANES: usize = (32 / GROUPS_PER_SLOT) as usize;
 
-/// A world with the episode's solver settings; gravity is on, and each object feels it only
-/// once its shake begins (its gravity scale goes from 0 to 1).
-fn new_world(physics: &PhysicsConfig) -> PhysicsWorld {
+/// A world with the episode's solver settings, in the hands' frames: no gravity of its own
+/// (each object gets gravity, turned into its hand's axes, with the hand's inertial loads once
+/// its shake begins).
+fn new_world(physics: &PhysicsConfig, dt: f32, substeps: usize) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     if physics.tight_finger_triangles {
         world.narrow_phase = NarrowPhase::with_query_dispatcher(finger_query_dispatcher());
     }
-    let g = physics.gravity;
-    world.gravity = Vector::new(g[0], g[1], g[2]);
+    world.gravity = Vector::ZERO;
     let p = &mut world.integration_parameters;
-    p.dt = physics.dt;
-    p.num_solver_iterations = physics.substeps.max(1);
+    p.dt = dt;
+    p.num_solver_iterations = substeps.max(1);
     p.max_ccd_substeps = 0;
     p.contact_softness = SpringCoefficients::new(physics.contact_hz, physics.contact_damping);
     p.static_contact_softness = p.contact_softness;
@@ -478,31 +506,59 @@ fn new_world(physics: &PhysicsConfig) -> PhysicsWorld {
     world
 }
 
-/// The bodies of one episode in a (possibly shared) world.
+/// An episode's bodies as they move, in the hand's frame: what is needed to build them in a
+/// world (at the start, or to carry a closed grasp into the world that shakes it).
+#[derive(Clone)]
+struct SceneState {
+    hand_from_object: Isometry3<f32>,
+    /// The object's collision shape aligned with the hand, and its pose in the object's frame
+    /// (built on first insertion, then shared).
+    hand_aligned: Option<(Isometry3<f32>, SharedShape)>,
+    /// Velocity of the object's centre of mass (m/s) and its angular velocity (rad/s).
+    object_linvel: Vector3<f32>,
+    object_angvel: Vector3<f32>,
+    /// Opening of each finger (m), as [`Scene::finger_openings`].
+    openings: [f32; 2],
+    /// Closing speed of the driven finger (m/s).
+    finger_closing_speed: f32,
+    friction: f32,
+    /// Whether the fingers are closing (the object damped by its support) or it is held.
+    closing: bool,
+}
+
+/// The bodies of one episode in a (possibly shared) world, simulated in the hand's frame: the
+/// palm is fixed at the slot's origin, the object moves relative to it.
 struct Scene {
     object: RigidBodyHandle,
     object_collider: ColliderHandle,
     palm: RigidBodyHandle,
     fingers: [RigidBodyHandle; 2],
     finger_colliders: [ColliderHandle; 2],
+    /// The hand's pose in the world: the slot's origin, axis-aligned.
+    world_from_hand: Isometry3<f32>,
+    /// The object's collision shape as [`SceneState::hand_aligned`].
+    hand_aligned: (Isometry3<f32>, SharedShape),
 }
 
 const SIDES: [f32; 2] = [1.0, -1.0];
 
+/// Distance between the hands of two slots along the world's x axis (m): farther than any
+/// object the hand holds, so that the broad phase never pairs two slots' bodies.
+const SLOT_SPACING: f32 = 2.0;
+
 impl Scene {
-    /// Inserts the object and the open hand into `world`, in the collision groups of `slot`.
-    #[expect(clippy::too_many_arguments)]
+    /// Inserts the hand at the origin of `slot` with its fingers at `state`'s openings and the
+    /// object at `state`'s pose relative to it, in the collision groups of `slot`.
     fn insert(
         world: &mut PhysicsWorld,
         slot: usize,
         model: &ObjectModel,
         hand: &PandaHand,
         physics: &PhysicsConfig,
-        world_from_object: &Isometry3<f32>,
-        world_from_hand: &Isometry3<f32>,
-        friction: f32,
-        width: f32,
+        state: &SceneState,
     ) -> Self {
+        let hand_from_object = &state.hand_from_object;
+        let friction = state.friction;
         // Fingers meet the object's collision mesh; the palm meets its convex hull; nothing
         // meets another slot's bodies.
         let base = slot as u32 * GROUPS_PER_SLOT;
@@ -513,21 +569,33 @@ impl Scene {
         let object_groups = groups(bit(1), bit(0));
         let palm_groups = groups(bit(2), bit(3));
         let hull_groups = groups(bit(3), bit(2));
+        let world_from_hand = Isometry3::from_parts(
+            Translation3::new(slot as f32 * SLOT_SPACING, 0.0, 0.0),
+            UnitQuaternion::identity(),
+        );
 
         let mut mass_properties = model.mass_properties;
         if mass_properties.mass() < physics.min_mass {
             mass_properties.set_mass(physics.min_mass, true);
         }
+        let damping = if state.closing {
+            physics.closing_damping
+        } else {
+            0.0
+        };
         let object_body = RigidBodyBuilder::dynamic()
-            .pose(pose_from_isometry(world_from_object))
+            .pose(pose_from_isometry(&(world_from_hand * hand_from_object)))
             .additional_mass_properties(mass_properties)
-            .linear_damping(physics.closing_damping)
-            .angular_damping(physics.closing_damping)
-            .gravity_scale(0.0)
+            .linvel(vec_from_vector(&state.object_linvel))
+            .angvel(vec_from_vector(&state.object_angvel))
+            .linear_damping(damping)
+            .angular_damping(damping)
             .can_sleep(false)
             .build();
-        let (object_from_collider, shape) =
-            hand_aligned_shape(model, &(world_from_object.inverse() * world_from_hand));
+        let (object_from_collider, shape) = state
+            .hand_aligned
+            .clone()
+            .unwrap_or_else(|| hand_aligned_shape(model, &hand_from_object.inverse()));
         let object_col = ColliderBuilder::new(shape)
             .position(pose_from_isometry(&object_from_collider))
             .density(0.0)
@@ -543,8 +611,8 @@ impl Scene {
         world.insert_collider(hull_col, Some(object));
 
         let palm_box = hand.palm_box();
-        let palm_body = RigidBodyBuilder::kinematic_position_based()
-            .pose(pose_from_isometry(world_from_hand))
+        let palm_body = RigidBodyBuilder::fixed()
+            .pose(pose_from_isometry(&world_from_hand))
             .build();
         let palm_col = ColliderBuilder::cuboid(
             palm_box.half_extents.x,
@@ -558,20 +626,23 @@ impl Scene {
         let (palm, _) = world.insert(palm_body, palm_col);
 
         // The Panda's fingers are coupled by a rack and pinion: one opening, shared. Finger +y
-        // is a dynamic body on a prismatic joint whose motor closes at the hand's speed with
-        // at most the force limit; finger -y mirrors its opening kinematically every step. The
-        // squeeze is force-limited while the pair cannot slide sideways together, as with the
-        // real mechanism.
+        // is a dynamic body free to slide along the closing axis only (every other axis
+        // locked, as the hand's guide holds it), driven by the gripper's motor; finger -y
+        // mirrors its opening kinematically every step. The squeeze is force-limited while
+        // the pair cannot slide sideways together, as with the real mechanism.
         let mut fingers = [palm; 2];
         let mut finger_colliders = [object_collider; 2];
         for (k, side) in SIDES.into_iter().enumerate() {
-            let b = hand.finger_box(width, side);
-            let v = world_from_hand.rotation * Vector3::y() * (-side * hand.finger_speed);
+            let b = hand.finger_box(2.0 * state.openings[k], side);
             let pose = pose_from_isometry(&(world_from_hand * Translation3::from(b.center.coords)));
             let body = if k == 0 {
                 RigidBodyBuilder::dynamic()
-                    .linvel(Vector::new(v.x, v.y, v.z))
-                    .gravity_scale(0.0)
+                    .linvel(Vector::new(0.0, -side * state.finger_closing_speed, 0.0))
+                    .locked_axes(
+                        LockedAxes::ROTATION_LOCKED
+                            | LockedAxes::TRANSLATION_LOCKED_X
+                            | LockedAxes::TRANSLATION_LOCKED_Z,
+                    )
             } else {
                 RigidBodyBuilder::kinematic_position_based()
             }
@@ -587,17 +658,20 @@ impl Scene {
             fingers[k] = finger;
             finger_colliders[k] = finger_col;
             if k == 0 {
+                // The gripper's motor and end stops, on the one axis the finger is free on:
+                // closing at the hand's speed with at most the force limit. The body's locked
+                // axes hold the rest, so the joint has no locked rows.
                 let closed = hand.finger_box(0.0, side);
-                let prismatic = PrismaticJointBuilder::new(Vector::Y * side)
+                let motor = GenericJointBuilder::new(JointAxesMask::empty())
                     .local_anchor1(vec_from_point(&closed.center))
                     .local_anchor2(Vector::ZERO)
-                    .limits([0.0, hand.finger_travel()])
-                    .motor_model(MotorModel::ForceBased)
-                    .motor_velocity(-hand.finger_speed, 1.0e4)
-                    .motor_max_force(hand.max_force)
+                    .limits(JointAxis::LinY, [0.0, hand.finger_travel()])
+                    .motor_model(JointAxis::LinY, MotorModel::ForceBased)
+                    .motor_velocity(JointAxis::LinY, -hand.finger_speed, 1.0e4)
+                    .motor_max_force(JointAxis::LinY, hand.max_force)
                     .contacts_enabled(false)
                     .build();
-                world.insert_impulse_joint(palm, finger, prismatic);
+                world.insert_impulse_joint(palm, finger, motor);
             }
         }
         Self {
@@ -606,10 +680,30 @@ impl Scene {
             palm,
             fingers,
             finger_colliders,
+            world_from_hand,
+            hand_aligned: (
+                object_from_collider,
+                world.colliders[object_collider].shared_shape().clone(),
+            ),
         }
     }
 
-    /// Takes the episode's bodies, colliders and joint out of `world`.
+    /// The bodies' state, to rebuild them in another world.
+    fn state(&self, world: &PhysicsWorld, hand: &PandaHand, friction: f32) -> SceneState {
+        let object = &world.bodies[self.object];
+        SceneState {
+            hand_from_object: self.world_from_hand.inverse() * self.object_pose(world),
+            hand_aligned: Some(self.hand_aligned.clone()),
+            object_linvel: vector_from_vec(object.linvel()),
+            object_angvel: vector_from_vec(object.angvel()),
+            openings: self.finger_openings(world, hand),
+            finger_closing_speed: -SIDES[0] * world.bodies[self.fingers[0]].linvel().y,
+            friction,
+            closing: false,
+        }
+    }
+
+    /// Takes the episode's bodies and colliders out of `world`.
     fn remove(&self, world: &mut PhysicsWorld) {
         for body in [self.object, self.palm, self.fingers[0], self.fingers[1]] {
             world.remove_body(body);
@@ -635,9 +729,8 @@ impl Scene {
         out
     }
 
-    /// Moves the mirrored finger, relative to where the palm will be after the next step
-    /// (`palm_target`), to the mean of the two openings, less the step the driven finger closes
-    /// by while it presses nothing.
+    /// Moves the mirrored finger to the mean of the two openings, less the step the driven
+    /// finger closes by while it presses nothing.
     ///
     /// The rack and pinion keeps both openings equal. Copying the driven finger's opening
     /// (one step late) made an object held off-centre by `c` sit at `-c` after the next step, and
@@ -645,7 +738,7 @@ impl Scene {
     /// swapped between 0.4 and 1.2 mm each step on a 1.5 mm blade, the force between 40 and
     /// 70 N). The mean centres the pair within a step; the free closing step keeps the mirror
     /// level with the driven finger while it closes on air.
-    fn drive(&self, world: &mut PhysicsWorld, hand: &PandaHand, palm_target: &Isometry3<f32>) {
+    fn drive(&self, world: &mut PhysicsWorld, hand: &PandaHand) {
         let [driven, mirrored] = self.finger_openings(world, hand);
         let free_step = if self.pressing(world, 0) {
             0.0
@@ -654,9 +747,56 @@ impl Scene {
         };
         let q = (0.5 * (driven + mirrored) - free_step).max(0.0);
         let b = hand.finger_box(2.0 * q, SIDES[1]);
-        let target = palm_target * Translation3::from(b.center.coords);
+        let target = self.world_from_hand * Translation3::from(b.center.coords);
         if let Some(body) = world.bodies.get_mut(self.fingers[1]) {
             body.set_next_kinematic_position(pose_from_isometry(&target));
+        }
+    }
+
+    /// Sets the hand's inertial loads of the next step (`frame`; none while the fingers close
+    /// with the hand at rest and gravity off) on the object and the driven finger.
+    fn load(&self, world: &mut PhysicsWorld, frame: Option<&FrameStep>) {
+        let origin = self.world_from_hand.translation.vector.cast::<f64>();
+        let inertial = |body: &RigidBody| {
+            let com = vector_from_vec(body.center_of_mass()).cast::<f64>() - origin;
+            let velocity = vector_from_vec(body.linvel()).cast::<f64>();
+            (com, velocity)
+        };
+        if let Some(body) = world.bodies.get_mut(self.fingers[0]) {
+            let mut force = Vector3::zeros();
+            if let Some(frame) = frame {
+                let (com, velocity) = inertial(body);
+                let mass = f64::from(body.mass());
+                force += frame.force(mass, &com, &velocity).cast::<f32>();
+            }
+            body.reset_forces(false);
+            body.add_force(vec_from_vector(&force), false);
+        }
+        if let Some(body) = world.bodies.get_mut(self.object) {
+            body.reset_forces(false);
+            body.reset_torques(false);
+            if let Some(frame) = frame {
+                let (com, velocity) = inertial(body);
+                let mprops = &body.mass_properties().local_mprops;
+                let principal = vector_from_vec(mprops.principal_inertia()).cast::<f64>();
+                let world_from_principal = (rotation_from_quat(body.rotation())
+                    * rotation_from_quat(&mprops.principal_inertia_local_frame))
+                .cast::<f64>()
+                .to_rotation_matrix();
+                let inertia = world_from_principal.matrix()
+                    * Matrix3::from_diagonal(&principal)
+                    * world_from_principal.matrix().transpose();
+                let angvel = vector_from_vec(body.angvel()).cast::<f64>();
+                let mass = f64::from(body.mass());
+                body.add_force(
+                    vec_from_vector(&frame.force(mass, &com, &velocity).cast::<f32>()),
+                    false,
+                );
+                body.add_torque(
+                    vec_from_vector(&frame.torque(&inertia, &angvel).cast::<f32>()),
+                    false,
+                );
+            }
         }
     }
 
@@ -754,51 +894,6 @@ impl Scene {
     }
 }
 
-/// A smooth bump on [0, 1]: zero value and zero slope at both ends.
-fn window(s: f32) -> f32 {
-    let w = (std::f32::consts::PI * s).sin();
-    w * w
-}
-
-/// The hand's pose during the shake, `t` seconds after it began, relative to `start`.
-fn shake_pose(
-    physics: &PhysicsConfig,
-    start: &Isometry3<f32>,
-    up: &Vector3<f32>,
-    t: f32,
-) -> Option<Isometry3<f32>> {
-    let lift_time = physics.lift_time_s.max(1e-3);
-    let tt = physics.shake_translation_period_s;
-    let tr = physics.shake_rotation_period_s;
-    let tau = std::f32::consts::TAU;
-    let lift_s = (t / lift_time).min(1.0);
-    let lift = up * (physics.lift * 0.5 * (1.0 - (std::f32::consts::PI * lift_s).cos()));
-    let lifted = Translation3::from(lift) * start;
-    let mut u = t - lift_time;
-    if u < 0.0 {
-        return Some(lifted);
-    }
-    let axes = [Vector3::x(), Vector3::y(), Vector3::z()];
-    for axis in &axes {
-        if u < tt {
-            let s = u / tt;
-            let d = axis * (physics.shake_translation * (tau * s).sin() * window(s) * 2.0);
-            return Some(Translation3::from(d) * lifted);
-        }
-        u -= tt;
-    }
-    for axis in &axes {
-        if u < tr {
-            let s = u / tr;
-            let a = physics.shake_rotation * (tau * s).sin() * window(s) * 2.0;
-            let r = UnitQuaternion::from_scaled_axis(axis * a);
-            return Some(lifted * r);
-        }
-        u -= tr;
-    }
-    None
-}
-
 /// One grasp to simulate: the grasp `object_from_hand` in the object's nominal frame (the hand
 /// goes there in the world), the object placed at `world_from_object` (identity for the nominal
 /// episode, a perturbed pose for a noisy replay), and the friction coefficient.
@@ -812,8 +907,8 @@ pub struct EpisodeSpec {
     pub friction: f32,
 }
 
-/// Steps of the hold at the end of the shake over which F is averaged.
-const HOLD_STEPS: u32 = 12;
+/// Length of the hold at the end of the shake over which F is averaged (s).
+const HOLD_TIME_S: f32 = 0.1;
 
 /// Where an episode is between two steps of its world.
 enum Phase {
@@ -826,22 +921,43 @@ enum Phase {
     },
     /// Lift, shake and hold with gravity on.
     Shaking {
-        start: Isometry3<f32>,
-        up: Vector3<f32>,
+        motion: Box<HandMotion>,
         hand_from_object0: Isometry3<f32>,
-        t: f32,
+        /// Time since the lift began (s), at the start of the next step.
+        t: f64,
         lost: u32,
         hold: u32,
         hold_force: f32,
     },
 }
 
+/// A grasp whose fingers have closed on the object, between the world that closes the hand
+/// and the world that shakes it.
+struct Closed {
+    state: SceneState,
+    lab_from_hand: Isometry3<f32>,
+    outcome: GraspOutcome,
+}
+
+/// What a step did to an episode.
+enum Progress {
+    /// It goes on in this world.
+    Running,
+    /// The fingers have closed on the object: the shake goes on in the shaking world.
+    Closed(Box<Closed>),
+    /// It is over.
+    Done(GraspOutcome),
+}
+
 /// One grasp episode as a state machine over the steps of a world it may share with others:
-/// [`Episode::start`] sets up the first step, [`Episode::after_step`] reads a step's result and
-/// sets up the next one, until the outcome is known.
+/// [`Episode::start`] sets up the first closing step, [`Episode::resume`] the first shaking
+/// step of a closed grasp, and [`Episode::after_step`] reads a step's result and sets up the
+/// next one, until the outcome is known.
 struct Episode {
     scene: Scene,
-    world_from_hand: Isometry3<f32>,
+    /// The grasp: the hand's pose in the lab, where the object is at `world_from_object`.
+    lab_from_hand: Isometry3<f32>,
+    friction: f32,
     phase: Phase,
     outcome: GraspOutcome,
 }
@@ -857,16 +973,15 @@ impl Episode {
         physics: &PhysicsConfig,
         spec: &EpisodeSpec,
     ) -> Result<Self, GraspOutcome> {
-        let world_from_hand = spec.object_from_hand;
-        let world_from_object = &spec.world_from_object;
-        if table_rejects(model, hand, physics, &world_from_hand) {
+        let lab_from_hand = spec.object_from_hand;
+        let lab_from_object = &spec.world_from_object;
+        if table_rejects(model, hand, physics, &lab_from_hand) {
             return Err(GraspOutcome::rejected(GraspStatus::Table));
         }
-        if let Some(status) = precheck(model, hand, world_from_object, &world_from_hand) {
+        if let Some(status) = precheck(model, hand, lab_from_object, &lab_from_hand) {
             return Err(GraspOutcome::rejected(status));
         }
-        if physics.table
-            && approach_blocked(model, hand, physics, world_from_object, &world_from_hand)
+        if physics.table && approach_blocked(model, hand, physics, lab_from_object, &lab_from_hand)
         {
             return Err(GraspOutcome::rejected(GraspStatus::Approach));
         }
@@ -874,27 +989,28 @@ impl Episode {
         // the fingers start (moving) where the first of them touches, less a margin: until then
         // nothing touches the free object in zero gravity, so the skipped free travel changes
         // nothing but the time it takes.
-        let sweep = finger_sweep(model, hand, world_from_object, &world_from_hand);
+        let sweep = finger_sweep(model, hand, lab_from_object, &lab_from_hand);
         let Some(first) = sweep.iter().flatten().copied().reduce(f32::min) else {
             return Err(GraspOutcome::rejected(GraspStatus::Miss));
         };
-        let advance = (first - SWEEP_MARGIN).max(0.0);
-        let width0 = (hand.max_width - 2.0 * advance).max(0.0);
-        let scene = Scene::insert(
-            world,
-            slot,
-            model,
-            hand,
-            physics,
-            world_from_object,
-            &world_from_hand,
-            spec.friction,
-            width0,
-        );
-        scene.drive(world, hand, &world_from_hand);
+        let opening = (hand.finger_travel() - (first - SWEEP_MARGIN).max(0.0)).max(0.0);
+        let state = SceneState {
+            hand_from_object: lab_from_hand.inverse() * lab_from_object,
+            hand_aligned: None,
+            object_linvel: Vector3::zeros(),
+            object_angvel: Vector3::zeros(),
+            openings: [opening; 2],
+            finger_closing_speed: hand.finger_speed,
+            friction: spec.friction,
+            closing: true,
+        };
+        let scene = Scene::insert(world, slot, model, hand, physics, &state);
+        scene.drive(world, hand);
+        scene.load(world, None);
         Ok(Self {
             scene,
-            world_from_hand,
+            lab_from_hand,
+            friction: spec.friction,
             phase: Phase::Closing {
                 step: 0,
                 pressed_widths: [0.0; STALL_STEPS],
@@ -911,14 +1027,47 @@ impl Episode {
         })
     }
 
-    /// Reads the result of the step the world just took; returns the outcome once the episode
-    /// is over, else sets up its next step.
+    /// Inserts a closed grasp in `slot` of the shaking `world`, ready for the first step of
+    /// its lift.
+    fn resume(
+        world: &mut PhysicsWorld,
+        slot: usize,
+        model: &ObjectModel,
+        hand: &PandaHand,
+        physics: &PhysicsConfig,
+        closed: &Closed,
+    ) -> Result<Self, GraspOutcome> {
+        let scene = Scene::insert(world, slot, model, hand, physics, &closed.state);
+        let mut episode = Self {
+            phase: Phase::Shaking {
+                motion: Box::new(HandMotion::new(physics, &closed.lab_from_hand.rotation)),
+                hand_from_object0: closed.state.hand_from_object,
+                t: 0.0,
+                lost: 0,
+                hold: 0,
+                hold_force: 0.0,
+            },
+            scene,
+            lab_from_hand: closed.lab_from_hand,
+            friction: closed.state.friction,
+            outcome: closed.outcome.clone(),
+        };
+        match episode.prepare_shake_step(world, hand, physics) {
+            Some(outcome) => {
+                episode.scene.remove(world);
+                Err(outcome)
+            }
+            None => Ok(episode),
+        }
+    }
+
+    /// Reads the result of the step the world just took and sets up the next one.
     fn after_step(
         &mut self,
         world: &mut PhysicsWorld,
         hand: &PandaHand,
         physics: &PhysicsConfig,
-    ) -> Option<GraspOutcome> {
+    ) -> Progress {
         self.outcome.steps += 1;
         let scene = &self.scene;
         match &mut self.phase {
@@ -956,8 +1105,8 @@ impl Episode {
                 if closed || *step >= close_steps {
                     return self.finish_closing(world, hand, physics);
                 }
-                scene.drive(world, hand, &self.world_from_hand);
-                None
+                scene.drive(world, hand);
+                Progress::Running
             }
             Phase::Shaking {
                 hand_from_object0,
@@ -974,29 +1123,36 @@ impl Episode {
                 } else {
                     *lost += 1;
                 }
-                if *lost >= physics.lost_steps || self.outcome.slip > 0.1 {
+                // Lost after as long without contact as `lost_steps` closing steps last.
+                let lost_steps = (physics.lost_steps as f32 * physics.dt / physics.shake_dt)
+                    .ceil()
+                    .max(1.0) as u32;
+                if *lost >= lost_steps || self.outcome.slip > 0.1 {
                     self.outcome.status = GraspStatus::Dropped;
-                    return Some(self.outcome.clone());
+                    return Progress::Done(self.outcome.clone());
                 }
-                self.prepare_shake_step(world, hand, physics)
+                match self.prepare_shake_step(world, hand, physics) {
+                    Some(outcome) => Progress::Done(outcome),
+                    None => Progress::Running,
+                }
             }
         }
     }
 
-    /// The fingers have stopped: records width and p_g, then starts the shake with gravity on
-    /// and the object free (or ends the episode if the fingers do not hold it).
+    /// The fingers have stopped: records width and p_g, and hands the grasp over to the
+    /// shaking world (or ends the episode if the fingers do not hold it).
     fn finish_closing(
         &mut self,
         world: &mut PhysicsWorld,
         hand: &PandaHand,
         physics: &PhysicsConfig,
-    ) -> Option<GraspOutcome> {
+    ) -> Progress {
         let scene = &self.scene;
         let q = scene.finger_openings(world, hand);
         let width = q[0] + q[1];
         self.outcome.width = width;
         if width < MIN_WIDTH || !(scene.pressing(world, 0) && scene.pressing(world, 1)) {
-            return Some(self.outcome.clone());
+            return Progress::Done(self.outcome.clone());
         }
         // p_g: the midpoint of the two fingers' mean contact points (so that a finger with more
         // contact points does not pull it to its side).
@@ -1006,7 +1162,7 @@ impl Episode {
             points.clear();
             scene.contact_points(world, k, &mut points);
             if points.is_empty() {
-                return Some(self.outcome.clone());
+                return Progress::Done(self.outcome.clone());
             }
             *c = points.iter().fold(Vector::ZERO, |a, p| a + *p) / points.len() as f32;
         }
@@ -1014,34 +1170,17 @@ impl Episode {
         self.outcome.contact = scene.object_pose(world).inverse() * point_from_vec(mean);
         if scene.penetration_anomaly(world, hand, physics) {
             self.outcome.status = GraspStatus::Anomaly;
-            return Some(self.outcome.clone());
+            return Progress::Done(self.outcome.clone());
         }
-        if let Some(body) = world.bodies.get_mut(scene.object) {
-            body.set_linear_damping(0.0);
-            body.set_angular_damping(0.0);
-            body.set_gravity_scale(1.0, true);
-        }
-        let g = Vector3::from(physics.gravity);
-        let up = if g.norm() > 0.0 {
-            -g.normalize()
-        } else {
-            Vector3::z()
-        };
-        let start = scene.palm_pose(world);
-        self.phase = Phase::Shaking {
-            start,
-            up,
-            hand_from_object0: start.inverse() * scene.object_pose(world),
-            t: 0.0,
-            lost: 0,
-            hold: 0,
-            hold_force: 0.0,
-        };
-        self.prepare_shake_step(world, hand, physics)
+        Progress::Closed(Box::new(Closed {
+            state: scene.state(world, hand, self.friction),
+            lab_from_hand: self.lab_from_hand,
+            outcome: self.outcome.clone(),
+        }))
     }
 
-    /// Moves the hand along the shake for the next step; after the shake, holds still for
-    /// [`HOLD_STEPS`] steps averaging F, then judges the grasp.
+    /// Sets up the next step of the lift and shake; after it, holds still for
+    /// [`HOLD_TIME_S`] averaging F, then judges the grasp.
     fn prepare_shake_step(
         &mut self,
         world: &mut PhysicsWorld,
@@ -1050,8 +1189,7 @@ impl Episode {
     ) -> Option<GraspOutcome> {
         let scene = &self.scene;
         let Phase::Shaking {
-            start,
-            up,
+            motion,
             t,
             hold,
             hold_force,
@@ -1060,32 +1198,30 @@ impl Episode {
         else {
             return None;
         };
-        *t += physics.dt;
-        let target = match shake_pose(physics, start, up, *t) {
-            Some(p) => p,
-            None => {
-                if *hold > 0 {
-                    *hold_force +=
-                        0.5 * (scene.finger_force(world, 0) + scene.finger_force(world, 1));
-                }
-                *hold += 1;
-                if *hold > HOLD_STEPS {
-                    let hold_force = *hold_force;
-                    return Some(self.judge(world, hand, physics, hold_force));
-                }
-                scene.palm_pose(world)
+        let dt = f64::from(physics.shake_dt);
+        let hold_steps = (HOLD_TIME_S / physics.shake_dt).round().max(1.0) as u32;
+        let frame = if *t < motion.duration_s() {
+            let frame = motion.step(*t, dt);
+            *t += dt;
+            frame
+        } else {
+            if *hold > 0 {
+                *hold_force += 0.5 * (scene.finger_force(world, 0) + scene.finger_force(world, 1));
             }
+            *hold += 1;
+            if *hold > hold_steps {
+                let hold_force = *hold_force / hold_steps as f32;
+                return Some(self.judge(world, hand, physics, hold_force));
+            }
+            motion.at_rest()
         };
-        world
-            .bodies
-            .get_mut(scene.palm)
-            .expect("palm body exists")
-            .set_next_kinematic_position(pose_from_isometry(&target));
-        scene.drive(world, hand, &target);
+        scene.drive(world, hand);
+        scene.load(world, Some(&frame));
         None
     }
 
-    /// The outcome after the hold: held if both fingers still press the object.
+    /// The outcome after the hold: held if both fingers still press the object, with F the
+    /// clamping force averaged over the hold (`hold_force`).
     fn judge(
         &self,
         world: &PhysicsWorld,
@@ -1102,8 +1238,7 @@ impl Episode {
         } else if scene.penetration_anomaly(world, hand, physics) {
             outcome.status = GraspStatus::Anomaly;
         } else {
-            // F: the clamping force averaged over the hold at the end of the shake.
-            outcome.force = hold_force / HOLD_STEPS as f32;
+            outcome.force = hold_force;
             outcome.status = GraspStatus::Held;
         }
         outcome
@@ -1131,33 +1266,26 @@ pub fn simulate(
         .expect("one outcome per episode")
 }
 
-/// Simulates grasps `lanes` at a time in one world (at most [`MAX_LANES`]), each in its own
-/// collision groups so that they never touch; an episode that ends makes room for the next.
-///
-/// Why: rapier packs contact constraints that share no body into SIMD lanes. One episode's
-/// contacts all act on its object, so alone they fill one lane in four; side by side, the
-/// episodes fill them. Each outcome is the same physics as [`simulate`]'s, but the solver's
-/// order differs with the neighbours, so a grasp at the edge of holding can end differently
-/// (as it can between two substep counts). For a given list and `lanes` the outcomes are
-/// deterministic.
-pub fn simulate_batch(
-    model: &ObjectModel,
+/// Runs episodes `lanes` at a time in `world`, one per slot; an episode that ends (or leaves
+/// the world, closed) makes room for the next. `start` builds an episode or says how it ended
+/// at once; `end` takes each episode's index and how it left.
+fn run_lanes<T>(
+    world: &mut PhysicsWorld,
+    lanes: usize,
+    items: Vec<T>,
+    mut start: impl FnMut(&mut PhysicsWorld, usize, &T) -> Result<Episode, GraspOutcome>,
     hand: &PandaHand,
     physics: &PhysicsConfig,
-    specs: &[EpisodeSpec],
-    lanes: usize,
-) -> Vec<GraspOutcome> {
-    let lanes = lanes.clamp(1, MAX_LANES);
-    let mut outcomes: Vec<Option<GraspOutcome>> = vec![None; specs.len()];
-    let mut world = new_world(physics);
+    mut end: impl FnMut(usize, Progress),
+) {
     let mut slots: Vec<Option<(usize, Episode)>> = (0..lanes).map(|_| None).collect();
     let mut next = 0;
     loop {
         for (slot, entry) in slots.iter_mut().enumerate() {
-            while entry.is_none() && next < specs.len() {
-                match Episode::start(&mut world, slot, model, hand, physics, &specs[next]) {
+            while entry.is_none() && next < items.len() {
+                match start(world, slot, &items[next]) {
                     Ok(episode) => *entry = Some((next, episode)),
-                    Err(outcome) => outcomes[next] = Some(outcome),
+                    Err(outcome) => end(next, Progress::Done(outcome)),
                 }
                 next += 1;
             }
@@ -1168,13 +1296,68 @@ pub fn simulate_batch(
         world.step();
         for entry in &mut slots {
             let Some((i, episode)) = entry else { continue };
-            if let Some(outcome) = episode.after_step(&mut world, hand, physics) {
-                episode.scene.remove(&mut world);
-                outcomes[*i] = Some(outcome);
-                *entry = None;
+            match episode.after_step(world, hand, physics) {
+                Progress::Running => {}
+                left => {
+                    episode.scene.remove(world);
+                    end(*i, left);
+                    *entry = None;
+                }
             }
         }
     }
+}
+
+/// Simulates grasps `lanes` at a time in one world (at most [`MAX_LANES`]), each in its own
+/// slot so that they never touch; an episode that ends makes room for the next. The fingers
+/// close in a world stepped at [`PhysicsConfig::dt`]; the closed grasps are then lifted and
+/// shaken in one stepped at [`PhysicsConfig::shake_dt`].
+///
+/// Why side by side: rapier packs contact constraints that share no body into SIMD lanes. One
+/// episode's contacts all act on its object, so alone they fill one lane in four; side by
+/// side, the episodes fill them. Each outcome is the same physics as [`simulate`]'s, but the
+/// solver's order differs with the neighbours, so a grasp at the edge of holding can end
+/// differently (as it can between two substep counts). For a given list and `lanes` the
+/// outcomes are deterministic.
+pub fn simulate_batch(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    specs: &[EpisodeSpec],
+    lanes: usize,
+) -> Vec<GraspOutcome> {
+    let lanes = lanes.clamp(1, MAX_LANES);
+    let mut outcomes: Vec<Option<GraspOutcome>> = vec![None; specs.len()];
+    let mut closed: Vec<(usize, Box<Closed>)> = Vec::new();
+    let mut closing_world = new_world(physics, physics.dt, physics.substeps);
+    run_lanes(
+        &mut closing_world,
+        lanes,
+        specs.to_vec(),
+        |world, slot, spec| Episode::start(world, slot, model, hand, physics, spec),
+        hand,
+        physics,
+        |i, left| match left {
+            Progress::Done(outcome) => outcomes[i] = Some(outcome),
+            Progress::Closed(grasp) => closed.push((i, grasp)),
+            Progress::Running => {}
+        },
+    );
+    let (closed_ids, closed): (Vec<usize>, Vec<Box<Closed>>) = closed.into_iter().unzip();
+    let mut shaking_world = new_world(physics, physics.shake_dt, physics.shake_substeps);
+    run_lanes(
+        &mut shaking_world,
+        lanes,
+        closed,
+        |world, slot, grasp| Episode::resume(world, slot, model, hand, physics, grasp),
+        hand,
+        physics,
+        |j, left| {
+            if let Progress::Done(outcome) = left {
+                outcomes[closed_ids[j]] = Some(outcome);
+            }
+        },
+    );
     outcomes
         .into_iter()
         .map(|o| o.expect("every episode ends with an outcome"))

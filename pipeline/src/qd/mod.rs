@@ -10,6 +10,7 @@
 pub mod contact;
 pub mod convert;
 pub mod episode;
+pub mod frame;
 pub mod model;
 pub mod search;
 

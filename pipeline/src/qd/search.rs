@@ -277,8 +277,13 @@ fn validate(cfg: &QdConfig) -> Result<(), QdError> {
     if !(cfg.hand.max_force.is_finite() && cfg.hand.max_force > 0.0) {
         return bad(format!("force limit {} N must be > 0", cfg.hand.max_force));
     }
-    if !(cfg.physics.dt.is_finite() && cfg.physics.dt > 0.0 && cfg.physics.dt < 0.1) {
-        return bad(format!("time step {} s out of range", cfg.physics.dt));
+    for (what, dt) in [
+        ("time step", cfg.physics.dt),
+        ("shake time step", cfg.physics.shake_dt),
+    ] {
+        if !(dt.is_finite() && dt > 0.0 && dt < 0.1) {
+            return bad(format!("{what} {dt} s out of range"));
+        }
     }
     if cfg.threads == Some(0) {
         return bad("threads must be at least 1".into());
