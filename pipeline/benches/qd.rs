@@ -6,8 +6,9 @@
 //! thread) against the collision mesh at the default 1 mm and at 0.5 mm, one at a time, and at
 //! 1 mm eight side by side in one world as the search runs them, and one at a time with parry's
 //! default finger-mesh triangles (session 5's episode). `QD_BENCH_BASELINE=1` adds report rows
-//! with session 6's solver settings (`session6_solver`), the baseline of the ratios in
-//! BENCHMARKS.md; criterion always times that solver eight side by side.
+//! with session 10's steps (`session10_steps`: 1/120 s x 16 substeps for the shake too), the
+//! baseline of the step settings' ratios in BENCHMARKS.md; criterion always times those steps
+//! eight side by side.
 
 #![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
 
@@ -22,12 +23,12 @@ use tagrasp_pipeline::qd::{
     QdMethod, decode_genome, evaluate_grasp, random_genome, run_search, simulate_batch,
 };
 
-/// Session 6's solver: 24 substeps of one relaxation pass each, friction only in that pass.
-fn session6_solver() -> PhysicsConfig {
+/// Session 10's steps: 1/120 s with 16 substeps, for the closing and the shake alike.
+fn session10_steps() -> PhysicsConfig {
     PhysicsConfig {
-        substeps: 24,
-        stabilization_iterations: 1,
-        friction_in_bias_pass: false,
+        substeps: 16,
+        shake_dt: 1.0 / 120.0,
+        shake_substeps: 16,
         ..PhysicsConfig::default()
     }
 }
@@ -47,7 +48,7 @@ fn report() {
     println!("|---|---|---|---|---|---|---|---|---|");
     let mut solvers = vec![("default", PhysicsConfig::default())];
     if baseline {
-        solvers.push(("session 6", session6_solver()));
+        solvers.push(("session 10 steps", session10_steps()));
     }
     for name in objects.split(',').filter(|n| *n != "none") {
         let object = resolve_object(name, None, &LoadOptions::default()).expect("bundled object");
@@ -144,7 +145,7 @@ fn bench(c: &mut Criterion) {
             .collect();
         for (label, physics) in [
             ("", cfg.physics.clone()),
-            ("_session6_solver", session6_solver()),
+            ("_session10_steps", session10_steps()),
         ] {
             group.bench_function(
                 format!("{name}_100_random_evaluations_1_thread_mesh_1mm_{MAX_LANES}_lanes{label}"),

@@ -12,7 +12,8 @@
 //! distance, m), `PROBE_ERR` (collision mesh accuracy, m), `PROBE_TABLE=1` (the object on a
 //! table), `PROBE_SHAKE` (scale of the shake periods), `PROBE_XMAX` (only poses with the TCP at
 //! x <= this, m), `PROBE_LANES` (run the episodes that many side by side in one world, as the
-//! search does), `PROBE_DUMP` (a file to write each genome's outcome to, one line each, for
+//! search does), `PROBE_CHUNK` (with `PROBE_LANES`: a world for each chunk of that many
+//! genomes, as the search splits its batches), `PROBE_DUMP` (a file to write each genome's outcome to, one line each, for
 //! comparing two settings genome by genome).
 
 use nalgebra::Isometry3;
@@ -128,7 +129,12 @@ fn main() {
                 friction: cfg.friction,
             })
             .collect();
-        let outcomes = simulate_batch(&model, &cfg.hand, &cfg.physics, &specs, lanes);
+        // PROBE_CHUNK: a world per chunk of that many genomes, as the search splits a batch.
+        let chunk = env("PROBE_CHUNK").map_or(specs.len().max(1), |v| (v as usize).max(1));
+        let outcomes: Vec<GraspOutcome> = specs
+            .chunks(chunk)
+            .flat_map(|c| simulate_batch(&model, &cfg.hand, &cfg.physics, c, lanes))
+            .collect();
         let secs = all.elapsed().as_secs_f64() / poses.len().max(1) as f64;
         poses
             .iter()

@@ -1266,43 +1266,30 @@ pub fn simulate(
         .expect("one outcome per episode")
 }
 
-/// Runs episodes `lanes` at a time in `world`, one per slot; an episode that ends (or leaves
-/// the world, closed) makes room for the next. `start` builds an episode or says how it ended
-/// at once; `end` takes each episode's index and how it left.
-fn run_lanes<T>(
+/// Episodes side by side in one world, one per slot, each with the index of its spec.
+type Slots = Vec<Option<(usize, Episode)>>;
+
+/// Steps `world` once if any slot holds an episode, and empties the slots whose episodes ended
+/// or left the world, closed; `end` takes each one's index and how it left.
+fn step_slots(
     world: &mut PhysicsWorld,
-    lanes: usize,
-    items: Vec<T>,
-    mut start: impl FnMut(&mut PhysicsWorld, usize, &T) -> Result<Episode, GraspOutcome>,
+    slots: &mut Slots,
     hand: &PandaHand,
     physics: &PhysicsConfig,
     mut end: impl FnMut(usize, Progress),
 ) {
-    let mut slots: Vec<Option<(usize, Episode)>> = (0..lanes).map(|_| None).collect();
-    let mut next = 0;
-    loop {
-        for (slot, entry) in slots.iter_mut().enumerate() {
-            while entry.is_none() && next < items.len() {
-                match start(world, slot, &items[next]) {
-                    Ok(episode) => *entry = Some((next, episode)),
-                    Err(outcome) => end(next, Progress::Done(outcome)),
-                }
-                next += 1;
-            }
-        }
-        if slots.iter().all(Option::is_none) {
-            break;
-        }
-        world.step();
-        for entry in &mut slots {
-            let Some((i, episode)) = entry else { continue };
-            match episode.after_step(world, hand, physics) {
-                Progress::Running => {}
-                left => {
-                    episode.scene.remove(world);
-                    end(*i, left);
-                    *entry = None;
-                }
+    if slots.iter().all(Option::is_none) {
+        return;
+    }
+    world.step();
+    for entry in slots.iter_mut() {
+        let Some((i, episode)) = entry else { continue };
+        match episode.after_step(world, hand, physics) {
+            Progress::Running => {}
+            left => {
+                episode.scene.remove(world);
+                end(*i, left);
+                *entry = None;
             }
         }
     }
@@ -1310,8 +1297,8 @@ fn run_lanes<T>(
 
 /// Simulates grasps `lanes` at a time in one world (at most [`MAX_LANES`]), each in its own
 /// slot so that they never touch; an episode that ends makes room for the next. The fingers
-/// close in a world stepped at [`PhysicsConfig::dt`]; the closed grasps are then lifted and
-/// shaken in one stepped at [`PhysicsConfig::shake_dt`].
+/// close in a world stepped at [`PhysicsConfig::dt`]; each closed grasp queues for a slot of a
+/// second world, stepped at [`PhysicsConfig::shake_dt`], where it is lifted and shaken.
 ///
 /// Why side by side: rapier packs contact constraints that share no body into SIMD lanes. One
 /// episode's contacts all act on its object, so alone they fill one lane in four; side by
@@ -1328,36 +1315,62 @@ pub fn simulate_batch(
 ) -> Vec<GraspOutcome> {
     let lanes = lanes.clamp(1, MAX_LANES);
     let mut outcomes: Vec<Option<GraspOutcome>> = vec![None; specs.len()];
-    let mut closed: Vec<(usize, Box<Closed>)> = Vec::new();
     let mut closing_world = new_world(physics, physics.dt, physics.substeps);
-    run_lanes(
-        &mut closing_world,
-        lanes,
-        specs.to_vec(),
-        |world, slot, spec| Episode::start(world, slot, model, hand, physics, spec),
-        hand,
-        physics,
-        |i, left| match left {
-            Progress::Done(outcome) => outcomes[i] = Some(outcome),
-            Progress::Closed(grasp) => closed.push((i, grasp)),
-            Progress::Running => {}
-        },
-    );
-    let (closed_ids, closed): (Vec<usize>, Vec<Box<Closed>>) = closed.into_iter().unzip();
     let mut shaking_world = new_world(physics, physics.shake_dt, physics.shake_substeps);
-    run_lanes(
-        &mut shaking_world,
-        lanes,
-        closed,
-        |world, slot, grasp| Episode::resume(world, slot, model, hand, physics, grasp),
-        hand,
-        physics,
-        |j, left| {
-            if let Progress::Done(outcome) = left {
-                outcomes[closed_ids[j]] = Some(outcome);
+    let mut closing: Slots = (0..lanes).map(|_| None).collect();
+    let mut shaking: Slots = (0..lanes).map(|_| None).collect();
+    // Closed grasps waiting for a slot of the shaking world, in the order they closed.
+    let mut waiting: std::collections::VecDeque<(usize, Box<Closed>)> = Default::default();
+    let mut next = 0;
+    loop {
+        for (slot, entry) in closing.iter_mut().enumerate() {
+            while entry.is_none() && next < specs.len() {
+                match Episode::start(&mut closing_world, slot, model, hand, physics, &specs[next]) {
+                    Ok(episode) => *entry = Some((next, episode)),
+                    Err(outcome) => outcomes[next] = Some(outcome),
+                }
+                next += 1;
             }
-        },
-    );
+        }
+        for (slot, entry) in shaking.iter_mut().enumerate() {
+            while entry.is_none() {
+                let Some((i, grasp)) = waiting.pop_front() else {
+                    break;
+                };
+                match Episode::resume(&mut shaking_world, slot, model, hand, physics, &grasp) {
+                    Ok(episode) => *entry = Some((i, episode)),
+                    Err(outcome) => outcomes[i] = Some(outcome),
+                }
+            }
+        }
+        if closing.iter().chain(&shaking).all(Option::is_none) {
+            break;
+        }
+        // Both worlds step in the same pass, so that one's last few episodes run while the
+        // other is full.
+        step_slots(
+            &mut closing_world,
+            &mut closing,
+            hand,
+            physics,
+            |i, left| match left {
+                Progress::Done(outcome) => outcomes[i] = Some(outcome),
+                Progress::Closed(grasp) => waiting.push_back((i, grasp)),
+                Progress::Running => {}
+            },
+        );
+        step_slots(
+            &mut shaking_world,
+            &mut shaking,
+            hand,
+            physics,
+            |i, left| {
+                if let Progress::Done(outcome) = left {
+                    outcomes[i] = Some(outcome);
+                }
+            },
+        );
+    }
     outcomes
         .into_iter()
         .map(|o| o.expect("every episode ends with an outcome"))

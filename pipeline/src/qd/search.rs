@@ -343,9 +343,12 @@ fn simulate_in_chunks(
     })
 }
 
-/// Genomes of a search batch simulated in one world, [`MAX_LANES`] side by side: a fixed
-/// split of the batch (never the thread count), so the search stays deterministic for a seed.
-const EVAL_CHUNK: usize = 2 * MAX_LANES;
+/// Genomes of a search batch simulated in one pair of worlds (closing, shaking), [`MAX_LANES`]
+/// side by side: a fixed split of the batch (never the thread count), so the search stays
+/// deterministic for a seed. Larger chunks keep the lanes fuller at the end of a chunk, when
+/// the last episodes close and shake with few neighbours (mug, 20,000 ME-scs evaluations:
+/// 61.3 s at 32 against 67.6 s at 16); 32 still gives both cores a chunk of a batch of 64.
+const EVAL_CHUNK: usize = 4 * MAX_LANES;
 
 /// The `replay`-th noisy episode of a grasp: object pose and friction drawn from the seed.
 fn replay(
