@@ -1,7 +1,8 @@
 //! The lift and shake as the motion of the hand's frame, in which the episode is simulated.
 //!
 //! In the hand's frame the palm stands still and each finger only slides along the closing
-//! axis, so neither needs a joint: the driven finger is a body with every other axis locked.
+//! axis: the driven finger is a body with every other axis locked (a one-axis joint carries
+//! the gripper's motor), not a body on a 6-axis joint.
 //! The hand's motion reaches the object (and the finger) as the inertial forces of the moving
 //! frame, which this module computes exactly from the analytic trajectory: gravity turned into
 //! the hand's axes, the frame's acceleration, and the Euler, Coriolis and centrifugal terms.
@@ -44,8 +45,8 @@ struct FrameVelocity {
     h0_from_h: UnitQuaternion<f64>,
 }
 
-/// The inertial loads of one step in the hand's frame `H`: what a body at rest relative to the
-/// hand must be pushed with, per kilogram, to follow it.
+/// The loads of one step in the hand's frame `H`, per kilogram: gravity and the terms of the
+/// frame's motion, from which [`FrameStep::force`] and [`FrameStep::torque`] follow.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrameStep {
     /// Gravity in `H` at mid-step (m/s²).
