@@ -34,10 +34,9 @@ pub fn pose_from_isometry(iso: &Isometry3<f32>) -> Pose {
 
 /// A glam pose as a nalgebra isometry.
 pub fn isometry_from_pose(pose: &Pose) -> Isometry3<f32> {
-    let q = pose.rotation;
     Isometry3::from_parts(
         Translation3::new(pose.translation.x, pose.translation.y, pose.translation.z),
-        UnitQuaternion::from_quaternion(Quaternion::new(q.w, q.x, q.y, q.z)),
+        rotation_from_quat(&pose.rotation),
     )
 }
 

@@ -763,12 +763,12 @@ impl Scene {
             (com, velocity)
         };
         if let Some(body) = world.bodies.get_mut(self.fingers[0]) {
-            let mut force = Vector3::zeros();
-            if let Some(frame) = frame {
+            let force = frame.map_or(Vector3::zeros(), |frame| {
                 let (com, velocity) = inertial(body);
-                let mass = f64::from(body.mass());
-                force += frame.force(mass, &com, &velocity).cast::<f32>();
-            }
+                frame
+                    .force(f64::from(body.mass()), &com, &velocity)
+                    .cast::<f32>()
+            });
             body.reset_forces(false);
             body.add_force(vec_from_vector(&force), false);
         }
