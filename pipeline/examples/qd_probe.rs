@@ -13,8 +13,9 @@
 //! table), `PROBE_SHAKE` (scale of the shake periods), `PROBE_XMAX` (only poses with the TCP at
 //! x <= this, m), `PROBE_LANES` (run the episodes that many side by side in one world, as the
 //! search does), `PROBE_CHUNK` (with `PROBE_LANES`: a world for each chunk of that many
-//! genomes, as the search splits its batches), `PROBE_DUMP` (a file to write each genome's outcome to, one line each, for
-//! comparing two settings genome by genome).
+//! genomes, as the search splits its batches), `PROBE_ONLY` (only the genome of that number),
+//! `PROBE_DUMP` (a file to write each genome's number, outcome and slip in metres to, one line
+//! each, for comparing two settings genome by genome).
 
 use nalgebra::Isometry3;
 use rand::SeedableRng as _;
@@ -115,6 +116,7 @@ fn main() {
     let poses: Vec<(usize, Isometry3<f32>)> = (0..n)
         .map(|i| (i, decode_genome(&model, &cfg, &random_genome(&mut rng))))
         .filter(|(_, pose)| env("PROBE_XMAX").is_none_or(|xmax| pose.translation.x <= xmax))
+        .filter(|(i, _)| env("PROBE_ONLY").is_none_or(|only| *i == only as usize))
         .collect();
     let lanes = env("PROBE_LANES").map_or(0, |v| v as usize);
     let all = Instant::now();
@@ -154,7 +156,7 @@ fn main() {
     for (i, out, secs) in &results {
         if let Some(dump) = dump.as_mut() {
             use std::io::Write as _;
-            if let Err(e) = writeln!(dump, "{i} {:?}", out.status) {
+            if let Err(e) = writeln!(dump, "{i} {:?} {:.4}", out.status, out.slip) {
                 eprintln!("PROBE_DUMP: {e}");
                 std::process::exit(1);
             }

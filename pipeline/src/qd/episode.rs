@@ -674,6 +674,14 @@ impl Scene {
                 world.insert_impulse_joint(palm, finger, motor);
             }
         }
+        // Rapier derives a new body's mass and inertia from its colliders during its first
+        // step; the loads of that step (`Scene::load`) need them now.
+        let colliders = &world.colliders;
+        for body in [object, fingers[0]] {
+            if let Some(body) = world.bodies.get_mut(body) {
+                body.recompute_mass_properties_from_colliders(colliders);
+            }
+        }
         Self {
             object,
             object_collider,
@@ -730,7 +738,8 @@ impl Scene {
     }
 
     /// Moves the mirrored finger to the mean of the two openings, less the step the driven
-    /// finger closes by while it presses nothing.
+    /// finger closes by while it presses nothing (`driven_presses`: the caller knows, since a
+    /// grasp just carried into a world has no contacts there yet).
     ///
     /// The rack and pinion keeps both openings equal. Copying the driven finger's opening
     /// (one step late) made an object held off-centre by `c` sit at `-c` after the next step, and
@@ -738,9 +747,9 @@ impl Scene {
     /// swapped between 0.4 and 1.2 mm each step on a 1.5 mm blade, the force between 40 and
     /// 70 N). The mean centres the pair within a step; the free closing step keeps the mirror
     /// level with the driven finger while it closes on air.
-    fn drive(&self, world: &mut PhysicsWorld, hand: &PandaHand) {
+    fn drive(&self, world: &mut PhysicsWorld, hand: &PandaHand, driven_presses: bool) {
         let [driven, mirrored] = self.finger_openings(world, hand);
-        let free_step = if self.pressing(world, 0) {
+        let free_step = if driven_presses {
             0.0
         } else {
             hand.finger_speed * world.integration_parameters.dt
@@ -1005,7 +1014,7 @@ impl Episode {
             closing: true,
         };
         let scene = Scene::insert(world, slot, model, hand, physics, &state);
-        scene.drive(world, hand);
+        scene.drive(world, hand, false);
         scene.load(world, None);
         Ok(Self {
             scene,
@@ -1105,7 +1114,7 @@ impl Episode {
                 if closed || *step >= close_steps {
                     return self.finish_closing(world, hand, physics);
                 }
-                scene.drive(world, hand);
+                scene.drive(world, hand, scene.pressing(world, 0));
                 Progress::Running
             }
             Phase::Shaking {
@@ -1198,6 +1207,9 @@ impl Episode {
         else {
             return None;
         };
+        // A grasp just carried into this world has no contacts yet, but it closed with both
+        // fingers pressing.
+        let driven_presses = (*t == 0.0 && *hold == 0) || scene.pressing(world, 0);
         let dt = f64::from(physics.shake_dt);
         let hold_steps = (HOLD_TIME_S / physics.shake_dt).round().max(1.0) as u32;
         let frame = if *t < motion.duration_s() {
@@ -1215,7 +1227,7 @@ impl Episode {
             }
             motion.at_rest()
         };
-        scene.drive(world, hand);
+        scene.drive(world, hand, driven_presses);
         scene.load(world, Some(&frame));
         None
     }
@@ -1375,4 +1387,147 @@ pub fn simulate_batch(
         .into_iter()
         .map(|o| o.expect("every episode ends with an outcome"))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qd::testutil::{box_mesh, object_from_mesh};
+
+    /// Steps `world` and `episode` until the fingers have closed on the object.
+    fn close(
+        world: &mut PhysicsWorld,
+        episode: &mut Episode,
+        hand: &PandaHand,
+        physics: &PhysicsConfig,
+    ) -> Box<Closed> {
+        loop {
+            world.step();
+            match episode.after_step(world, hand, physics) {
+                Progress::Running => {}
+                Progress::Closed(closed) => return closed,
+                Progress::Done(outcome) => panic!("did not close: {outcome:?}"),
+            }
+        }
+    }
+
+    /// A slab out of the fingers' reach, at rest in the lab while the hand lifts and shakes
+    /// (gravity off): seen from the hand it moves and turns by the frame's loads alone, and
+    /// when the hand is back at its start orientation, lifted, the slab must be where it was
+    /// in the lab, to the first-order error of loads evaluated once per step. Rapier turns it
+    /// with its own gyroscopic torque; counting that torque again in the loads left it 0.27
+    /// rad off at 1/60 s and 0.23 rad at 1/240 s. Loads read from the body before its first
+    /// step (when rapier has not yet given it its colliders' mass) were zero for that step.
+    #[test]
+    fn a_body_turning_in_the_hand_frame_stays_put_in_the_lab() {
+        // Three different moments of inertia, so that its gyroscopic torque is not zero.
+        let object = object_from_mesh("slab", box_mesh(0.05, 0.02, 0.008), 500);
+        let hand = PandaHand::default();
+        // Beside the palm, 12 cm from the hand's origin (the TCP), tilted.
+        let hand_from_object0 = Isometry3::from_parts(
+            Translation3::new(0.12, 0.0, -0.02),
+            UnitQuaternion::from_euler_angles(0.3, -0.7, 1.2),
+        );
+        // (angle off, distance off, largest turn relative to the hand) stepping at `dt`.
+        let run = |dt: f32| {
+            let physics = PhysicsConfig {
+                gravity: [0.0; 3],
+                shake_dt: dt,
+                ..PhysicsConfig::default()
+            };
+            let model = ObjectModel::new(&object, physics.density).unwrap();
+            let mut world = new_world(&physics, physics.shake_dt, physics.shake_substeps);
+            let state = SceneState {
+                hand_from_object: hand_from_object0,
+                hand_aligned: None,
+                object_linvel: Vector3::zeros(),
+                object_angvel: Vector3::zeros(),
+                openings: [hand.finger_travel(); 2],
+                finger_closing_speed: 0.0,
+                friction: 1.0,
+                closing: false,
+            };
+            let scene = Scene::insert(&mut world, 0, &model, &hand, &physics, &state);
+            let motion = HandMotion::new(&physics, &UnitQuaternion::identity());
+            let mut t = 0.0;
+            let mut turned: f32 = 0.0;
+            while t < motion.duration_s() {
+                scene.load(&mut world, Some(&motion.step(t, f64::from(dt))));
+                world.step();
+                t += f64::from(dt);
+                let hand_from_object = scene.world_from_hand.inverse() * scene.object_pose(&world);
+                turned = turned.max(
+                    hand_from_object0
+                        .rotation
+                        .angle_to(&hand_from_object.rotation),
+                );
+                assert!(world.contact_pairs().all(|p| !p.has_any_active_contact()));
+            }
+            let lift = Vector3::new(0.0, 0.0, physics.lift);
+            let expected = Translation3::from(-lift) * hand_from_object0;
+            let got = scene.world_from_hand.inverse() * scene.object_pose(&world);
+            (
+                expected.rotation.angle_to(&got.rotation),
+                (expected.translation.vector - got.translation.vector).norm(),
+                turned,
+            )
+        };
+        let (angle, offset, turned) = run(1.0 / 60.0);
+        let (finer_angle, finer_offset, _) = run(1.0 / 240.0);
+        // The hand turned it by the shake's 0.1 rad.
+        assert!(turned > 0.08, "turned by {turned} rad relative to the hand");
+        // Measured: 0.026 rad and 15 mm at 1/60 s, 0.0027 rad and 2.6 mm at 1/240 s.
+        assert!(angle < 0.05, "{angle} rad off at 1/60 s");
+        assert!(
+            finer_angle < 0.3 * angle,
+            "{finer_angle} rad off at 1/240 s"
+        );
+        assert!(offset < 0.03, "{offset} m off at 1/60 s");
+        assert!(
+            finer_offset < 0.3 * offset,
+            "{finer_offset} m off at 1/240 s"
+        );
+        assert!(
+            finer_angle < 0.005 && finer_offset < 0.004,
+            "{finer_angle} rad, {finer_offset} m"
+        );
+    }
+
+    /// A grasp carried from the closing world into the shaking world has no contacts there
+    /// before its first step: the mirrored finger must still take the mean of the openings,
+    /// not close a free step on the object (1.7 mm at 1/60 s, a shove that set the object
+    /// rocking).
+    #[test]
+    fn a_closed_grasp_enters_the_shaking_world_without_a_closing_step() {
+        let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
+        let physics = PhysicsConfig::default();
+        let model = ObjectModel::new(&object, physics.density).unwrap();
+        let hand = PandaHand::default();
+        // Top down, closing across the 40 mm width, TCP 15 mm below the top face.
+        let flip = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::PI);
+        let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f32::consts::FRAC_PI_2);
+        let spec = EpisodeSpec {
+            object_from_hand: Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.015), flip * yaw),
+            world_from_object: Isometry3::identity(),
+            friction: 1.0,
+        };
+        let mut closing_world = new_world(&physics, physics.dt, physics.substeps);
+        let mut episode = Episode::start(&mut closing_world, 0, &model, &hand, &physics, &spec)
+            .unwrap_or_else(|outcome| panic!("rejected: {outcome:?}"));
+        let closed = close(&mut closing_world, &mut episode, &hand, &physics);
+        let mut shaking_world = new_world(&physics, physics.shake_dt, physics.shake_substeps);
+        let resumed = Episode::resume(&mut shaking_world, 0, &model, &hand, &physics, &closed)
+            .unwrap_or_else(|outcome| panic!("not resumed: {outcome:?}"));
+        let scene = &resumed.scene;
+        let [driven, mirrored] = scene.finger_openings(&shaking_world, &hand);
+        let palm = shaking_world.bodies[scene.palm].position();
+        let target = shaking_world.bodies[scene.fingers[1]].next_position();
+        let target_opening = SIDES[1] * palm.inverse_transform_point(target.translation).y
+            - 0.5 * hand.finger_thickness;
+        let mean = 0.5 * (driven + mirrored);
+        assert!(
+            (target_opening - mean).abs() < 1e-5,
+            "mirror target {target_opening} m, mean opening {mean} m"
+        );
+    }
 }

@@ -173,11 +173,21 @@ impl FrameStep {
 
     /// Inertial torque (N·m, about the centre of mass, in `H`) on a body of inertia
     /// `inertia` (about its centre of mass, in `H`) turning at `angular_velocity` relative to
-    /// the hand: Euler's equations in the rotating frame, with the body's own gyroscopic term.
+    /// the hand, for an integrator that already applies the body's own gyroscopic torque
+    /// `-ω_r × I ω_r` (rapier does, implicitly, every substep).
+    ///
+    /// Euler's equations in the rotating frame, `I ω̇_r = τ - I Ω̇ - ω × I ω + I (ω_r × Ω)`
+    /// with `ω = Ω + ω_r`, less the engine's own term: what is left vanishes when the hand
+    /// does not turn (`Ω = 0`). Counting `-ω_r × I ω_r` again, once per step, pumped a pinched
+    /// object's rocking (several rad/s, alternating every step).
     pub fn torque(&self, inertia: &Matrix3<f64>, angular_velocity: &Vector3<f64>) -> Vector3<f64> {
-        let absolute = self.angular_velocity + angular_velocity;
-        -(inertia * self.angular_acceleration) - absolute.cross(&(inertia * absolute))
-            + inertia * angular_velocity.cross(&self.angular_velocity)
+        let hand = &self.angular_velocity;
+        let body = angular_velocity;
+        -(inertia * self.angular_acceleration)
+            - hand.cross(&(inertia * hand))
+            - hand.cross(&(inertia * body))
+            - body.cross(&(inertia * hand))
+            + inertia * body.cross(hand)
     }
 }
 
