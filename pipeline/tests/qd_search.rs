@@ -4,7 +4,9 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use tagrasp_pipeline::Object;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
-use tagrasp_pipeline::qd::{ObjectModel, QdConfig, QdMethod, QdRun, run_search, table_rejects};
+use tagrasp_pipeline::qd::{
+    ObjectModel, QdConfig, QdError, QdMethod, QdRun, run_search, table_rejects,
+};
 
 fn cfg(threads: usize, method: QdMethod) -> QdConfig {
     QdConfig {
@@ -49,9 +51,14 @@ fn progress_and_cancel() {
     let object = resolve_object("knife", None, &LoadOptions::default()).unwrap();
     let cancel = AtomicBool::new(false);
     let seen = AtomicU64::new(0);
+    // Batches of 64, so that the cancel after the first one leaves most of the budget.
+    let config = QdConfig {
+        random_batch_size: 64,
+        ..cfg(2, QdMethod::Random)
+    };
     let run = run_search(
         &object,
-        &cfg(2, QdMethod::Random),
+        &config,
         &|p| {
             seen.store(p.evaluations, Ordering::Relaxed);
             if p.evaluations >= 64 {
@@ -105,4 +112,58 @@ fn on_a_table_poses_from_below_are_drawn_again_not_evaluated() {
     // Without the table nothing is drawn again.
     let free = search(&object, &cfg(2, QdMethod::Random));
     assert_eq!(free.stats.table_redrawn, 0);
+}
+
+#[test]
+fn bad_settings_are_rejected_before_the_search() {
+    let object = resolve_object("knife", None, &LoadOptions::default()).unwrap();
+    let base = cfg(1, QdMethod::Random);
+    let cases = [
+        (
+            QdConfig {
+                batch_size: 0,
+                ..base.clone()
+            },
+            "batch sizes",
+        ),
+        (
+            QdConfig {
+                random_batch_size: 0,
+                ..base.clone()
+            },
+            "batch sizes",
+        ),
+        (
+            QdConfig {
+                cell_size: 0.0,
+                ..base.clone()
+            },
+            "cell size",
+        ),
+        (
+            QdConfig {
+                threads: Some(0),
+                ..base.clone()
+            },
+            "threads",
+        ),
+    ];
+    for (config, expected) in cases {
+        let seen = AtomicU64::new(0);
+        let result = run_search(
+            &object,
+            &config,
+            &|_| {
+                seen.fetch_add(1, Ordering::Relaxed);
+            },
+            &AtomicBool::new(false),
+        );
+        match result {
+            Err(QdError::BadConfig(message)) => {
+                assert!(message.contains(expected), "{message}")
+            }
+            other => panic!("{expected}: {:?}", other.map(|r| r.stats.evaluations)),
+        }
+        assert_eq!(seen.load(Ordering::Relaxed), 0, "{expected}: no batch ran");
+    }
 }

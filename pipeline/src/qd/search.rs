@@ -82,9 +82,15 @@ pub struct QdConfig {
     pub method: QdMethod,
     /// Worker threads (`None`: all cores). The archive does not depend on it.
     pub threads: Option<usize>,
-    /// Genomes per batch: they are drawn from the archive as it was before the batch, evaluated
-    /// in parallel, and inserted in order, so the result is deterministic.
+    /// Genomes per batch of mutations: they are drawn from the archive as it was before the
+    /// batch, evaluated in parallel, and inserted in order, so the result is deterministic.
     pub batch_size: usize,
+    /// Genomes per batch of random draws (the random method, and ME-scs before
+    /// `initial_random`): they do not depend on the archive, so larger batches change nothing
+    /// but how well the cores and the worlds' lanes are filled. Progress is reported, and a
+    /// cancel takes effect, after each batch.
+    #[serde(default = "random_batch_size_default")]
+    pub random_batch_size: usize,
     /// The hand.
     pub hand: PandaHand,
     /// The episode.
@@ -109,6 +115,12 @@ pub struct QdConfig {
     pub standoff: [f32; 2],
 }
 
+/// Sixteen chunks: up to sixteen cores share a batch of random draws (it never depends on
+/// the thread count).
+fn random_batch_size_default() -> usize {
+    16 * RANDOM_CHUNK
+}
+
 impl Default for QdConfig {
     fn default() -> Self {
         Self {
@@ -117,6 +129,7 @@ impl Default for QdConfig {
             method: QdMethod::MeScs,
             threads: None,
             batch_size: 64,
+            random_batch_size: random_batch_size_default(),
             hand: PandaHand::default(),
             physics: PhysicsConfig::default(),
             friction: 1.0,
@@ -265,8 +278,8 @@ fn mutate(parent: &Genome, sigma: f32, rng: &mut ChaCha8Rng) -> Genome {
 
 fn validate(cfg: &QdConfig) -> Result<(), QdError> {
     let bad = |m: String| Err(QdError::BadConfig(m));
-    if cfg.batch_size == 0 {
-        return bad("batch size must be at least 1".into());
+    if cfg.batch_size == 0 || cfg.random_batch_size == 0 {
+        return bad("batch sizes must be at least 1".into());
     }
     if !(cfg.cell_size.is_finite() && cfg.cell_size > 0.0) {
         return bad(format!("cell size {} must be > 0", cfg.cell_size));
@@ -334,10 +347,11 @@ fn simulate_in_chunks(
     model: &ObjectModel,
     cfg: &QdConfig,
     specs: &[EpisodeSpec],
+    chunk: usize,
 ) -> Vec<GraspOutcome> {
     pool.install(|| {
         specs
-            .par_chunks(EVAL_CHUNK)
+            .par_chunks(chunk)
             .flat_map_iter(|chunk| simulate_batch(model, &cfg.hand, &cfg.physics, chunk, MAX_LANES))
             .collect()
     })
@@ -349,6 +363,11 @@ fn simulate_in_chunks(
 /// the last episodes close and shake with few neighbours (mug, 20,000 ME-scs evaluations:
 /// 61.3 s at 32 against 67.6 s at 16); 32 still gives both cores a chunk of a batch of 64.
 const EVAL_CHUNK: usize = 4 * MAX_LANES;
+
+/// Genomes per pair of worlds while they are drawn at random. Few random poses reach the shake
+/// (about one in ten on the mug), so a chunk of 32 shook them with few neighbours: 1,024 random
+/// mug genomes take 0.85x the instructions in chunks of 64 (0.79x in chunks of 128).
+const RANDOM_CHUNK: usize = 8 * MAX_LANES;
 
 /// The `replay`-th noisy episode of a grasp: object pose and friction drawn from the seed.
 fn replay(
@@ -429,10 +448,23 @@ pub fn run_search(
             stats.cancelled = true;
             break;
         }
-        let n = (cfg.evaluations - stats.evaluations).min(cfg.batch_size as u64) as usize;
+        let explore = cfg.method == QdMethod::Random || stats.evaluations < cfg.initial_random;
+        // Random draws do not depend on the archive: they go in larger batches and chunks
+        // (up to the end of ME-scs's exploration, so that it ends where it did).
+        let remaining = cfg.evaluations - stats.evaluations;
+        let (n, chunk) = if explore {
+            let phase = if cfg.method == QdMethod::Random {
+                remaining
+            } else {
+                cfg.initial_random - stats.evaluations
+            };
+            let batch = cfg.random_batch_size as u64;
+            (remaining.min(phase).min(batch) as usize, RANDOM_CHUNK)
+        } else {
+            (remaining.min(cfg.batch_size as u64) as usize, EVAL_CHUNK)
+        };
         let successful: Vec<&Elite> = archive.values().collect();
         let fallback: Vec<&Elite> = touched.values().collect();
-        let explore = cfg.method == QdMethod::Random || stats.evaluations < cfg.initial_random;
         let parents = if successful.is_empty() {
             &fallback
         } else {
@@ -471,7 +503,7 @@ pub fn run_search(
                 friction: cfg.friction,
             })
             .collect();
-        let outcomes = simulate_in_chunks(&pool, &model, cfg, &specs);
+        let outcomes = simulate_in_chunks(&pool, &model, cfg, &specs, chunk);
         let results = specs.iter().map(|s| s.object_from_hand).zip(outcomes);
         for (genome, (pose, outcome)) in genomes.into_iter().zip(results) {
             stats.steps += u64::from(outcome.steps);
@@ -526,7 +558,7 @@ pub fn run_search(
         .enumerate()
         .flat_map(|(i, (_, e))| replays(&model, cfg, &e.pose, cfg.seed.wrapping_add(1 + i as u64)))
         .collect();
-    let replayed = simulate_in_chunks(&pool, &model, cfg, &replay_specs);
+    let replayed = simulate_in_chunks(&pool, &model, cfg, &replay_specs, EVAL_CHUNK);
     let robustness_values: Vec<f32> = if cfg.replays == 0 {
         vec![0.0; elites.len()]
     } else {
