@@ -113,10 +113,11 @@ fn main() {
         }))
     });
     // The genomes to run, numbered as drawn (PROBE_XMAX skips some, keeping the numbers).
+    let (xmax, only) = (env("PROBE_XMAX"), env("PROBE_ONLY"));
     let poses: Vec<(usize, Isometry3<f32>)> = (0..n)
         .map(|i| (i, decode_genome(&model, &cfg, &random_genome(&mut rng))))
-        .filter(|(_, pose)| env("PROBE_XMAX").is_none_or(|xmax| pose.translation.x <= xmax))
-        .filter(|(i, _)| env("PROBE_ONLY").is_none_or(|only| *i == only as usize))
+        .filter(|(_, pose)| xmax.is_none_or(|xmax| pose.translation.x <= xmax))
+        .filter(|(i, _)| only.is_none_or(|only| *i == only as usize))
         .collect();
     let lanes = env("PROBE_LANES").map_or(0, |v| v as usize);
     let all = Instant::now();

@@ -1209,7 +1209,7 @@ impl Episode {
         };
         // A grasp just carried into this world has no contacts yet, but it closed with both
         // fingers pressing.
-        let driven_presses = (*t == 0.0 && *hold == 0) || scene.pressing(world, 0);
+        let driven_presses = *t == 0.0 || scene.pressing(world, 0);
         let dt = f64::from(physics.shake_dt);
         let hold_steps = (HOLD_TIME_S / physics.shake_dt).round().max(1.0) as u32;
         let frame = if *t < motion.duration_s() {
@@ -1392,7 +1392,7 @@ pub fn simulate_batch(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::qd::testutil::{box_mesh, object_from_mesh};
+    use crate::qd::testutil::{box_mesh, object_from_mesh, top_down};
 
     /// Steps `world` and `episode` until the fingers have closed on the object.
     fn close(
@@ -1504,10 +1504,8 @@ mod tests {
         let model = ObjectModel::new(&object, physics.density).unwrap();
         let hand = PandaHand::default();
         // Top down, closing across the 40 mm width, TCP 15 mm below the top face.
-        let flip = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::PI);
-        let yaw = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f32::consts::FRAC_PI_2);
         let spec = EpisodeSpec {
-            object_from_hand: Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.015), flip * yaw),
+            object_from_hand: top_down(0.015, true),
             world_from_object: Isometry3::identity(),
             friction: 1.0,
         };

@@ -64,6 +64,20 @@ pub(crate) mod testutil {
     use nalgebra::{Point3, Vector3};
     use rand::{Rng as _, SeedableRng as _};
 
+    /// Hand above the object, approaching along -z (object frame), closing along the object's
+    /// x axis if `closing_along_x`, else its y axis.
+    pub fn top_down(z_tcp: f32, closing_along_x: bool) -> nalgebra::Isometry3<f32> {
+        use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+        // Hand +z = object -z.
+        let flip = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::PI);
+        let yaw = if closing_along_x {
+            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f32::consts::FRAC_PI_2)
+        } else {
+            UnitQuaternion::identity()
+        };
+        Isometry3::from_parts(Translation3::new(0.0, 0.0, z_tcp), flip * yaw)
+    }
+
     /// A closed box mesh centred at the origin.
     pub fn box_mesh(hx: f32, hy: f32, hz: f32) -> TriMesh {
         let b = crate::hand::HandBox {
@@ -172,18 +186,6 @@ mod tests {
 
     fn model_of(object: &crate::object::Object) -> ObjectModel {
         ObjectModel::new(object, PhysicsConfig::default().density).unwrap()
-    }
-
-    /// Hand above the object, approaching along -z (object frame), closing along `closing`.
-    fn top_down(z_tcp: f32, closing_along_x: bool) -> Isometry3<f32> {
-        // Hand +z = object -z.
-        let flip = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f32::consts::PI);
-        let yaw = if closing_along_x {
-            UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f32::consts::FRAC_PI_2)
-        } else {
-            UnitQuaternion::identity()
-        };
-        Isometry3::from_parts(Translation3::new(0.0, 0.0, z_tcp), flip * yaw)
     }
 
     #[test]
