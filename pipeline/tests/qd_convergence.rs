@@ -1,5 +1,6 @@
 //! The QD episode's solver settings are converged: a grasp the default settings call held is
-//! one that many more solver substeps also hold, and the other way round.
+//! one that many more solver substeps also hold, and the other way round; and the default's
+//! collision mesh agrees with a finer one, the solver converged on both.
 //!
 //! A grasp's outcome is only worth something if it does not depend on the solver's numerical
 //! settings. At 8 substeps (the setting before this test), the bundled knife held 115 of 400
@@ -13,8 +14,8 @@ use qd_common::bundled;
 use rand::SeedableRng as _;
 use rayon::prelude::*;
 use tagrasp_pipeline::qd::{
-    EpisodeSpec, Genome, GraspStatus, MAX_LANES, ObjectModel, PhysicsConfig, QdConfig,
-    decode_genome, evaluate_grasp, random_genome, simulate_batch,
+    COLLISION_MESH_ERROR, EpisodeSpec, Genome, GraspStatus, MAX_LANES, ObjectModel, PhysicsConfig,
+    QdConfig, decode_genome, evaluate_grasp, random_genome, simulate_batch,
 };
 
 /// Substeps of the reference's closing steps: outcomes at 32 and at 64 agree on 96 % of the
@@ -43,12 +44,15 @@ fn held(
 }
 
 /// Held counts of `n` random genomes of `name` at the default settings and at
-/// [`REFERENCE_SUBSTEPS`]: asserts that the default holds at least 85 % of what the
-/// reference holds and at most 10 % more.
-fn outcomes_agree_with_many_more_substeps(name: &str, n: usize) {
+/// [`REFERENCE_SUBSTEPS`], on a collision mesh decimated to within `reference_error` (m) for
+/// the reference: asserts that the default holds at least 85 % of what the reference holds
+/// and at most 10 % more.
+fn outcomes_agree_with_reference(name: &str, n: usize, reference_error: f32) {
     let object = bundled(name);
     let cfg = QdConfig::default();
     let model = ObjectModel::new(&object, cfg.physics.density).unwrap();
+    let reference_model =
+        ObjectModel::with_collision_error(&object, cfg.physics.density, reference_error).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let genomes: Vec<Genome> = (0..n).map(|_| random_genome(&mut rng)).collect();
     let reference = PhysicsConfig {
@@ -57,7 +61,7 @@ fn outcomes_agree_with_many_more_substeps(name: &str, n: usize) {
         ..cfg.physics.clone()
     };
     let by_default = held(&model, &cfg, &cfg.physics, &genomes);
-    let by_reference = held(&model, &cfg, &reference, &genomes);
+    let by_reference = held(&reference_model, &cfg, &reference, &genomes);
     let reference_held = by_reference.iter().filter(|&&h| h).count();
     let both = by_default
         .iter()
@@ -70,9 +74,15 @@ fn outcomes_agree_with_many_more_substeps(name: &str, n: usize) {
         .filter(|(a, b)| **a && !**b)
         .count();
     eprintln!(
-        "{name}: {reference_held} held at {REFERENCE_SUBSTEPS} / {} substeps (closing / shake), \
-         {both} of them also at {} / {}, {default_only} held only there",
-        reference.shake_substeps, cfg.physics.substeps, cfg.physics.shake_substeps
+        "{name}: {reference_held} held at {REFERENCE_SUBSTEPS} / {} substeps (closing / shake) \
+         on a mesh within {:.2} mm ({} triangles), {both} of them also at {} / {} \
+         ({} triangles), {default_only} held only there",
+        reference.shake_substeps,
+        reference_error * 1e3,
+        reference_model.pieces,
+        cfg.physics.substeps,
+        cfg.physics.shake_substeps,
+        model.pieces,
     );
     // Enough genomes hold for the comparison to mean something.
     assert!(reference_held >= 40, "{name}: {reference_held}");
@@ -88,6 +98,15 @@ fn outcomes_agree_with_many_more_substeps(name: &str, n: usize) {
     );
 }
 
+/// As [`outcomes_agree_with_reference`], the reference on the default's own collision mesh.
+fn outcomes_agree_with_many_more_substeps(name: &str, n: usize) {
+    outcomes_agree_with_reference(name, n, COLLISION_MESH_ERROR);
+}
+
+/// Collision mesh accuracy of the finer reference (m): a quarter of the default's, with about
+/// eight times the triangles (knife 3,526 against 412, mug 7,536 against 1,112).
+const FINE_MESH_ERROR: f32 = 0.00025;
+
 #[test]
 fn knife_outcomes_agree_with_many_more_substeps() {
     outcomes_agree_with_many_more_substeps("knife", 200);
@@ -99,6 +118,21 @@ fn knife_outcomes_agree_with_many_more_substeps() {
 #[test]
 fn mug_outcomes_agree_with_many_more_substeps() {
     outcomes_agree_with_many_more_substeps("mug", 800);
+}
+
+/// The default's collision mesh and steps against the object's finer geometry with the solver
+/// converged: what the 1 mm mesh costs. On 300 knife and 1,200 mug genomes the default agrees
+/// with it as well as the converged solver on the 1 mm mesh does (BENCHMARKS.md, "Against a
+/// finer mesh").
+#[test]
+fn knife_outcomes_agree_with_a_finer_mesh() {
+    outcomes_agree_with_reference("knife", 200, FINE_MESH_ERROR);
+}
+
+/// As [`knife_outcomes_agree_with_a_finer_mesh`], on the mug's thin wall, rim and handle.
+#[test]
+fn mug_outcomes_agree_with_a_finer_mesh() {
+    outcomes_agree_with_reference("mug", 800, FINE_MESH_ERROR);
 }
 
 /// The search simulates grasps side by side in one world (`simulate_batch`): each one must
