@@ -44,15 +44,18 @@ fn held(
 }
 
 /// Held counts of `n` random genomes of `name` at the default settings and at
-/// [`REFERENCE_SUBSTEPS`], on a collision mesh decimated to within `reference_error` (m) for
-/// the reference: asserts that the default holds at least 85 % of what the reference holds
-/// and at most 10 % more.
-fn outcomes_agree_with_reference(name: &str, n: usize, reference_error: f32) {
+/// [`REFERENCE_SUBSTEPS`], the reference on a collision mesh decimated to within
+/// `reference_error` (m; `None`: the default's own mesh): asserts that the default holds at
+/// least 85 % of what the reference holds and at most 10 % more.
+fn outcomes_agree_with_reference(name: &str, n: usize, reference_error: Option<f32>) {
     let object = bundled(name);
     let cfg = QdConfig::default();
     let model = ObjectModel::new(&object, cfg.physics.density).unwrap();
-    let reference_model =
-        ObjectModel::with_collision_error(&object, cfg.physics.density, reference_error).unwrap();
+    let finer = reference_error.map(|error| {
+        ObjectModel::with_collision_error(&object, cfg.physics.density, error).unwrap()
+    });
+    let reference_model = finer.as_ref().unwrap_or(&model);
+    let reference_error = reference_error.unwrap_or(COLLISION_MESH_ERROR);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let genomes: Vec<Genome> = (0..n).map(|_| random_genome(&mut rng)).collect();
     let reference = PhysicsConfig {
@@ -61,7 +64,7 @@ fn outcomes_agree_with_reference(name: &str, n: usize, reference_error: f32) {
         ..cfg.physics.clone()
     };
     let by_default = held(&model, &cfg, &cfg.physics, &genomes);
-    let by_reference = held(&reference_model, &cfg, &reference, &genomes);
+    let by_reference = held(reference_model, &cfg, &reference, &genomes);
     let reference_held = by_reference.iter().filter(|&&h| h).count();
     let both = by_default
         .iter()
@@ -100,7 +103,7 @@ fn outcomes_agree_with_reference(name: &str, n: usize, reference_error: f32) {
 
 /// As [`outcomes_agree_with_reference`], the reference on the default's own collision mesh.
 fn outcomes_agree_with_many_more_substeps(name: &str, n: usize) {
-    outcomes_agree_with_reference(name, n, COLLISION_MESH_ERROR);
+    outcomes_agree_with_reference(name, n, None);
 }
 
 /// Collision mesh accuracy of the finer reference (m): a quarter of the default's, with about
@@ -126,13 +129,13 @@ fn mug_outcomes_agree_with_many_more_substeps() {
 /// finer mesh").
 #[test]
 fn knife_outcomes_agree_with_a_finer_mesh() {
-    outcomes_agree_with_reference("knife", 200, FINE_MESH_ERROR);
+    outcomes_agree_with_reference("knife", 200, Some(FINE_MESH_ERROR));
 }
 
 /// As [`knife_outcomes_agree_with_a_finer_mesh`], on the mug's thin wall, rim and handle.
 #[test]
 fn mug_outcomes_agree_with_a_finer_mesh() {
-    outcomes_agree_with_reference("mug", 800, FINE_MESH_ERROR);
+    outcomes_agree_with_reference("mug", 800, Some(FINE_MESH_ERROR));
 }
 
 /// The search simulates grasps side by side in one world (`simulate_batch`): each one must
