@@ -9,6 +9,12 @@
 //! with session 10's steps (`session10_steps`: 1/120 s x 16 substeps for the shake too), the
 //! baseline of the step settings' ratios in BENCHMARKS.md; criterion always times those steps
 //! eight side by side.
+//!
+//! The `x anchor` column compares with the pybullet re-implementation of QD-Grasp-6DoF's
+//! evaluation (DESIGN.md) on the run's own outcomes: its time per outcome (0.5 ms for a pose
+//! rejected for overlap, 3.9 ms for a closing that misses, 60-100 ms for a grasp that touches
+//! and is shaken) summed over this run's status counts, divided by this run's search time per
+//! core. Its blended 220 evaluations/s came from its own poses, of which fewer touch.
 
 #![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
 
@@ -33,6 +39,29 @@ fn session10_steps() -> PhysicsConfig {
     }
 }
 
+/// The anchor's time per evaluation (ms) of an outcome of ours: rejected before simulation
+/// (the anchor's overlap test), closed without a grasp (its miss), or shaken (its touching
+/// grasp, 60-100 ms: the range's ends).
+fn anchor_ms(status: &str) -> [f64; 2] {
+    match status {
+        "Collision" | "Inside" | "Table" | "Approach" => [0.5; 2],
+        "Miss" | "NoContact" => [3.9; 2],
+        _ => [60.0, 100.0],
+    }
+}
+
+/// How many times faster than the anchor the run was on its own outcomes, at both ends of the
+/// anchor's range for a touching grasp.
+fn times_anchor(by_status: &std::collections::BTreeMap<String, u64>, core_s: f64) -> [f64; 2] {
+    let anchor_s = |end: usize| {
+        by_status
+            .iter()
+            .map(|(status, &n)| n as f64 * anchor_ms(status)[end] / 1e3)
+            .sum::<f64>()
+    };
+    [anchor_s(0) / core_s, anchor_s(1) / core_s]
+}
+
 fn report() {
     let evals: u64 = std::env::var("QD_BENCH_EVALS")
         .ok()
@@ -43,9 +72,9 @@ fn report() {
     let baseline = std::env::var("QD_BENCH_BASELINE").is_ok_and(|v| v == "1");
     let threads = rayon::current_num_threads();
     println!(
-        "| object | solver | method | evals | wall s | evals/s/core | successes/1000 | cells | status counts |"
+        "| object | solver | method | evals | wall s | evals/s/core | successes/1000 | x anchor | cells | status counts |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut solvers = vec![("default", PhysicsConfig::default())];
     if baseline {
         solvers.push(("session 10 steps", session10_steps()));
@@ -65,8 +94,10 @@ fn report() {
             let t = std::time::Instant::now();
             let run = run_search(&object, &cfg, &|_| {}, &AtomicBool::new(false)).expect("search");
             let wall = t.elapsed().as_secs_f64();
+            let [low, high] =
+                times_anchor(&run.stats.by_status, run.stats.search_s * threads as f64);
             println!(
-                "| {name} | {solver} | {method:?} | {evals} | {wall:.1} | {:.0} | {:.1} | {} | {:?} |",
+                "| {name} | {solver} | {method:?} | {evals} | {wall:.1} | {:.0} | {:.1} | {low:.1}-{high:.1} | {} | {:?} |",
                 evals as f64 / run.stats.search_s / threads as f64,
                 run.stats.successes as f64 * 1000.0 / evals as f64,
                 run.archive.grasps.len(),
