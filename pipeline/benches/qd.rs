@@ -39,14 +39,15 @@ fn session10_steps() -> PhysicsConfig {
     }
 }
 
-/// The anchor's time per evaluation (ms) of an outcome of ours: rejected before simulation
-/// (the anchor's overlap test), closed without a grasp (its miss), or shaken (its touching
-/// grasp, 60-100 ms: the range's ends).
+/// The anchor's time per evaluation (ms) of an outcome of ours: shaken (its touching grasp,
+/// 60-100 ms: the range's ends), closed without a grasp (its miss), or else rejected before
+/// simulation (its overlap test, the cheapest, so that an outcome not named here never
+/// flatters the ratio).
 fn anchor_ms(status: &str) -> [f64; 2] {
     match status {
-        "Collision" | "Inside" | "Table" | "Approach" => [0.5; 2],
+        "Held" | "Dropped" | "Anomaly" => [60.0, 100.0],
         "Miss" | "NoContact" => [3.9; 2],
-        _ => [60.0, 100.0],
+        _ => [0.5; 2],
     }
 }
 
