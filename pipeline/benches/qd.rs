@@ -13,8 +13,9 @@
 //! The `x anchor` column compares with the pybullet re-implementation of QD-Grasp-6DoF's
 //! evaluation (DESIGN.md) on the run's own outcomes: its time per outcome (0.5 ms for a pose
 //! rejected for overlap, 3.9 ms for a closing that misses, 60-100 ms for a grasp that touches
-//! and is shaken) summed over this run's status counts, divided by this run's search time per
-//! core. Its blended 220 evaluations/s came from its own poses, of which fewer touch.
+//! and is shaken) summed over this run's status counts, divided by this run's search time times
+//! its threads (idle time included). Its blended 220 evaluations/s came from its own poses, of
+//! which fewer touch.
 
 #![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
 
