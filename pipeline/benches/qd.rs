@@ -26,8 +26,8 @@ use std::sync::atomic::AtomicBool;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::qd::{
-    COLLISION_MESH_ERROR, EpisodeSpec, Genome, MAX_LANES, ObjectModel, PhysicsConfig, QdConfig,
-    QdMethod, decode_genome, evaluate_grasp, random_genome, run_search, simulate_batch,
+    COLLISION_MESH_ERROR, EpisodeSpec, Genome, GraspStatus, MAX_LANES, ObjectModel, PhysicsConfig,
+    QdConfig, QdMethod, decode_genome, evaluate_grasp, random_genome, run_search, simulate_batch,
 };
 
 /// Session 10's steps: 1/120 s with 16 substeps, for the closing and the shake alike.
@@ -41,24 +41,33 @@ fn session10_steps() -> PhysicsConfig {
 }
 
 /// The anchor's time per evaluation (ms) of an outcome of ours: shaken (its touching grasp,
-/// 60-100 ms: the range's ends), closed without a grasp (its miss), or else rejected before
-/// simulation (its overlap test, the cheapest, so that an outcome not named here never
-/// flatters the ratio).
-fn anchor_ms(status: &str) -> [f64; 2] {
+/// 60-100 ms: the range's ends), closed without a grasp (its miss), or rejected before
+/// simulation (its overlap test). Exhaustive, so that a new outcome must be placed here.
+fn anchor_ms(status: GraspStatus) -> [f64; 2] {
     match status {
-        "Held" | "Dropped" | "Anomaly" => [60.0, 100.0],
-        "Miss" | "NoContact" => [3.9; 2],
-        _ => [0.5; 2],
+        GraspStatus::Held | GraspStatus::Dropped | GraspStatus::Anomaly => [60.0, 100.0],
+        GraspStatus::Miss | GraspStatus::NoContact => [3.9; 2],
+        GraspStatus::Collision
+        | GraspStatus::Inside
+        | GraspStatus::Table
+        | GraspStatus::Approach => [0.5; 2],
     }
 }
 
-/// How many times faster than the anchor the run was on its own outcomes, at both ends of the
-/// anchor's range for a touching grasp.
+/// How many times faster than the anchor the run was on its own outcomes (`by_status`, keyed
+/// by the outcomes' serialized names), at both ends of the anchor's range for a touching grasp.
 fn times_anchor(by_status: &std::collections::BTreeMap<String, u64>, core_s: f64) -> [f64; 2] {
+    let ms: Vec<([f64; 2], u64)> = by_status
+        .iter()
+        .map(|(name, &n)| {
+            let status: GraspStatus = serde_json::from_value(serde_json::json!(name))
+                .unwrap_or_else(|e| panic!("outcome {name:?}: {e}"));
+            (anchor_ms(status), n)
+        })
+        .collect();
     let anchor_s = |end: usize| {
-        by_status
-            .iter()
-            .map(|(status, &n)| n as f64 * anchor_ms(status)[end] / 1e3)
+        ms.iter()
+            .map(|(t, n)| *n as f64 * t[end] / 1e3)
             .sum::<f64>()
     };
     [anchor_s(0) / core_s, anchor_s(1) / core_s]

@@ -101,18 +101,13 @@ fn outcomes_agree_with_reference(name: &str, n: usize, reference_error: Option<f
     );
 }
 
-/// As [`outcomes_agree_with_reference`], the reference on the default's own collision mesh.
-fn outcomes_agree_with_many_more_substeps(name: &str, n: usize) {
-    outcomes_agree_with_reference(name, n, None);
-}
-
 /// Collision mesh accuracy of the finer reference (m): a quarter of the default's, with about
 /// eight times the triangles (knife 3,526 against 412, mug 7,536 against 1,112).
 const FINE_MESH_ERROR: f32 = 0.00025;
 
 #[test]
 fn knife_outcomes_agree_with_many_more_substeps() {
-    outcomes_agree_with_many_more_substeps("knife", 200);
+    outcomes_agree_with_reference("knife", 200, None);
 }
 
 /// The mug is pinched on its thin wall, rim and handle: with friction solved only in the
@@ -120,7 +115,7 @@ fn knife_outcomes_agree_with_many_more_substeps() {
 /// a fifth to a third of the grasps that many more substeps hold (here 55 of 66, 83 %).
 #[test]
 fn mug_outcomes_agree_with_many_more_substeps() {
-    outcomes_agree_with_many_more_substeps("mug", 800);
+    outcomes_agree_with_reference("mug", 800, None);
 }
 
 /// The default's collision mesh and steps against the object's finer geometry with the solver
