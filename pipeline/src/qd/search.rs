@@ -103,7 +103,9 @@ pub struct QdConfig {
     pub noise: NoiseConfig,
     /// Edge of an archive cell (m).
     pub cell_size: f32,
-    /// Standard deviation of the Gaussian mutation (in gene units, genes span [-1, 1]).
+    /// Standard deviation of the Gaussian mutation (in gene units, genes span [-1, 1]). The
+    /// default is QD-Grasp-6DoF's (`--sigma-mut 0.05`): against 0.04 it fills 5-20 % more
+    /// cells for 2-13 % fewer successes (BENCHMARKS.md, session 15).
     pub mutation_sigma: f32,
     /// Random genomes evaluated before mutation starts.
     pub initial_random: u64,
@@ -136,7 +138,7 @@ impl Default for QdConfig {
             replays: 4,
             noise: NoiseConfig::default(),
             cell_size: 0.01,
-            mutation_sigma: 0.04,
+            mutation_sigma: 0.05,
             initial_random: 1000,
             max_approach_angle: 25f32.to_radians(),
             max_closing_axis_rotation: 25f32.to_radians(),
