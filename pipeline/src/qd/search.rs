@@ -105,7 +105,7 @@ pub struct QdConfig {
     pub cell_size: f32,
     /// Standard deviation of the Gaussian mutation (in gene units, genes span [-1, 1]). The
     /// default is QD-Grasp-6DoF's (`--sigma-mut 0.05`): against 0.04 it fills 5-20 % more
-    /// cells for 2-13 % fewer successes (BENCHMARKS.md, session 15).
+    /// cells for up to 7 % fewer successes (BENCHMARKS.md, session 15).
     pub mutation_sigma: f32,
     /// Random genomes evaluated before mutation starts.
     pub initial_random: u64,
