@@ -104,7 +104,7 @@ pub struct QdConfig {
     /// Edge of an archive cell (m).
     pub cell_size: f32,
     /// Standard deviation of the Gaussian mutation (in gene units, genes span [-1, 1]). The
-    /// default is QD-Grasp-6DoF's (`--sigma-mut 0.05`): against 0.04 it fills 5-20 % more
+    /// default is QD-Grasp-6DoF's (`--sigma-mut 0.05`): against 0.04 it fills 4-20 % more
     /// cells for up to 7 % fewer successes (BENCHMARKS.md, session 15).
     pub mutation_sigma: f32,
     /// Random genomes evaluated before mutation starts.
