@@ -22,6 +22,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Isometry3;
 use rand::SeedableRng as _;
+use std::collections::BTreeMap;
 use std::sync::atomic::AtomicBool;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
@@ -54,20 +55,13 @@ fn anchor_ms(status: GraspStatus) -> [f64; 2] {
     }
 }
 
-/// How many times faster than the anchor the run was on its own outcomes (`by_status`, keyed
-/// by the outcomes' serialized names), at both ends of the anchor's range for a touching grasp.
-fn times_anchor(by_status: &std::collections::BTreeMap<String, u64>, core_s: f64) -> [f64; 2] {
-    let ms: Vec<([f64; 2], u64)> = by_status
-        .iter()
-        .map(|(name, &n)| {
-            let status: GraspStatus = serde_json::from_value(serde_json::json!(name))
-                .unwrap_or_else(|e| panic!("outcome {name:?}: {e}"));
-            (anchor_ms(status), n)
-        })
-        .collect();
+/// How many times faster than the anchor the run was on its own outcomes (`by_status`), at
+/// both ends of the anchor's range for a touching grasp.
+fn times_anchor(by_status: &BTreeMap<GraspStatus, u64>, core_s: f64) -> [f64; 2] {
     let anchor_s = |end: usize| {
-        ms.iter()
-            .map(|(t, n)| *n as f64 * t[end] / 1e3)
+        by_status
+            .iter()
+            .map(|(&status, &n)| n as f64 * anchor_ms(status)[end] / 1e3)
             .sum::<f64>()
     };
     [anchor_s(0) / core_s, anchor_s(1) / core_s]

@@ -5,7 +5,7 @@ use tagrasp_pipeline::Object;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::qd::{
-    ObjectModel, QdConfig, QdError, QdMethod, QdRun, run_search, table_rejects,
+    GraspStatus, ObjectModel, QdConfig, QdError, QdMethod, QdRun, run_search, table_rejects,
 };
 
 fn cfg(threads: usize, method: QdMethod) -> QdConfig {
@@ -87,7 +87,12 @@ fn on_a_table_poses_from_below_are_drawn_again_not_evaluated() {
     on_table.physics.table = true;
     let a = search(&object, &on_table);
     assert_eq!(a.stats.evaluations, 192);
-    let table = a.stats.by_status.get("Table").copied().unwrap_or(0);
+    let table = a
+        .stats
+        .by_status
+        .get(&GraspStatus::Table)
+        .copied()
+        .unwrap_or(0);
     assert!(
         a.stats.table_redrawn > 10 * 192,
         "redrawn {}",

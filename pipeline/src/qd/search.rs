@@ -168,7 +168,7 @@ pub struct QdProgress {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct QdStats {
     /// Outcomes by status, in the order of [`GraspStatus`].
-    pub by_status: BTreeMap<String, u64>,
+    pub by_status: BTreeMap<GraspStatus, u64>,
     /// Successful evaluations.
     pub successes: u64,
     /// Evaluations done.
@@ -444,7 +444,6 @@ pub fn run_search(
     let mut archive: BTreeMap<[i32; 3], Elite> = BTreeMap::new();
     let mut touched: BTreeMap<[i32; 3], Elite> = BTreeMap::new();
     let mut stats = QdStats::default();
-    let mut status_counts: BTreeMap<GraspStatus, u64> = BTreeMap::new();
     while stats.evaluations < cfg.evaluations {
         if cancel.load(Ordering::Relaxed) {
             stats.cancelled = true;
@@ -509,7 +508,7 @@ pub fn run_search(
         let results = specs.iter().map(|s| s.object_from_hand).zip(outcomes);
         for (genome, (pose, outcome)) in genomes.into_iter().zip(results) {
             stats.steps += u64::from(outcome.steps);
-            *status_counts.entry(outcome.status).or_insert(0) += 1;
+            *stats.by_status.entry(outcome.status).or_insert(0) += 1;
             let cell = cell_of(&Point3::from(pose.translation.vector), cfg.cell_size);
             let target = if outcome.success() {
                 stats.successes += 1;
@@ -545,10 +544,6 @@ pub fn run_search(
         });
     }
     stats.search_s = started.elapsed().as_secs_f64();
-    stats.by_status = status_counts
-        .into_iter()
-        .map(|(k, v)| (format!("{k:?}"), v))
-        .collect();
 
     // Robustness: K noisy replays of every elite, seeded per elite.
     let robust_started = Instant::now();
