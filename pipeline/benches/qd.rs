@@ -1,6 +1,7 @@
 //! QD search throughput on bundled YCB objects: evaluations/s per core, successes per 1000
 //! evaluations, cells filled, wall time of a budget on all cores; ME-scs against random
-//! sampling with the same budget. Budget from `QD_BENCH_EVALS` (default 20,000), objects from
+//! sampling with the same budget, each with its shakes raced (the default, `QdConfig::race`:
+//! successes are the grasps held to the end) and with full shakes. Budget from `QD_BENCH_EVALS` (default 20,000), objects from
 //! `QD_BENCH_OBJECTS` (default mug,knife,powerdrill,hammer; `none` skips the report). Criterion
 //! then times a fixed set of 100 random-genome evaluations of the mug and the knife (single
 //! thread) against the collision mesh at the default 1 mm and at 0.5 mm, one at a time, and at
@@ -14,7 +15,8 @@
 //! evaluation (DESIGN.md) on the run's own outcomes: its time per outcome (0.5 ms for a pose
 //! rejected for overlap, 3.9 ms for a closing that misses, 60-100 ms for a grasp that touches
 //! and is shaken) summed over this run's status counts, divided by this run's search time times
-//! its threads (idle time included). Its blended 220 evaluations/s came from its own poses, of
+//! its threads (idle time included); raced rows have none, since a stopped shake is not a
+//! whole evaluation. Its blended 220 evaluations/s came from its own poses, of
 //! which fewer touch.
 
 #![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
@@ -46,7 +48,10 @@ fn session10_steps() -> PhysicsConfig {
 /// simulation (its overlap test). Exhaustive, so that a new outcome must be placed here.
 fn anchor_ms(status: GraspStatus) -> [f64; 2] {
     match status {
-        GraspStatus::Held | GraspStatus::Dropped | GraspStatus::Anomaly => [60.0, 100.0],
+        GraspStatus::Held
+        | GraspStatus::Dropped
+        | GraspStatus::Anomaly
+        | GraspStatus::Outclassed => [60.0, 100.0],
         GraspStatus::Miss | GraspStatus::NoContact => [3.9; 2],
         GraspStatus::Collision
         | GraspStatus::Inside
@@ -86,23 +91,32 @@ fn report() {
     }
     for name in objects.split(',').filter(|n| *n != "none") {
         let object = resolve_object(name, None, &LoadOptions::default()).expect("bundled object");
-        for ((solver, physics), method) in solvers
-            .iter()
-            .flat_map(|s| [QdMethod::MeScs, QdMethod::Random].map(|m| (s, m)))
-        {
+        for ((solver, physics), method, race) in solvers.iter().flat_map(|s| {
+            [QdMethod::MeScs, QdMethod::Random]
+                .into_iter()
+                .flat_map(move |m| [true, false].map(|race| (s, m, race)))
+        }) {
             let cfg = QdConfig {
                 evaluations: evals,
                 method,
                 physics: physics.clone(),
+                race,
                 ..QdConfig::default()
             };
             let t = std::time::Instant::now();
             let run = run_search(&object, &cfg, &|_| {}, &AtomicBool::new(false)).expect("search");
             let wall = t.elapsed().as_secs_f64();
-            let [low, high] =
-                times_anchor(&run.stats.by_status, run.stats.search_s * threads as f64);
+            // A raced shake is not a whole evaluation, which the anchor's times are of.
+            let anchor = if race {
+                "-".to_owned()
+            } else {
+                let [low, high] =
+                    times_anchor(&run.stats.by_status, run.stats.search_s * threads as f64);
+                format!("{low:.1}-{high:.1}")
+            };
             println!(
-                "| {name} | {solver} | {method:?} | {evals} | {wall:.1} | {:.0} | {:.1} | {low:.1}-{high:.1} | {} | {:?} |",
+                "| {name} | {solver} | {method:?}{} | {evals} | {wall:.1} | {:.0} | {:.1} | {anchor} | {} | {:?} |",
+                if race { ", raced" } else { "" },
                 evals as f64 / run.stats.search_s / threads as f64,
                 run.stats.successes as f64 * 1000.0 / evals as f64,
                 run.archive.grasps.len(),
@@ -177,6 +191,7 @@ fn bench(c: &mut Criterion) {
                 object_from_hand: decode_genome(&model, &cfg, g),
                 world_from_object: Isometry3::identity(),
                 friction: cfg.friction,
+                slip_limit: f32::INFINITY,
             })
             .collect();
         for (label, physics) in [

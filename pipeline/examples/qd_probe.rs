@@ -130,6 +130,7 @@ fn main() {
                 object_from_hand: *pose,
                 world_from_object: Isometry3::identity(),
                 friction: cfg.friction,
+                slip_limit: f32::INFINITY,
             })
             .collect();
         // PROBE_CHUNK: a world per chunk of that many genomes, as the search splits a batch.

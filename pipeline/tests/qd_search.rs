@@ -47,6 +47,53 @@ fn same_seed_same_archive_for_any_thread_count() {
 }
 
 #[test]
+fn racing_the_shakes_keeps_the_archive_of_full_shakes() {
+    // A shake stopped once its grasp slipped as far as its cell's elite could not have
+    // replaced that elite: the elites are those of the full shakes, for fewer steps.
+    let object = resolve_object("knife", None, &LoadOptions::default()).unwrap();
+    let raced = search(&object, &cfg(2, QdMethod::MeScs));
+    let full = search(
+        &object,
+        &QdConfig {
+            race: false,
+            ..cfg(2, QdMethod::MeScs)
+        },
+    );
+    let outclassed = raced
+        .stats
+        .by_status
+        .get(&GraspStatus::Outclassed)
+        .copied()
+        .unwrap_or(0);
+    assert!(outclassed > 0, "{:?}", raced.stats.by_status);
+    assert!(!full.stats.by_status.contains_key(&GraspStatus::Outclassed));
+    assert!(raced.stats.steps < full.stats.steps);
+    // The same cells, mostly with the same grasp: the rest, and the force and robustness,
+    // differ by the solver order of the episodes side by side (a stopped shake frees its slot
+    // for another sooner), as between two lane counts.
+    let cells = |run: &QdRun| {
+        run.archive
+            .grasps
+            .iter()
+            .map(|g| g.cell)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(cells(&raced), cells(&full));
+    let same_pose = raced
+        .archive
+        .grasps
+        .iter()
+        .zip(&full.archive.grasps)
+        .filter(|(r, f)| r.object_from_hand == f.object_from_hand)
+        .count();
+    assert!(
+        4 * same_pose >= 3 * full.archive.grasps.len(),
+        "{same_pose} of {}",
+        full.archive.grasps.len()
+    );
+}
+
+#[test]
 fn progress_and_cancel() {
     let object = resolve_object("knife", None, &LoadOptions::default()).unwrap();
     let cancel = AtomicBool::new(false);

@@ -11,7 +11,7 @@ use nalgebra::{Point3, Vector3};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use tagrasp_pipeline::archive::{graspnet, json};
-use tagrasp_pipeline::qd::{QdConfig, QdMethod, QdProgress, run_search};
+use tagrasp_pipeline::qd::{GraspStatus, QdConfig, QdMethod, QdProgress, run_search};
 use tagrasp_pipeline::{Archive, Object};
 
 /// Arguments of `tagrasp qd`.
@@ -45,6 +45,11 @@ pub struct Args {
     /// reaches below it are rejected, so that every grasp can be approached by an arm.
     #[arg(long)]
     pub table: bool,
+    /// Shake every grasp to the end, so that every success is counted. By default a shake
+    /// stops once its grasp has slipped as far as the elite of its cell, which it then cannot
+    /// replace: the same archive, sooner.
+    #[arg(long)]
+    pub full_shakes: bool,
 }
 
 static CANCEL: AtomicBool = AtomicBool::new(false);
@@ -58,6 +63,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         method: args.method,
         threads: args.threads,
         replays: args.replays,
+        race: !args.full_shakes,
         ..QdConfig::default()
     };
     cfg.hand = cfg.hand.with_max_force(args.max_force);
@@ -95,8 +101,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     graspnet::write(archive, args.object_id, &npy_path)?;
     let png_path = args.out.join("archive.png");
     write_picture(&object, archive, &png_path)?;
+    let outclassed = result
+        .stats
+        .by_status
+        .get(&GraspStatus::Outclassed)
+        .map_or(String::new(), |n| {
+            format!(" (and {n} shakes stopped once outclassed)")
+        });
     println!(
-        "{}: {} evaluations, {} successes, {} cells, {:.1} s -> {}",
+        "{}: {} evaluations, {} successes{outclassed}, {} cells, {:.1} s -> {}",
         object.name,
         archive.evaluations,
         result.stats.successes,

@@ -197,6 +197,9 @@ pub enum GraspStatus {
     Dropped,
     /// Rapier reported a finger penetrating the object deeper than trusted.
     Anomaly,
+    /// The shake was stopped once the object had slipped as far as the episode's slip limit
+    /// (the elite of its cell): whether it would have held is not known.
+    Outclassed,
     /// The object is still between the fingers after the shake.
     Held,
 }
@@ -229,7 +232,10 @@ impl GraspOutcome {
     pub fn touched(&self) -> bool {
         matches!(
             self.status,
-            GraspStatus::Held | GraspStatus::Dropped | GraspStatus::Anomaly
+            GraspStatus::Held
+                | GraspStatus::Dropped
+                | GraspStatus::Anomaly
+                | GraspStatus::Outclassed
         )
     }
 
@@ -914,6 +920,9 @@ pub struct EpisodeSpec {
     pub world_from_object: Isometry3<f32>,
     /// Friction coefficient of every contact.
     pub friction: f32,
+    /// The shake stops, [`GraspStatus::Outclassed`], once the object has slipped this far (m):
+    /// the grasp can no longer beat the elite it would replace. Infinite to shake to the end.
+    pub slip_limit: f32,
 }
 
 /// Length of the hold at the end of the shake over which F is averaged (s).
@@ -945,6 +954,7 @@ enum Phase {
 struct Closed {
     state: SceneState,
     lab_from_hand: Isometry3<f32>,
+    slip_limit: f32,
     outcome: GraspOutcome,
 }
 
@@ -967,6 +977,7 @@ struct Episode {
     /// The grasp: the hand's pose in the lab, where the object is at `world_from_object`.
     lab_from_hand: Isometry3<f32>,
     friction: f32,
+    slip_limit: f32,
     phase: Phase,
     outcome: GraspOutcome,
 }
@@ -1020,6 +1031,7 @@ impl Episode {
             scene,
             lab_from_hand,
             friction: spec.friction,
+            slip_limit: spec.slip_limit,
             phase: Phase::Closing {
                 step: 0,
                 pressed_widths: [0.0; STALL_STEPS],
@@ -1059,6 +1071,7 @@ impl Episode {
             scene,
             lab_from_hand: closed.lab_from_hand,
             friction: closed.state.friction,
+            slip_limit: closed.slip_limit,
             outcome: closed.outcome.clone(),
         };
         match episode.prepare_shake_step(world, hand, physics) {
@@ -1140,6 +1153,10 @@ impl Episode {
                     self.outcome.status = GraspStatus::Dropped;
                     return Progress::Done(self.outcome.clone());
                 }
+                if self.outcome.slip >= self.slip_limit {
+                    self.outcome.status = GraspStatus::Outclassed;
+                    return Progress::Done(self.outcome.clone());
+                }
                 match self.prepare_shake_step(world, hand, physics) {
                     Some(outcome) => Progress::Done(outcome),
                     None => Progress::Running,
@@ -1184,6 +1201,7 @@ impl Episode {
         Progress::Closed(Box::new(Closed {
             state: scene.state(world, hand, self.friction),
             lab_from_hand: self.lab_from_hand,
+            slip_limit: self.slip_limit,
             outcome: self.outcome.clone(),
         }))
     }
@@ -1272,6 +1290,7 @@ pub fn simulate(
         object_from_hand: *object_from_hand,
         world_from_object: *world_from_object,
         friction,
+        slip_limit: f32::INFINITY,
     };
     simulate_batch(model, hand, physics, &[spec], 1)
         .pop()
@@ -1508,6 +1527,7 @@ mod tests {
             object_from_hand: top_down(0.015, true),
             world_from_object: Isometry3::identity(),
             friction: 1.0,
+            slip_limit: f32::INFINITY,
         };
         let mut closing_world = new_world(&physics, physics.dt, physics.substeps);
         let mut episode = Episode::start(&mut closing_world, 0, &model, &hand, &physics, &spec)

@@ -202,6 +202,7 @@ mod tests {
                 object_from_hand: top_down(0.015, true),
                 world_from_object: Isometry3::identity(),
                 friction: if i % 2 == 0 { 1.0 } else { 0.01 },
+                slip_limit: f32::INFINITY,
             })
             .collect();
         let batched = simulate_batch(&model, &hand, &physics, &specs, MAX_LANES);
@@ -322,6 +323,42 @@ mod tests {
         );
         assert!(out.slip < 0.002, "slip {}", out.slip);
         assert!(out.steps < 115 + 40, "{} steps", out.steps);
+    }
+
+    #[test]
+    fn a_shake_stops_at_its_slip_limit_and_runs_unchanged_below_it() {
+        // The off-centre box grasp: pushed before it is pinched, it slips a little in the shake.
+        let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.012), 3000);
+        let model = model_of(&object);
+        let hand = PandaHand::default();
+        let physics = PhysicsConfig::default();
+        let spec = |slip_limit| EpisodeSpec {
+            object_from_hand: Translation3::new(0.01, 0.0, 0.0) * top_down(-0.004, true),
+            world_from_object: Isometry3::identity(),
+            friction: 1.0,
+            slip_limit,
+        };
+        let run = |slip_limit| simulate_batch(&model, &hand, &physics, &[spec(slip_limit)], 1);
+        let full = run(f32::INFINITY).remove(0);
+        assert_eq!(full.status, GraspStatus::Held, "{full:?}");
+        assert!(full.slip > 1e-6, "{full:?}");
+        // Above the slip it reaches, the limit changes nothing, bit for bit.
+        assert_eq!(run(1.01 * full.slip), vec![full.clone()]);
+        // Below it, the shake stops as soon as the slip reaches the limit: fewer steps, and
+        // the slip then read is the first at or past the limit.
+        let stopped = run(0.5 * full.slip).remove(0);
+        assert_eq!(stopped.status, GraspStatus::Outclassed, "{stopped:?}");
+        assert!(stopped.steps < full.steps, "{stopped:?} against {full:?}");
+        assert!(
+            (0.5 * full.slip..=full.slip).contains(&stopped.slip),
+            "{stopped:?}"
+        );
+        assert!(!stopped.success() && stopped.touched());
+        assert_eq!(
+            (stopped.width, stopped.contact),
+            (full.width, full.contact),
+            "the closing is the same"
+        );
     }
 
     #[test]

@@ -115,6 +115,16 @@ pub struct QdConfig {
     pub max_closing_axis_rotation: f32,
     /// Stand-off range: TCP shift along the approach from the centre of the material (m).
     pub standoff: [f32; 2],
+    /// Stop a grasp's shake once it has slipped as far as the elite of its cell
+    /// ([`GraspStatus::Outclassed`]): slip only grows, so it could not replace that elite, and
+    /// the archive is the one a full shake would give, at a fraction of the held grasps'
+    /// cost. Off, every shake runs to the end and every success is counted.
+    #[serde(default = "race_default")]
+    pub race: bool,
+}
+
+fn race_default() -> bool {
+    QdConfig::default().race
 }
 
 /// Sixteen chunks: up to sixteen cores share a batch of random draws (it never depends on
@@ -143,6 +153,7 @@ impl Default for QdConfig {
             max_approach_angle: 25f32.to_radians(),
             max_closing_axis_rotation: 25f32.to_radians(),
             standoff: [-0.02, 0.02],
+            race: true,
         }
     }
 }
@@ -411,6 +422,7 @@ fn replay(
         object_from_hand: *object_from_hand,
         world_from_object: Translation3::from(com + d) * rot * Translation3::from(-com),
         friction,
+        slip_limit: f32::INFINITY,
     }
 }
 
@@ -498,10 +510,22 @@ pub fn run_search(
             .collect();
         let specs: Vec<EpisodeSpec> = genomes
             .iter()
-            .map(|g| EpisodeSpec {
-                object_from_hand: decode_genome(&model, cfg, g),
-                world_from_object: Isometry3::identity(),
-                friction: cfg.friction,
+            .map(|g| {
+                let object_from_hand = decode_genome(&model, cfg, g);
+                let cell = cell_of(
+                    &Point3::from(object_from_hand.translation.vector),
+                    cfg.cell_size,
+                );
+                let slip_limit = match archive.get(&cell) {
+                    Some(elite) if cfg.race => elite.outcome.slip,
+                    _ => f32::INFINITY,
+                };
+                EpisodeSpec {
+                    object_from_hand,
+                    world_from_object: Isometry3::identity(),
+                    friction: cfg.friction,
+                    slip_limit,
+                }
             })
             .collect();
         let outcomes = simulate_in_chunks(&pool, &model, cfg, &specs, chunk);
