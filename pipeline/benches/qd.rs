@@ -1,15 +1,15 @@
 //! QD search throughput on bundled YCB objects: evaluations/s per core, successes per 1000
-//! evaluations, cells filled, wall time of a budget on all cores; ME-scs against random
-//! sampling with the same budget, each with its shakes raced (the default, `QdConfig::race`:
-//! successes are the grasps held to the end) and with full shakes. Budget from `QD_BENCH_EVALS` (default 20,000), objects from
-//! `QD_BENCH_OBJECTS` (default mug,knife,powerdrill,hammer; `none` skips the report). Criterion
-//! then times a fixed set of 100 random-genome evaluations of the mug and the knife (single
-//! thread) against the collision mesh at the default 1 mm and at 0.5 mm, one at a time, and at
-//! 1 mm eight side by side in one world as the search runs them, and one at a time with parry's
-//! default finger-mesh triangles (session 5's episode). `QD_BENCH_BASELINE=1` adds report rows
-//! with session 10's steps (`session10_steps`: 1/120 s x 16 substeps for the shake too), the
-//! baseline of the step settings' ratios in BENCHMARKS.md; criterion always times those steps
-//! eight side by side.
+//! evaluations, cells filled, wall time of a budget on all cores; ME-scs against random sampling
+//! with the same budget, each with its shakes raced (the default, `QdConfig::race`: successes are
+//! the grasps held to the end) and with full shakes. Budget from `QD_BENCH_EVALS` (default 20,000),
+//! objects from `QD_BENCH_OBJECTS` (default mug,knife,powerdrill,hammer; `none` skips the report).
+//! Criterion then times a fixed set of 100 random-genome evaluations of the mug and the knife
+//! (single thread) against the collision mesh at the default 1 mm and at 0.5 mm, one at a time, and
+//! at 1 mm eight side by side in one world as the search runs them, and one at a time with parry's
+//! default finger-mesh triangles (session 5's episode). `QD_BENCH_BASELINE=1` adds report rows with
+//! session 10's steps (`session10_steps`: 1/120 s x 16 substeps for the shake too), the baseline of
+//! the step settings' ratios in BENCHMARKS.md; criterion always times those steps eight side by
+//! side.
 //!
 //! The `x anchor` column compares with the pybullet re-implementation of QD-Grasp-6DoF's
 //! evaluation (DESIGN.md) on the run's own outcomes: its time per outcome (0.5 ms for a pose
@@ -51,6 +51,7 @@ fn anchor_ms(status: GraspStatus) -> [f64; 2] {
         GraspStatus::Held
         | GraspStatus::Dropped
         | GraspStatus::Anomaly
+        // Only in raced rows, which report no anchor.
         | GraspStatus::Outclassed => [60.0, 100.0],
         GraspStatus::Miss | GraspStatus::NoContact => [3.9; 2],
         GraspStatus::Collision

@@ -2,6 +2,8 @@
 //!
 //! The issue asks for at least 200 successes from 20,000 evaluations; these tests ask for 200
 //! from 2,000 (ten times the success rate), so that they run in the test profile in seconds.
+//! With the default raced shakes, only the grasps held to the end count, not those whose shake
+//! stopped once they could no longer beat their cell's elite.
 //! `QD_EVALS=20000` runs the full budget.
 
 mod qd_common;

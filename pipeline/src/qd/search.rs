@@ -165,7 +165,7 @@ pub struct QdProgress {
     pub evaluations: u64,
     /// The budget.
     pub budget: u64,
-    /// Successful evaluations so far.
+    /// Successful evaluations so far (with raced shakes, those held to the end).
     pub successes: u64,
     /// Archive cells filled.
     pub cells: usize,
@@ -180,7 +180,8 @@ pub struct QdProgress {
 pub struct QdStats {
     /// Outcomes by status, in the order of [`GraspStatus`].
     pub by_status: BTreeMap<GraspStatus, u64>,
-    /// Successful evaluations.
+    /// Successful evaluations (with raced shakes, those held to the end: a stopped shake is
+    /// counted as [`GraspStatus::Outclassed`]).
     pub successes: u64,
     /// Evaluations done.
     pub evaluations: u64,
@@ -508,32 +509,34 @@ pub fn run_search(
                 g
             })
             .collect();
-        let specs: Vec<EpisodeSpec> = genomes
+        let poses: Vec<(Isometry3<f32>, [i32; 3])> = genomes
             .iter()
             .map(|g| {
-                let object_from_hand = decode_genome(&model, cfg, g);
-                let cell = cell_of(
-                    &Point3::from(object_from_hand.translation.vector),
-                    cfg.cell_size,
-                );
-                let slip_limit = match archive.get(&cell) {
+                let pose = decode_genome(&model, cfg, g);
+                (
+                    pose,
+                    cell_of(&Point3::from(pose.translation.vector), cfg.cell_size),
+                )
+            })
+            .collect();
+        let specs: Vec<EpisodeSpec> = poses
+            .iter()
+            .map(|(pose, cell)| EpisodeSpec {
+                object_from_hand: *pose,
+                world_from_object: Isometry3::identity(),
+                friction: cfg.friction,
+                slip_limit: match archive.get(cell) {
                     Some(elite) if cfg.race => elite.outcome.slip,
                     _ => f32::INFINITY,
-                };
-                EpisodeSpec {
-                    object_from_hand,
-                    world_from_object: Isometry3::identity(),
-                    friction: cfg.friction,
-                    slip_limit,
-                }
+                },
             })
             .collect();
         let outcomes = simulate_in_chunks(&pool, &model, cfg, &specs, chunk);
-        let results = specs.iter().map(|s| s.object_from_hand).zip(outcomes);
-        for (genome, (pose, outcome)) in genomes.into_iter().zip(results) {
+        for (genome, ((pose, cell), outcome)) in
+            genomes.into_iter().zip(poses.into_iter().zip(outcomes))
+        {
             stats.steps += u64::from(outcome.steps);
             *stats.by_status.entry(outcome.status).or_insert(0) += 1;
-            let cell = cell_of(&Point3::from(pose.translation.vector), cfg.cell_size);
             let target = if outcome.success() {
                 stats.successes += 1;
                 &mut archive
