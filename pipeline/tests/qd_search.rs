@@ -59,14 +59,12 @@ fn racing_the_shakes_keeps_the_archive_of_full_shakes() {
             ..cfg(2, QdMethod::MeScs)
         },
     );
-    let outclassed = raced
-        .stats
-        .by_status
-        .get(&GraspStatus::Outclassed)
-        .copied()
-        .unwrap_or(0);
-    assert!(outclassed > 0, "{:?}", raced.stats.by_status);
-    assert!(!full.stats.by_status.contains_key(&GraspStatus::Outclassed));
+    assert!(
+        raced.stats.count(GraspStatus::Outclassed) > 0,
+        "{:?}",
+        raced.stats.by_status
+    );
+    assert_eq!(full.stats.count(GraspStatus::Outclassed), 0);
     assert!(raced.stats.steps < full.stats.steps);
     // The same cells, mostly with the same grasp: the rest, and the force and robustness,
     // differ by the solver order of the episodes side by side (a stopped shake frees its slot
@@ -134,12 +132,7 @@ fn on_a_table_poses_from_below_are_drawn_again_not_evaluated() {
     on_table.physics.table = true;
     let a = search(&object, &on_table);
     assert_eq!(a.stats.evaluations, 192);
-    let table = a
-        .stats
-        .by_status
-        .get(&GraspStatus::Table)
-        .copied()
-        .unwrap_or(0);
+    let table = a.stats.count(GraspStatus::Table);
     assert!(
         a.stats.table_redrawn > 10 * 192,
         "redrawn {}",

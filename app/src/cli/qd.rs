@@ -101,13 +101,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     graspnet::write(archive, args.object_id, &npy_path)?;
     let png_path = args.out.join("archive.png");
     write_picture(&object, archive, &png_path)?;
-    let outclassed = result
-        .stats
-        .by_status
-        .get(&GraspStatus::Outclassed)
-        .map_or(String::new(), |n| {
-            format!(" (and {n} shakes stopped once outclassed)")
-        });
+    let outclassed = match result.stats.count(GraspStatus::Outclassed) {
+        0 => String::new(),
+        n => format!(" (and {n} shakes stopped once outclassed)"),
+    };
     println!(
         "{}: {} evaluations, {} successes{outclassed}, {} cells, {:.1} s -> {}",
         object.name,

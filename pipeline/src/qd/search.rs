@@ -199,6 +199,13 @@ pub struct QdStats {
     pub table_redrawn: u64,
 }
 
+impl QdStats {
+    /// Evaluations that ended with `status` (0 where none did).
+    pub fn count(&self, status: GraspStatus) -> u64 {
+        self.by_status.get(&status).copied().unwrap_or(0)
+    }
+}
+
 /// Most genomes drawn for one evaluation while the table rejects their poses; the last one
 /// drawn is evaluated (and counted as rejected by the table) whatever it is.
 const TABLE_DRAWS: usize = 256;
