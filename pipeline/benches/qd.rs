@@ -1,7 +1,8 @@
 //! QD search throughput on bundled YCB objects: evaluations/s per core, successes per 1000
 //! evaluations, cells filled, wall time of a budget on all cores; ME-scs against random sampling
 //! with the same budget, each with its shakes raced (the default, `QdConfig::race`: successes are
-//! the grasps held to the end) and with full shakes. Budget from `QD_BENCH_EVALS` (default 20,000),
+//! the grasps held to the end) and with full shakes, and random sampling on QD-Grasp-6DoF's plain
+//! 6-DoF pose genome (`QdGenome::Pose`) with full shakes. Budget from `QD_BENCH_EVALS` (default 20,000),
 //! objects from `QD_BENCH_OBJECTS` (default mug,knife,powerdrill,hammer; `none` skips the report).
 //! Criterion then times a fixed set of 100 random-genome evaluations of the mug and the knife
 //! (single thread) against the collision mesh at the default 1 mm and at 0.5 mm, one at a time, and
@@ -11,26 +12,34 @@
 //! the step settings' ratios in BENCHMARKS.md; criterion always times those steps eight side by
 //! side.
 //!
+//! `evals/s/core` divides by the search's wall time times the threads; `evals/cpu-s` by the CPU
+//! time the process was given over the search (`cpu-time`'s process clock), which leaves out the
+//! time a busy host takes from this virtual machine (top's `st`): the rate of the cores as
+//! they ran.
+//!
 //! The `x anchor` column compares with the pybullet re-implementation of QD-Grasp-6DoF's
 //! evaluation (DESIGN.md) on the run's own outcomes: its time per outcome (0.5 ms for a pose
 //! rejected for overlap, 3.9 ms for a closing that misses, 60-100 ms for a grasp that touches
 //! and is shaken) summed over this run's status counts, divided by this run's search time times
 //! its threads (idle time included); raced rows have none, since a stopped shake is not a
-//! whole evaluation. Its blended 220 evaluations/s came from its own poses, of
-//! which fewer touch.
+//! whole evaluation. Its blended 220 evaluations/s came from its own random poses of the
+//! mug, which touch about as rarely as the pose genome's.
 
 #![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
 
+use cpu_time::ProcessTime;
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Isometry3;
 use rand::SeedableRng as _;
+use std::cell::Cell;
 use std::collections::BTreeMap;
 use std::sync::atomic::AtomicBool;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::qd::{
     COLLISION_MESH_ERROR, EpisodeSpec, Genome, GraspStatus, MAX_LANES, ObjectModel, PhysicsConfig,
-    QdConfig, QdMethod, decode_genome, evaluate_grasp, random_genome, run_search, simulate_batch,
+    QdConfig, QdGenome, QdMethod, QdProgress, decode_genome, evaluate_grasp, random_genome,
+    run_search, simulate_batch,
 };
 
 /// Session 10's steps: 1/120 s with 16 substeps, for the closing and the shake alike.
@@ -83,30 +92,46 @@ fn report() {
     let baseline = std::env::var("QD_BENCH_BASELINE").is_ok_and(|v| v == "1");
     let threads = rayon::current_num_threads();
     println!(
-        "| object | solver | method | evals | wall s | evals/s/core | successes/1000 | x anchor | cells | status counts |"
+        "| object | solver | method | evals | wall s | evals/s/core | evals/cpu-s | successes/1000 | x anchor | cells | status counts |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let mut solvers = vec![("default", PhysicsConfig::default())];
     if baseline {
         solvers.push(("session 10 steps", session10_steps()));
     }
     for name in objects.split(',').filter(|n| *n != "none") {
         let object = resolve_object(name, None, &LoadOptions::default()).expect("bundled object");
-        for ((solver, physics), method, race) in solvers.iter().flat_map(|s| {
+        // ME-scs and random sampling on the contact genome, raced and with full shakes; then
+        // random sampling on the plain 6-DoF pose genome with full shakes, the kind of poses
+        // the anchor's blended rate was measured over.
+        let runs = solvers.iter().flat_map(|s| {
             [QdMethod::MeScs, QdMethod::Random]
                 .into_iter()
-                .flat_map(move |m| [true, false].map(|race| (s, m, race)))
-        }) {
+                .flat_map(move |m| [true, false].map(|race| (s, m, QdGenome::Contact, race)))
+                .chain([(s, QdMethod::Random, QdGenome::Pose, false)])
+        });
+        for ((solver, physics), method, genome, race) in runs {
             let cfg = QdConfig {
                 evaluations: evals,
                 method,
+                genome,
                 physics: physics.clone(),
                 race,
                 ..QdConfig::default()
             };
             let t = std::time::Instant::now();
-            let run = run_search(&object, &cfg, &|_| {}, &AtomicBool::new(false)).expect("search");
+            let cpu = ProcessTime::now();
+            // The process's CPU time at the search's last report, just before the replays.
+            let search_cpu = Cell::new(None);
+            let progress = |p: &QdProgress| {
+                if p.phase == "search" {
+                    search_cpu.set(Some(cpu.elapsed()));
+                }
+            };
+            let run =
+                run_search(&object, &cfg, &progress, &AtomicBool::new(false)).expect("search");
             let wall = t.elapsed().as_secs_f64();
+            let search_cpu_s = search_cpu.get().expect("a search report").as_secs_f64();
             // A raced shake is not a whole evaluation, which the anchor's times are of.
             let anchor = if race {
                 "-".to_owned()
@@ -116,9 +141,15 @@ fn report() {
                 format!("{low:.1}-{high:.1}")
             };
             println!(
-                "| {name} | {solver} | {method:?}{} | {evals} | {wall:.1} | {:.0} | {:.1} | {anchor} | {} | {:?} |",
+                "| {name} | {solver} | {method:?}{}{} | {evals} | {wall:.1} | {:.0} | {:.0} | {:.1} | {anchor} | {} | {:?} |",
+                if genome == QdGenome::Pose {
+                    ", pose genome"
+                } else {
+                    ""
+                },
                 if race { ", raced" } else { "" },
                 evals as f64 / run.stats.search_s / threads as f64,
+                evals as f64 / search_cpu_s,
                 run.stats.successes as f64 * 1000.0 / evals as f64,
                 run.archive.grasps.len(),
                 run.stats.by_status

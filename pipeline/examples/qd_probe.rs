@@ -14,6 +14,7 @@
 //! x <= this, m), `PROBE_LANES` (run the episodes that many side by side in one world, as the
 //! search does), `PROBE_CHUNK` (with `PROBE_LANES`: a world for each chunk of that many
 //! genomes, as the search splits its batches), `PROBE_ONLY` (only the genome of that number),
+//! `PROBE_GENOME` (`pose`: QD-Grasp-6DoF's plain 6-DoF genome instead of the contact one),
 //! `PROBE_DUMP` (a file to write each genome's number, outcome and slip in metres to, one line
 //! each, for comparing two settings genome by genome).
 
@@ -44,6 +45,12 @@ fn main() {
         }
     };
     let mut cfg = QdConfig::default();
+    if let Ok(genome) = std::env::var("PROBE_GENOME") {
+        cfg.genome = genome.parse().unwrap_or_else(|e| {
+            eprintln!("PROBE_GENOME: {e}");
+            std::process::exit(1);
+        });
+    }
     if let Some(v) = env("PROBE_CLUSTER") {
         cfg.physics.contact_clustering = v != 0.0;
     }

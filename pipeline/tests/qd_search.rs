@@ -5,7 +5,8 @@ use tagrasp_pipeline::Object;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::qd::{
-    GraspStatus, ObjectModel, QdConfig, QdError, QdMethod, QdRun, run_search, table_rejects,
+    GraspStatus, ObjectModel, QdConfig, QdError, QdGenome, QdMethod, QdRun, run_search,
+    table_rejects,
 };
 
 fn cfg(threads: usize, method: QdMethod) -> QdConfig {
@@ -89,6 +90,34 @@ fn racing_the_shakes_keeps_the_archive_of_full_shakes() {
         "{same_pose} of {}",
         full.archive.grasps.len()
     );
+}
+
+#[test]
+fn the_pose_genome_searches_the_bounding_box() {
+    // QD-Grasp-6DoF's plain 6-DoF genome: the TCP anywhere in the object's bounding box and
+    // the hand turned any way. ME-scs finds and keeps held grasps with it, the same for any
+    // thread count, and they are not the contact genome's.
+    let object = resolve_object("mug", None, &LoadOptions::default()).unwrap();
+    let model = ObjectModel::new(&object, QdConfig::default().physics.density).unwrap();
+    let pose = |threads| QdConfig {
+        genome: QdGenome::Pose,
+        ..cfg(threads, QdMethod::MeScs)
+    };
+    let run = search(&object, &pose(2));
+    assert!(run.stats.successes >= 20, "{:?}", run.stats.by_status);
+    assert!(!run.archive.grasps.is_empty());
+    let (lo, hi) = model.bounds;
+    for g in &run.archive.grasps {
+        assert!(g.success);
+        let tcp = g.object_from_hand.translation.vector;
+        assert!(
+            (0..3).all(|k| lo[k] - 1e-5 <= tcp[k] && tcp[k] <= hi[k] + 1e-5),
+            "{tcp:?} outside the bounds"
+        );
+    }
+    assert_eq!(run.archive.grasps, search(&object, &pose(1)).archive.grasps);
+    let contact = search(&object, &cfg(2, QdMethod::MeScs));
+    assert_ne!(run.archive.grasps, contact.archive.grasps);
 }
 
 #[test]

@@ -11,7 +11,7 @@ use nalgebra::{Point3, Vector3};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use tagrasp_pipeline::archive::{graspnet, json};
-use tagrasp_pipeline::qd::{GraspStatus, QdConfig, QdMethod, QdProgress, run_search};
+use tagrasp_pipeline::qd::{GraspStatus, QdConfig, QdGenome, QdMethod, QdProgress, run_search};
 use tagrasp_pipeline::{Archive, Object};
 
 /// Arguments of `tagrasp qd`.
@@ -29,6 +29,11 @@ pub struct Args {
     /// Search algorithm: me-scs or random.
     #[arg(long, default_value = "me-scs")]
     pub method: QdMethod,
+    /// Genome: contact (QD-Grasp-6DoF's `contact_me_scs`: a surface point, the hand straddling
+    /// the material there) or pose (its plain 6-DoF genome: the TCP anywhere in the object's
+    /// bounding box, any orientation).
+    #[arg(long, default_value = "contact")]
+    pub genome: QdGenome,
     /// Worker threads (default: all cores); the archive does not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -61,6 +66,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         evaluations: args.evals,
         seed: args.object.seed,
         method: args.method,
+        genome: args.genome,
         threads: args.threads,
         replays: args.replays,
         race: !args.full_shakes,

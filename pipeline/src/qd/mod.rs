@@ -20,7 +20,7 @@ pub use episode::{
 };
 pub use model::{COLLISION_MESH_ERROR, MassModel, ObjectModel};
 pub use search::{
-    Genome, NoiseConfig, QdConfig, QdMethod, QdProgress, QdRun, QdStats, decode_genome,
+    Genome, NoiseConfig, QdConfig, QdGenome, QdMethod, QdProgress, QdRun, QdStats, decode_genome,
     generate_archive, random_genome, robustness, run_search,
 };
 
@@ -512,5 +512,59 @@ mod tests {
         assert_eq!(held.status, GraspStatus::Held, "{held:?}");
         let slippery = evaluate_grasp(&model, &hand, &physics, &pose, 0.05);
         assert_eq!(slippery.status, GraspStatus::Dropped, "{slippery:?}");
+    }
+
+    #[test]
+    fn the_pose_genome_puts_the_tcp_in_the_bounds_and_turns_the_hand_uniformly() {
+        use rand::SeedableRng as _;
+        let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
+        let model = model_of(&object);
+        let cfg = QdConfig {
+            genome: QdGenome::Pose,
+            ..QdConfig::default()
+        };
+        let (lo, hi) = model.bounds;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let n = 4000;
+        let (mut mean_z, mut mean_zz) = (Vector3::zeros(), 0.0);
+        for _ in 0..n {
+            let g = random_genome(&mut rng);
+            let pose = decode_genome(&model, &cfg, &g);
+            let tcp = pose.translation.vector;
+            for k in 0..3 {
+                assert!(
+                    lo[k] <= tcp[k] && tcp[k] <= hi[k],
+                    "{tcp:?} outside the bounds"
+                );
+            }
+            let z = pose.rotation * Vector3::z();
+            mean_z += z / n as f32;
+            mean_zz += z.z * z.z / n as f32;
+            // A small mutation is a small turn (away from the genes' bounds).
+            let mut h = g;
+            for v in &mut h[3..6] {
+                *v = (*v * 0.98 + 0.01).clamp(-0.99, 0.99);
+            }
+            let near = |g: &Genome| decode_genome(&model, &cfg, g).rotation;
+            let mut stepped = h;
+            stepped[4] += 0.01;
+            let turn = near(&h).angle_to(&near(&stepped));
+            assert!(
+                turn < 0.1,
+                "a gene step of 0.01 turned the hand by {turn} rad"
+            );
+        }
+        // Uniform rotations: the approach axis has no mean direction, and its z component's
+        // mean square is 1/3 (uniform Euler angles would give 1/4).
+        assert!(mean_z.norm() < 0.05, "mean approach {mean_z:?}");
+        assert!((mean_zz - 1.0 / 3.0).abs() < 0.02, "mean z^2 {mean_zz}");
+        // The contact genome reads the same genes differently: its TCP lies in the material.
+        let g = [0.3, -0.2, 0.5, 0.1, 0.0, 0.0, 0.0];
+        let contact = decode_genome(&model, &QdConfig::default(), &g);
+        assert_ne!(contact, decode_genome(&model, &cfg, &g));
+        assert_eq!("pose".parse::<QdGenome>(), Ok(QdGenome::Pose));
+        assert_eq!("contact".parse::<QdGenome>(), Ok(QdGenome::Contact));
+        let err = "euler".parse::<QdGenome>().unwrap_err();
+        assert!(err.contains("\"euler\""), "{err}");
     }
 }

@@ -1,4 +1,5 @@
-//! The search: QD-Grasp-6DoF's `contact_me_scs` genome, ME-scs and a random baseline.
+//! The search: QD-Grasp-6DoF's genomes (`contact_me_scs`'s, and the plain 6-DoF pose), ME-scs
+//! and a random baseline.
 
 use super::QdError;
 use super::episode::{
@@ -21,11 +22,38 @@ use std::time::Instant;
 /// Number of genes.
 pub const GENES: usize = 7;
 
-/// A genome: seven genes in [-1, 1]. Genes 0-2: a point in the object's bounding box (snapped
-/// to the nearest surface point); 3: rotation of the hand about the surface normal; 4: tilt
-/// of the closing axis off the normal; 5: rotation about the approach axis; 6: stand-off
-/// along the approach (see [`decode_genome`]).
+/// A genome: seven genes in [-1, 1], read as [`QdGenome`] says (see [`decode_genome`]).
+/// [`QdGenome::Contact`]: genes 0-2, a point in the object's bounding box (snapped to the
+/// nearest surface point); 3: rotation of the hand about the surface normal; 4: tilt of the
+/// closing axis off the normal; 5: rotation about the approach axis; 6: stand-off along the
+/// approach. [`QdGenome::Pose`]: genes 0-2, the TCP in the bounding box; 3-5, the hand's
+/// orientation; 6 unused.
 pub type Genome = [f32; GENES];
+
+/// How a genome is read as a hand pose: QD-Grasp-6DoF's two genomes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum QdGenome {
+    /// Its `contact_me_scs` genome: a point snapped to the surface, the hand straddling the
+    /// material there (most poses close on the object).
+    #[default]
+    Contact,
+    /// Its plain 6-DoF genome: the TCP anywhere in the object's bounding box, the hand turned
+    /// any way (most poses overlap the object or close on nothing). The baseline of the
+    /// contact genome, and the kind of poses the pybullet anchor's rate was blended over.
+    Pose,
+}
+
+impl std::str::FromStr for QdGenome {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "contact" => Ok(Self::Contact),
+            "pose" => Ok(Self::Pose),
+            other => Err(format!("unknown QD genome {other:?} (contact or pose)")),
+        }
+    }
+}
 
 /// The search algorithm.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -80,6 +108,9 @@ pub struct QdConfig {
     pub seed: u64,
     /// Algorithm.
     pub method: QdMethod,
+    /// How genomes are read as hand poses.
+    #[serde(default)]
+    pub genome: QdGenome,
     /// Worker threads (`None`: all cores). The archive does not depend on it.
     pub threads: Option<usize>,
     /// Genomes per batch of mutations: they are drawn from the archive as it was before the
@@ -139,6 +170,7 @@ impl Default for QdConfig {
             evaluations: 20_000,
             seed: 0,
             method: QdMethod::MeScs,
+            genome: QdGenome::Contact,
             threads: None,
             batch_size: 64,
             random_batch_size: random_batch_size_default(),
@@ -238,20 +270,61 @@ fn frame_with_z(z: &Vector3<f32>) -> Rotation3<f32> {
     Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, *z]))
 }
 
-/// The hand pose (`object_from_hand`) a genome stands for.
+/// The hand pose (`object_from_hand`) a genome stands for, read as [`QdConfig::genome`] says.
 ///
-/// The grasp straddles the local material at the surface point: the closing axis (hand +y)
-/// runs along the surface normal, so one pad lands on the surface point and the other on the
-/// far side of the wall, handle or blade there; the TCP sits at the middle of the material
-/// along the normal (its thickness measured with a ray into the exact shape), so the pads are
-/// centred on it. The approach (hand +z) lies in the tangent plane, turned about the normal by
-/// gene 3 (any direction); gene 4 tilts the hand about its x axis (the closing axis off the
-/// normal, the approach off the tangent plane) by up to `max_approach_angle`; gene 5 turns it
-/// about the approach by up to `max_closing_axis_rotation`; gene 6 moves the TCP along the
-/// approach over `standoff` (positive: the fingers reach further past the point).
+/// [`QdGenome::Contact`]: the grasp straddles the local material at the surface point: the
+/// closing axis (hand +y) runs along the surface normal, so one pad lands on the surface point
+/// and the other on the far side of the wall, handle or blade there; the TCP sits at the middle
+/// of the material along the normal (its thickness measured with a ray into the exact shape),
+/// so the pads are centred on it. The approach (hand +z) lies in the tangent plane, turned
+/// about the normal by gene 3 (any direction); gene 4 tilts the hand about its x axis (the
+/// closing axis off the normal, the approach off the tangent plane) by up to
+/// `max_approach_angle`; gene 5 turns it about the approach by up to
+/// `max_closing_axis_rotation`; gene 6 moves the TCP along the approach over `standoff`
+/// (positive: the fingers reach further past the point).
+///
+/// [`QdGenome::Pose`]: the TCP in the bounding box, the hand turned any way (see
+/// `decode_pose_genome`).
 pub fn decode_genome(model: &ObjectModel, cfg: &QdConfig, g: &Genome) -> Isometry3<f32> {
+    match cfg.genome {
+        QdGenome::Contact => decode_contact_genome(model, cfg, g),
+        QdGenome::Pose => decode_pose_genome(model, g),
+    }
+}
+
+/// Gene `v` in [-1, 1] as a share of its range, [0, 1].
+fn unit_share(v: f32) -> f32 {
+    0.5 * (v.clamp(-1.0, 1.0) + 1.0)
+}
+
+/// QD-Grasp-6DoF's plain 6-DoF genome: genes 0-2 place the TCP in the object's bounding box
+/// (as the contact genome's point, without the snap to the surface), genes 3-5 turn the hand
+/// by Shoemake's map of the unit cube onto unit quaternions, which makes uniform genes a
+/// uniform rotation (no pole, unlike Euler angles) and a small mutation a small turn away from
+/// the cube's faces; gene 6 is unused.
+fn decode_pose_genome(model: &ObjectModel, g: &Genome) -> Isometry3<f32> {
     let (lo, hi) = model.bounds;
-    let u = |v: f32| 0.5 * (v.clamp(-1.0, 1.0) + 1.0);
+    let tcp = lo.coords
+        + (hi - lo).component_mul(&Vector3::new(
+            unit_share(g[0]),
+            unit_share(g[1]),
+            unit_share(g[2]),
+        ));
+    let [u1, u2, u3] = [g[3], g[4], g[5]].map(unit_share);
+    let tau = std::f32::consts::TAU;
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    let rotation = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        b * (tau * u3).cos(),
+        a * (tau * u2).sin(),
+        a * (tau * u2).cos(),
+        b * (tau * u3).sin(),
+    ));
+    Isometry3::from_parts(Translation3::from(tcp), rotation)
+}
+
+fn decode_contact_genome(model: &ObjectModel, cfg: &QdConfig, g: &Genome) -> Isometry3<f32> {
+    let (lo, hi) = model.bounds;
+    let u = unit_share;
     let target = Point3::new(
         lo.x + u(g[0]) * (hi.x - lo.x),
         lo.y + u(g[1]) * (hi.y - lo.y),
