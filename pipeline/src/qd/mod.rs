@@ -540,19 +540,20 @@ mod tests {
             let z = pose.rotation * Vector3::z();
             mean_z += z / n as f32;
             mean_zz += z.z * z.z / n as f32;
-            // A small mutation is a small turn (away from the genes' bounds).
-            let mut h = g;
-            for v in &mut h[3..6] {
-                *v = (*v * 0.98 + 0.01).clamp(-0.99, 0.99);
+            // A small mutation of any orientation gene is a small turn (a hair away from the
+            // genes' bounds, where the map's square roots stretch).
+            let h = g.map(|v| v.clamp(-0.99, 0.98));
+            for k in 3..6 {
+                let mut stepped = h;
+                stepped[k] += 0.01;
+                let turn = decode_genome(&model, &cfg, &h)
+                    .rotation
+                    .angle_to(&decode_genome(&model, &cfg, &stepped).rotation);
+                assert!(
+                    turn < 0.1,
+                    "a step of 0.01 in gene {k} turned the hand by {turn} rad"
+                );
             }
-            let near = |g: &Genome| decode_genome(&model, &cfg, g).rotation;
-            let mut stepped = h;
-            stepped[4] += 0.01;
-            let turn = near(&h).angle_to(&near(&stepped));
-            assert!(
-                turn < 0.1,
-                "a gene step of 0.01 turned the hand by {turn} rad"
-            );
         }
         // Uniform rotations: the approach axis has no mean direction, and its z component's
         // mean square is 1/3 (uniform Euler angles would give 1/4).

@@ -300,8 +300,8 @@ fn unit_share(v: f32) -> f32 {
 /// QD-Grasp-6DoF's plain 6-DoF genome: genes 0-2 place the TCP in the object's bounding box
 /// (as the contact genome's point, without the snap to the surface), genes 3-5 turn the hand
 /// by Shoemake's map of the unit cube onto unit quaternions, which makes uniform genes a
-/// uniform rotation (no pole, unlike Euler angles) and a small mutation a small turn away from
-/// the cube's faces; gene 6 is unused.
+/// uniform rotation (no pole, unlike Euler angles) and a small mutation a small turn (but
+/// within a hair of gene 3's bounds, where the map's square roots stretch); gene 6 is unused.
 fn decode_pose_genome(model: &ObjectModel, g: &Genome) -> Isometry3<f32> {
     let (lo, hi) = model.bounds;
     let tcp = lo.coords
