@@ -297,19 +297,23 @@ fn unit_share(v: f32) -> f32 {
     0.5 * (v.clamp(-1.0, 1.0) + 1.0)
 }
 
+/// The point of the object's bounding box that genes 0-2 stand for (both genomes).
+fn box_point(model: &ObjectModel, g: &Genome) -> Point3<f32> {
+    let (lo, hi) = model.bounds;
+    lo + (hi - lo).component_mul(&Vector3::new(
+        unit_share(g[0]),
+        unit_share(g[1]),
+        unit_share(g[2]),
+    ))
+}
+
 /// QD-Grasp-6DoF's plain 6-DoF genome: genes 0-2 place the TCP in the object's bounding box
 /// (as the contact genome's point, without the snap to the surface), genes 3-5 turn the hand
 /// by Shoemake's map of the unit cube onto unit quaternions, which makes uniform genes a
 /// uniform rotation (no pole, unlike Euler angles) and a small mutation a small turn (but
 /// within a hair of gene 3's bounds, where the map's square roots stretch); gene 6 is unused.
 fn decode_pose_genome(model: &ObjectModel, g: &Genome) -> Isometry3<f32> {
-    let (lo, hi) = model.bounds;
-    let tcp = lo.coords
-        + (hi - lo).component_mul(&Vector3::new(
-            unit_share(g[0]),
-            unit_share(g[1]),
-            unit_share(g[2]),
-        ));
+    let tcp = box_point(model, g);
     let [u1, u2, u3] = [g[3], g[4], g[5]].map(unit_share);
     let tau = std::f32::consts::TAU;
     let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
@@ -319,18 +323,11 @@ fn decode_pose_genome(model: &ObjectModel, g: &Genome) -> Isometry3<f32> {
         a * (tau * u2).cos(),
         b * (tau * u3).sin(),
     ));
-    Isometry3::from_parts(Translation3::from(tcp), rotation)
+    Isometry3::from_parts(Translation3::from(tcp.coords), rotation)
 }
 
 fn decode_contact_genome(model: &ObjectModel, cfg: &QdConfig, g: &Genome) -> Isometry3<f32> {
-    let (lo, hi) = model.bounds;
-    let u = unit_share;
-    let target = Point3::new(
-        lo.x + u(g[0]) * (hi.x - lo.x),
-        lo.y + u(g[1]) * (hi.y - lo.y),
-        lo.z + u(g[2]) * (hi.z - lo.z),
-    );
-    let i = model.nearest_point(&target);
+    let i = model.nearest_point(&box_point(model, g));
     let surface = model.points[i];
     let normal = model.normals[i];
     let thickness = model.thickness_at(&surface, &normal, cfg.hand.max_width);
@@ -346,7 +343,7 @@ fn decode_contact_genome(model: &ObjectModel, cfg: &QdConfig, g: &Genome) -> Iso
     let tilt = Rotation3::from_axis_angle(&Vector3::x_axis(), g[4] * cfg.max_approach_angle);
     let spin = Rotation3::from_axis_angle(&Vector3::z_axis(), g[5] * cfg.max_closing_axis_rotation);
     let rot = base * tilt * spin;
-    let depth = cfg.standoff[0] + u(g[6]) * (cfg.standoff[1] - cfg.standoff[0]);
+    let depth = cfg.standoff[0] + unit_share(g[6]) * (cfg.standoff[1] - cfg.standoff[0]);
     let tcp = centre + rot * Vector3::z() * depth;
     Isometry3::from_parts(
         Translation3::from(tcp.coords),
