@@ -50,7 +50,12 @@ fn same_seed_same_archive_for_any_thread_count() {
 #[test]
 fn racing_the_shakes_keeps_the_archive_of_full_shakes() {
     // A shake stopped once its grasp slipped as far as its cell's elite could not have
-    // replaced that elite: the elites are those of the full shakes, for fewer steps.
+    // replaced that elite (exactly so for one episode:
+    // `a_shake_stops_at_its_slip_limit_and_runs_unchanged_below_it`), so the archive is that
+    // of the full shakes, for fewer steps. Up to the solver's order: a stopped shake frees its
+    // slot for another sooner, and other neighbours can tip a grasp at the edge of holding
+    // either way, as between two lane counts. So nearly all cells are the same, and most of
+    // them hold the same grasp.
     let object = resolve_object("knife", None, &LoadOptions::default()).unwrap();
     let raced = search(&object, &cfg(2, QdMethod::MeScs));
     let full = search(
@@ -67,27 +72,35 @@ fn racing_the_shakes_keeps_the_archive_of_full_shakes() {
     );
     assert_eq!(full.stats.count(GraspStatus::Outclassed), 0);
     assert!(raced.stats.steps < full.stats.steps);
-    // The same cells, mostly with the same grasp: the rest, and the force and robustness,
-    // differ by the solver order of the episodes side by side (a stopped shake frees its slot
-    // for another sooner), as between two lane counts.
     let cells = |run: &QdRun| {
         run.archive
             .grasps
             .iter()
             .map(|g| g.cell)
-            .collect::<Vec<_>>()
+            .collect::<std::collections::BTreeSet<_>>()
     };
-    assert_eq!(cells(&raced), cells(&full));
-    let same_pose = raced
+    let (raced_cells, full_cells) = (cells(&raced), cells(&full));
+    let differing = raced_cells.symmetric_difference(&full_cells).count();
+    assert!(
+        20 * differing <= full_cells.len(),
+        "{differing} of {} cells differ",
+        full_cells.len()
+    );
+    let same_grasp = full
         .archive
         .grasps
         .iter()
-        .zip(&full.archive.grasps)
-        .filter(|(r, f)| r.object_from_hand == f.object_from_hand)
+        .filter(|f| {
+            raced
+                .archive
+                .grasps
+                .iter()
+                .any(|r| r.cell == f.cell && r.object_from_hand == f.object_from_hand)
+        })
         .count();
     assert!(
-        4 * same_pose >= 3 * full.archive.grasps.len(),
-        "{same_pose} of {}",
+        4 * same_grasp >= 3 * full.archive.grasps.len(),
+        "{same_grasp} of {}",
         full.archive.grasps.len()
     );
 }

@@ -5,14 +5,16 @@
 //! tenth of its size on each side (a margin that saves re-querying the mesh's BVH): about 65
 //! triangles per finger per step on the knife, of which about 11 touch. [`FingerMeshDispatcher`]
 //! queries the BVH every step with the box's bounds grown by the prediction distance only,
-//! skips the triangles that a box axis or the triangle's plane separates from the box by more
-//! than that, and gives every other triangle parry's own box-triangle manifold, keeping each
-//! triangle's manifold from step to step (warm start). The contacts are those parry computes;
-//! only the triangles that cannot have any are left out. Every other pair goes to parry's
-//! default dispatcher (see [`finger_query_dispatcher`]).
+//! pruned by the box's own axes (so that the mesh need not be turned to the hand for a tilted
+//! finger's bounds to be tight), skips the triangles that a box axis or the triangle's plane
+//! separates from the box by more than that, and gives every other triangle parry's own
+//! box-triangle manifold, keeping each triangle's manifold from step to step (warm start). The
+//! contacts are those parry computes; only the triangles that cannot have any are left out.
+//! Every other pair goes to parry's default dispatcher (see [`finger_query_dispatcher`]).
 
 use rapier3d::parry::bounding_volume::BoundingVolume;
-use rapier3d::parry::math::{Pose, Real, Vector};
+use rapier3d::parry::math::{Matrix, Pose, Real, Vector};
+use rapier3d::parry::partitioning::BvhNode;
 use rapier3d::parry::query::details::NormalConstraints;
 use rapier3d::parry::query::{
     ClosestPoints, Contact, ContactManifold, ContactManifoldsWorkspace, DefaultQueryDispatcher,
@@ -184,6 +186,39 @@ fn separated(cuboid: &Cuboid, [a, b, c]: [Vector; 3], prediction: Real) -> bool 
     normal.dot(a).abs() > cuboid.half_extents.dot(normal.abs()) + prediction
 }
 
+/// A box seen from a mesh's BVH: whether a node can be near it along one of the box's own
+/// axes. With the test on the mesh's axes (the box's bounding box), these are the face axes of
+/// the separating-axis test, so that a tilted finger visits only the nodes near it.
+struct BoxCulling {
+    /// `box_from_mesh` as a rotation matrix and a translation, and the matrix's absolute value.
+    rotation: Matrix,
+    rotation_abs: Matrix,
+    translation: Vector,
+    /// The box's half extents grown by the prediction distance.
+    reach: Vector,
+}
+
+impl BoxCulling {
+    fn new(box_from_mesh: &Pose, cuboid: &Cuboid, prediction: Real) -> Self {
+        let rotation = Matrix::from_quat(box_from_mesh.rotation);
+        Self {
+            rotation,
+            rotation_abs: rotation.abs(),
+            translation: box_from_mesh.translation,
+            reach: cuboid.half_extents + Vector::splat(prediction),
+        }
+    }
+
+    /// Whether the box misses `node` along one of its axes.
+    #[inline]
+    fn misses(&self, node: &BvhNode) -> bool {
+        let (mins, maxs) = (node.mins(), node.maxs());
+        let center = self.rotation * (0.5 * (mins + maxs)) + self.translation;
+        let half = self.rotation_abs * (0.5 * (maxs - mins));
+        center.abs().cmpgt(self.reach + half).any()
+    }
+}
+
 /// One manifold per triangle of `mesh` that can touch `cuboid` (placed at `mesh_from_box`),
 /// into `manifolds` in triangle order, each triangle keeping its manifold of the last step.
 /// `box_first`: the pair's first shape is the box (parry's manifold frames follow the pair).
@@ -215,11 +250,12 @@ fn finger_manifolds<ManifoldData, ContactData>(
         return;
     };
     let box_from_mesh = mesh_from_box.inverse();
-    let aabb = cuboid.aabb(mesh_from_box).loosened(prediction);
+    let query = BvhNode::leaf(cuboid.aabb(mesh_from_box).loosened(prediction), 0);
+    let culling = BoxCulling::new(&box_from_mesh, cuboid, prediction);
     ws.triangles.clear();
     ws.triangles.extend(
         mesh.bvh()
-            .intersect_aabb(&aabb)
+            .leaves(|node| node.intersects(&query) && !culling.misses(node))
             .filter(|&id| (id as usize) < mesh.num_triangles())
             .filter(|&id| {
                 let t = mesh.triangle(id);
@@ -277,6 +313,7 @@ mod tests {
     use super::*;
     use crate::qd::model::ObjectModel;
     use crate::qd::testutil::{object_from_mesh, sphere_mesh};
+    use rapier3d::parry::bounding_volume::Aabb;
     use rapier3d::parry::math::Rotation;
 
     /// The contact points (within `prediction`) of a set of manifolds, in a canonical order.
@@ -360,6 +397,32 @@ mod tests {
         // Most poses press, and the tight query leaves out triangles parry examined.
         assert!(touching >= 30, "{touching}");
         assert!(skipped > 0, "{skipped}");
+    }
+
+    #[test]
+    fn a_tilted_box_culls_the_nodes_in_the_corners_of_its_bounding_box() {
+        // A 20 x 2 x 2 mm box turned 45 degrees about z: its bounding box is 15.6 mm square,
+        // and most of that square is far from it.
+        let cuboid = Cuboid::new(Vector::new(0.01, 0.001, 0.001));
+        let mesh_from_box =
+            Pose::from_rotation(Rotation::from_rotation_z(std::f32::consts::FRAC_PI_4));
+        let culling = BoxCulling::new(&mesh_from_box.inverse(), &cuboid, 5.0e-4);
+        let node = |center: Vector, half: Real| {
+            BvhNode::leaf(
+                Aabb::new(center - Vector::splat(half), center + Vector::splat(half)),
+                0,
+            )
+        };
+        let query = BvhNode::leaf(cuboid.aabb(&mesh_from_box).loosened(5.0e-4), 0);
+        // In a corner the box does not reach: inside its bounding box, but culled.
+        let corner = node(Vector::new(0.006, -0.006, 0.0), 0.001);
+        assert!(corner.intersects(&query));
+        assert!(culling.misses(&corner));
+        // On the box's axis, at its end, and just within the prediction distance of its side.
+        assert!(!culling.misses(&node(Vector::new(0.007, 0.007, 0.0), 0.001)));
+        let side = Vector::new(-1.0, 1.0, 0.0).normalize();
+        assert!(!culling.misses(&node(side * (0.001 + 4.0e-4 + 0.001), 0.001 / 2f32.sqrt())));
+        assert!(culling.misses(&node(side * (0.001 + 7.0e-4 + 0.001), 0.001 / 2f32.sqrt())));
     }
 
     #[test]

@@ -459,24 +459,27 @@ const STALL_RANGE: f32 = 3.0e-4;
 /// Clearance kept when the fingers are started at their first contact (m).
 const SWEEP_MARGIN: f32 = 0.001;
 
-/// The object's collision shape for one episode, with its vertices expressed in the hand's
-/// frame at the grasp pose, and that frame relative to the object (`object_from_collider`).
+/// The object's collision shape for one episode, and its pose in the object's frame
+/// (`object_from_collider`).
 ///
-/// Rapier finds the triangles a finger may touch from the finger's bounding box in the mesh's
-/// frame: in the object's frame a tilted finger's box is loose and held hundreds of triangles
-/// (each one a cuboid-triangle manifold per step), in the hand's frame it is tight. A convex
-/// shape (no mesh) is used as it is.
-fn hand_aligned_shape(
+/// With [`PhysicsConfig::tight_finger_triangles`], the model's own shape, shared: the finger
+/// dispatcher prunes the mesh's BVH by the finger's oriented box, wherever the mesh is turned.
+/// Otherwise rapier finds the triangles a finger may touch from the finger's bounding box in
+/// the mesh's frame, where a tilted finger's box is loose and holds hundreds of triangles (each
+/// one a cuboid-triangle manifold per step): the mesh is copied with its vertices in the hand's
+/// frame at the grasp pose, where the box is tight. A convex shape (no mesh) is used as it is.
+fn episode_shape(
     model: &ObjectModel,
+    physics: &PhysicsConfig,
     object_from_hand: &Isometry3<f32>,
 ) -> (Isometry3<f32>, SharedShape) {
     match model.shape.as_trimesh() {
-        Some(mesh) => {
+        Some(mesh) if !physics.tight_finger_triangles => {
             let mut mesh = mesh.clone();
             mesh.transform_vertices(&pose_from_isometry(&object_from_hand.inverse()));
             (*object_from_hand, SharedShape::new(mesh))
         }
-        None => (Isometry3::identity(), model.shape.clone()),
+        _ => (Isometry3::identity(), model.shape.clone()),
     }
 }
 
@@ -517,9 +520,9 @@ fn new_world(physics: &PhysicsConfig, dt: f32, substeps: usize) -> PhysicsWorld 
 #[derive(Clone)]
 struct SceneState {
     hand_from_object: Isometry3<f32>,
-    /// The object's collision shape aligned with the hand, and its pose in the object's frame
-    /// (built on first insertion, then shared).
-    hand_aligned: Option<(Isometry3<f32>, SharedShape)>,
+    /// The object's collision shape for the episode and its pose in the object's frame
+    /// ([`episode_shape`], made on first insertion, then shared).
+    collision_shape: Option<(Isometry3<f32>, SharedShape)>,
     /// Velocity of the object's centre of mass (m/s) and its angular velocity (rad/s).
     object_linvel: Vector3<f32>,
     object_angvel: Vector3<f32>,
@@ -542,8 +545,8 @@ struct Scene {
     finger_colliders: [ColliderHandle; 2],
     /// The hand's pose in the world: the slot's origin, axis-aligned.
     world_from_hand: Isometry3<f32>,
-    /// The object's collision shape as [`SceneState::hand_aligned`].
-    hand_aligned: (Isometry3<f32>, SharedShape),
+    /// The object's collision shape as [`SceneState::collision_shape`].
+    collision_shape: (Isometry3<f32>, SharedShape),
 }
 
 const SIDES: [f32; 2] = [1.0, -1.0];
@@ -599,9 +602,9 @@ impl Scene {
             .can_sleep(false)
             .build();
         let (object_from_collider, shape) = state
-            .hand_aligned
+            .collision_shape
             .clone()
-            .unwrap_or_else(|| hand_aligned_shape(model, &hand_from_object.inverse()));
+            .unwrap_or_else(|| episode_shape(model, physics, &hand_from_object.inverse()));
         let object_col = ColliderBuilder::new(shape)
             .position(pose_from_isometry(&object_from_collider))
             .density(0.0)
@@ -695,7 +698,7 @@ impl Scene {
             fingers,
             finger_colliders,
             world_from_hand,
-            hand_aligned: (
+            collision_shape: (
                 object_from_collider,
                 world.colliders[object_collider].shared_shape().clone(),
             ),
@@ -707,7 +710,7 @@ impl Scene {
         let object = &world.bodies[self.object];
         SceneState {
             hand_from_object: self.world_from_hand.inverse() * self.object_pose(world),
-            hand_aligned: Some(self.hand_aligned.clone()),
+            collision_shape: Some(self.collision_shape.clone()),
             object_linvel: vector_from_vec(object.linvel()),
             object_angvel: vector_from_vec(object.angvel()),
             openings: self.finger_openings(world, hand),
@@ -1016,7 +1019,7 @@ impl Episode {
         let opening = (hand.finger_travel() - (first - SWEEP_MARGIN).max(0.0)).max(0.0);
         let state = SceneState {
             hand_from_object: lab_from_hand.inverse() * lab_from_object,
-            hand_aligned: None,
+            collision_shape: None,
             object_linvel: Vector3::zeros(),
             object_angvel: Vector3::zeros(),
             openings: [opening; 2],
@@ -1458,7 +1461,7 @@ mod tests {
             let mut world = new_world(&physics, physics.shake_dt, physics.shake_substeps);
             let state = SceneState {
                 hand_from_object: hand_from_object0,
-                hand_aligned: None,
+                collision_shape: None,
                 object_linvel: Vector3::zeros(),
                 object_angvel: Vector3::zeros(),
                 openings: [hand.finger_travel(); 2],
