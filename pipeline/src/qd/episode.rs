@@ -239,7 +239,8 @@ impl GraspOutcome {
         )
     }
 
-    fn rejected(status: GraspStatus) -> Self {
+    /// The outcome of a grasp rejected by the pre-checks, before simulation.
+    pub(crate) fn rejected(status: GraspStatus) -> Self {
         Self {
             status,
             width: 0.0,
@@ -912,6 +913,42 @@ impl Scene {
     }
 }
 
+/// The pre-checks of an episode, without simulating it: the status it is rejected with (table,
+/// inside, open-hand collision, blocked approach, fingers that sweep past the object), or how
+/// far the first finger travels before it touches the object (m, exact sweep).
+///
+/// [`simulate_batch`] runs them itself; a caller that runs them first can fill the worlds'
+/// lanes with the episodes that pass.
+pub fn first_touch(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    spec: &EpisodeSpec,
+) -> Result<f32, GraspStatus> {
+    let lab_from_hand = spec.object_from_hand;
+    let lab_from_object = &spec.world_from_object;
+    if table_rejects(model, hand, physics, &lab_from_hand) {
+        return Err(GraspStatus::Table);
+    }
+    if let Some(status) = precheck(model, hand, lab_from_object, &lab_from_hand) {
+        return Err(status);
+    }
+    if physics.table && approach_blocked(model, hand, physics, lab_from_object, &lab_from_hand) {
+        return Err(GraspStatus::Approach);
+    }
+    // Exact sweep: a grasp whose fingers meet nothing over their travel closes on air. Else
+    // the fingers start (moving) where the first of them touches, less a margin: until then
+    // nothing touches the free object in zero gravity, so the skipped free travel changes
+    // nothing but the time it takes.
+    let sweep = finger_sweep(model, hand, lab_from_object, &lab_from_hand);
+    sweep
+        .iter()
+        .flatten()
+        .copied()
+        .reduce(f32::min)
+        .ok_or(GraspStatus::Miss)
+}
+
 /// One grasp to simulate: the grasp `object_from_hand` in the object's nominal frame (the hand
 /// goes there in the world), the object placed at `world_from_object` (identity for the nominal
 /// episode, a perturbed pose for a noisy replay), and the friction coefficient.
@@ -998,24 +1035,7 @@ impl Episode {
     ) -> Result<Self, GraspOutcome> {
         let lab_from_hand = spec.object_from_hand;
         let lab_from_object = &spec.world_from_object;
-        if table_rejects(model, hand, physics, &lab_from_hand) {
-            return Err(GraspOutcome::rejected(GraspStatus::Table));
-        }
-        if let Some(status) = precheck(model, hand, lab_from_object, &lab_from_hand) {
-            return Err(GraspOutcome::rejected(status));
-        }
-        if physics.table && approach_blocked(model, hand, physics, lab_from_object, &lab_from_hand)
-        {
-            return Err(GraspOutcome::rejected(GraspStatus::Approach));
-        }
-        // Exact sweep: a grasp whose fingers meet nothing over their travel closes on air. Else
-        // the fingers start (moving) where the first of them touches, less a margin: until then
-        // nothing touches the free object in zero gravity, so the skipped free travel changes
-        // nothing but the time it takes.
-        let sweep = finger_sweep(model, hand, lab_from_object, &lab_from_hand);
-        let Some(first) = sweep.iter().flatten().copied().reduce(f32::min) else {
-            return Err(GraspOutcome::rejected(GraspStatus::Miss));
-        };
+        let first = first_touch(model, hand, physics, spec).map_err(GraspOutcome::rejected)?;
         let opening = (hand.finger_travel() - (first - SWEEP_MARGIN).max(0.0)).max(0.0);
         let state = SceneState {
             hand_from_object: lab_from_hand.inverse() * lab_from_object,

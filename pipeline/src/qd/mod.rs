@@ -15,8 +15,8 @@ pub mod model;
 pub mod search;
 
 pub use episode::{
-    EpisodeSpec, GraspOutcome, GraspStatus, MAX_LANES, PhysicsConfig, simulate, simulate_batch,
-    table_rejects,
+    EpisodeSpec, GraspOutcome, GraspStatus, MAX_LANES, PhysicsConfig, first_touch, simulate,
+    simulate_batch, table_rejects,
 };
 pub use model::{COLLISION_MESH_ERROR, MassModel, ObjectModel};
 pub use search::{

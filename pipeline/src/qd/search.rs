@@ -3,7 +3,8 @@
 
 use super::QdError;
 use super::episode::{
-    EpisodeSpec, GraspOutcome, GraspStatus, MAX_LANES, PhysicsConfig, simulate_batch, table_rejects,
+    EpisodeSpec, GraspOutcome, GraspStatus, MAX_LANES, PhysicsConfig, first_touch, simulate_batch,
+    table_rejects,
 };
 use super::model::ObjectModel;
 use crate::archive::{Archive, Grasp};
@@ -431,8 +432,11 @@ fn replays<'a>(
     (0..cfg.replays).map(move |r| replay(model, cfg, object_from_hand, seed, r as u64))
 }
 
-/// Simulates `specs` on `pool` in fixed chunks of [`EVAL_CHUNK`], one world each; the
-/// outcomes come back in the order of `specs`.
+/// Simulates `specs` on `pool`: the pre-checks of each first, then the episodes that pass them
+/// in chunks of about `chunk` (sizes that differ by one at most), one set of worlds each, so
+/// that the worlds' lanes are filled with episodes that run, however many the pre-checks
+/// reject (on the mug 88 % of random 6-DoF poses, see [`RANDOM_CHUNK`]). The chunks depend on the specs alone, never on the thread
+/// count, so the outcomes are deterministic; they come back in the order of `specs`.
 fn simulate_in_chunks(
     pool: &rayon::ThreadPool,
     model: &ObjectModel,
@@ -441,23 +445,48 @@ fn simulate_in_chunks(
     chunk: usize,
 ) -> Vec<GraspOutcome> {
     pool.install(|| {
-        specs
-            .par_chunks(chunk)
+        let rejected: Vec<Option<GraspStatus>> = specs
+            .par_iter()
+            .map(|spec| first_touch(model, &cfg.hand, &cfg.physics, spec).err())
+            .collect();
+        let passed: Vec<EpisodeSpec> = specs
+            .iter()
+            .zip(&rejected)
+            .filter(|(_, status)| status.is_none())
+            .map(|(spec, _)| *spec)
+            .collect();
+        let chunks = passed.len().div_ceil(chunk.max(1)).max(1);
+        let size = passed.len().div_ceil(chunks).max(1);
+        let simulated: Vec<GraspOutcome> = passed
+            .par_chunks(size)
             .flat_map_iter(|chunk| simulate_batch(model, &cfg.hand, &cfg.physics, chunk, MAX_LANES))
+            .collect();
+        let mut simulated = simulated.into_iter();
+        rejected
+            .into_iter()
+            .map(|status| match status {
+                Some(status) => GraspOutcome::rejected(status),
+                None => simulated
+                    .next()
+                    .expect("an outcome per episode that passed"),
+            })
             .collect()
     })
 }
 
-/// Genomes of a search batch simulated in one pair of worlds (closing, shaking), [`MAX_LANES`]
-/// side by side: a fixed split of the batch (never the thread count), so the search stays
-/// deterministic for a seed. Larger chunks keep the lanes fuller at the end of a chunk, when
-/// the last episodes close and shake with few neighbours (mug, 20,000 ME-scs evaluations:
-/// 61.3 s at 32 against 67.6 s at 16); 32 still gives both cores a chunk of a batch of 64.
+/// Episodes of a search batch (those that pass the pre-checks) simulated in one pair of worlds
+/// (closing, shaking), [`MAX_LANES`] side by side: a split of the batch that never depends on
+/// the thread count, so the search stays deterministic for a seed. Larger chunks keep the lanes
+/// fuller at the end of a chunk, when the last episodes close and shake with few neighbours
+/// (mug, 20,000 ME-scs evaluations: 61.3 s at 32 genomes against 67.6 s at 16); 32 still gives
+/// both cores a chunk of a batch of 64.
 const EVAL_CHUNK: usize = 4 * MAX_LANES;
 
-/// Genomes per pair of worlds while they are drawn at random. Few random poses reach the shake
-/// (about one in ten on the mug), so a chunk of 32 shook them with few neighbours: 1,024 random
-/// mug genomes take 0.85x the instructions in chunks of 64 (0.79x in chunks of 128).
+/// Episodes per pair of worlds while genomes are drawn at random. Few random poses pass the
+/// pre-checks and fewer reach the shake (on the mug 12 % and 5.5 % of the 6-DoF poses), so the
+/// worlds of a chunk of 64 genomes ran 4.2 of their 8 lanes while the fingers closed and 2.3
+/// while they shook; 64 episodes that run fill them (7.1 and 5.2 with chunks of 512 genomes:
+/// 1.14x the evaluations per second).
 const RANDOM_CHUNK: usize = 8 * MAX_LANES;
 
 /// The `replay`-th noisy episode of a grasp: object pose and friction drawn from the seed.
@@ -706,4 +735,53 @@ pub fn generate_archive(
     cancel: &AtomicBool,
 ) -> Result<Archive, QdError> {
     run_search(object, cfg, progress, cancel).map(|r| r.archive)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qd::testutil::{box_mesh, object_from_mesh};
+
+    #[test]
+    fn every_outcome_stays_with_its_genome_when_the_prechecks_run_first() {
+        // Random 6-DoF poses about a box: many collide or miss, the rest are simulated in
+        // chunks of their own; each outcome must come back to its own pose.
+        // 70 x 50 x 40 mm.
+        let object = object_from_mesh("box", box_mesh(0.035, 0.025, 0.02), 3000);
+        let cfg = QdConfig {
+            genome: QdGenome::Pose,
+            ..QdConfig::default()
+        };
+        let model = ObjectModel::new(&object, cfg.physics.density).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let specs: Vec<EpisodeSpec> = (0..96)
+            .map(|_| EpisodeSpec {
+                object_from_hand: decode_genome(&model, &cfg, &random_genome(&mut rng)),
+                world_from_object: Isometry3::identity(),
+                friction: cfg.friction,
+                slip_limit: f32::INFINITY,
+            })
+            .collect();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let outcomes = simulate_in_chunks(&pool, &model, &cfg, &specs, 8);
+        assert_eq!(outcomes.len(), specs.len());
+        let mut simulated = 0;
+        for (k, (spec, outcome)) in specs.iter().zip(&outcomes).enumerate() {
+            match first_touch(&model, &cfg.hand, &cfg.physics, spec) {
+                Err(status) => {
+                    assert_eq!(outcome.status, status, "pose {k}");
+                    assert_eq!(outcome.steps, 0, "pose {k}");
+                }
+                Ok(_) => {
+                    assert!(outcome.steps > 0, "pose {k}: {outcome:?}");
+                    simulated += 1;
+                }
+            }
+        }
+        // A mix, in more than one chunk.
+        assert!((9..=80).contains(&simulated), "{simulated} simulated");
+    }
 }
