@@ -54,17 +54,19 @@ fn racing_the_shakes_keeps_the_archive_of_full_shakes() {
     // `a_shake_stops_at_its_slip_limit_and_runs_unchanged_below_it`), so the archive is that
     // of the full shakes, for fewer steps. Up to the solver's order: a stopped shake frees its
     // slot for another sooner, and other neighbours can tip a grasp at the edge of holding
-    // either way, as between two lane counts. So nearly all cells are the same, and most of
-    // them hold the same grasp.
+    // either way, as between two lane counts. Random draws, in batches of 64, so that both
+    // searches draw the same genomes (ME-scs's parents would follow the first grasp that
+    // tipped), and the later batches race against the elites of the earlier ones: nearly
+    // all cells are the same, and most of them hold the same grasp.
     let object = resolve_object("knife", None, &LoadOptions::default()).unwrap();
-    let raced = search(&object, &cfg(2, QdMethod::MeScs));
-    let full = search(
-        &object,
-        &QdConfig {
-            race: false,
-            ..cfg(2, QdMethod::MeScs)
-        },
-    );
+    let random = |race| QdConfig {
+        evaluations: 512,
+        random_batch_size: 64,
+        race,
+        ..cfg(2, QdMethod::Random)
+    };
+    let raced = search(&object, &random(true));
+    let full = search(&object, &random(false));
     assert!(
         raced.stats.count(GraspStatus::Outclassed) > 0,
         "{:?}",
@@ -98,6 +100,12 @@ fn racing_the_shakes_keeps_the_archive_of_full_shakes() {
                 .any(|r| r.cell == f.cell && r.object_from_hand == f.object_from_hand)
         })
         .count();
+    eprintln!(
+        "raced {:?}, full {:?}: {differing} of {} cells differ, {same_grasp} hold the same grasp",
+        raced.stats.by_status,
+        full.stats.by_status,
+        full_cells.len()
+    );
     assert!(
         4 * same_grasp >= 3 * full.archive.grasps.len(),
         "{same_grasp} of {}",

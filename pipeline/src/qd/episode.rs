@@ -484,12 +484,23 @@ fn episode_shape(
     }
 }
 
-/// Collision groups per episode: four (fingers, object mesh, palm, object hull), so at most
-/// eight episodes share a world without touching each other.
+/// Collision groups per episode: four (fingers, object mesh, palm, object hull), so eight
+/// slots have groups of their own; slot `k` shares those of slot `k % 8`, 16 m away along x,
+/// beyond the reach of the broad phase.
 const GROUPS_PER_SLOT: u32 = 4;
 
-/// Most episodes [`simulate_batch`] runs side by side in one world.
-pub const MAX_LANES: usize = (32 / GROUPS_PER_SLOT) as usize;
+/// Slots with collision groups of their own.
+const GROUP_SLOTS: usize = (32 / GROUPS_PER_SLOT) as usize;
+
+/// Most episodes [`simulate_batch`] shakes side by side in one world.
+pub const MAX_LANES: usize = GROUP_SLOTS;
+
+/// Episodes closing side by side for each one shaking. Most closings end before the shake, or
+/// take fewer steps than it: on the mug, 46 % of the random 6-DoF poses that pass the
+/// pre-checks reach the shake, after about 36 closing steps, for 57 steps of shake. With as many
+/// lanes closing as shaking, the shaking world was starved (5.2 of 8 lanes filled); with twice
+/// as many, 1,000 such poses take 9 % fewer instructions (BENCHMARKS.md, session 18).
+pub const CLOSING_LANES_PER_LANE: usize = 2;
 
 /// A world with the episode's solver settings, in the hands' frames: no gravity of its own
 /// (each object gets gravity, turned into its hand's axes, with the hand's inertial loads once
@@ -553,7 +564,8 @@ struct Scene {
 const SIDES: [f32; 2] = [1.0, -1.0];
 
 /// Distance between the hands of two slots along the world's x axis (m): farther than any
-/// object the hand holds, so that the broad phase never pairs two slots' bodies.
+/// object the hand holds, so that the broad phase never pairs two slots' bodies (those of
+/// slots that share collision groups are 16 m apart).
 const SLOT_SPACING: f32 = 2.0;
 
 impl Scene {
@@ -571,7 +583,7 @@ impl Scene {
         let friction = state.friction;
         // Fingers meet the object's collision mesh; the palm meets its convex hull; nothing
         // meets another slot's bodies.
-        let base = slot as u32 * GROUPS_PER_SLOT;
+        let base = (slot % GROUP_SLOTS) as u32 * GROUPS_PER_SLOT;
         let bit = |k: u32| Group::from_bits_retain(1 << (base + k));
         let groups =
             |member, filter| InteractionGroups::new(member, filter, InteractionTestMode::And);
@@ -1349,10 +1361,11 @@ fn step_slots(
     }
 }
 
-/// Simulates grasps `lanes` at a time in one world (at most [`MAX_LANES`]), each in its own
-/// slot so that they never touch; an episode that ends makes room for the next. The fingers
-/// close in a world stepped at [`PhysicsConfig::dt`]; each closed grasp queues for a slot of a
-/// second world, stepped at [`PhysicsConfig::shake_dt`], where it is lifted and shaken.
+/// Simulates grasps side by side, each in its own slot so that they never touch; an episode
+/// that ends makes room for the next. The fingers close in a world stepped at
+/// [`PhysicsConfig::dt`], [`CLOSING_LANES_PER_LANE`] times `lanes` at a time; each closed grasp
+/// queues for one of `lanes` slots (at most [`MAX_LANES`]) of a second world, stepped at
+/// [`PhysicsConfig::shake_dt`], where it is lifted and shaken.
 ///
 /// Why side by side: rapier packs contact constraints that share no body into SIMD lanes. One
 /// episode's contacts all act on its object, so alone they fill one lane in four; side by
@@ -1368,10 +1381,11 @@ pub fn simulate_batch(
     lanes: usize,
 ) -> Vec<GraspOutcome> {
     let lanes = lanes.clamp(1, MAX_LANES);
+    let closing_lanes = CLOSING_LANES_PER_LANE * lanes;
     let mut outcomes: Vec<Option<GraspOutcome>> = vec![None; specs.len()];
     let mut closing_world = new_world(physics, physics.dt, physics.substeps);
     let mut shaking_world = new_world(physics, physics.shake_dt, physics.shake_substeps);
-    let mut closing: Slots = (0..lanes).map(|_| None).collect();
+    let mut closing: Slots = (0..closing_lanes).map(|_| None).collect();
     let mut shaking: Slots = (0..lanes).map(|_| None).collect();
     // Closed grasps waiting for a slot of the shaking world, in the order they closed.
     let mut waiting: std::collections::VecDeque<(usize, Box<Closed>)> = Default::default();

@@ -15,8 +15,8 @@ pub mod model;
 pub mod search;
 
 pub use episode::{
-    EpisodeSpec, GraspOutcome, GraspStatus, MAX_LANES, PhysicsConfig, first_touch, simulate,
-    simulate_batch, table_rejects,
+    CLOSING_LANES_PER_LANE, EpisodeSpec, GraspOutcome, GraspStatus, MAX_LANES, PhysicsConfig,
+    first_touch, simulate, simulate_batch, table_rejects,
 };
 pub use model::{COLLISION_MESH_ERROR, MassModel, ObjectModel};
 pub use search::{
@@ -190,18 +190,23 @@ mod tests {
 
     #[test]
     fn episodes_side_by_side_do_not_touch_each_other() {
-        // Eight copies of the same box grasp in one world, alternately sticky and slippery:
-        // each must end as it does alone (a slot that met another slot's box or took its
-        // friction would not).
+        // Sixteen copies of the same box grasp, closing side by side in one world (slot k
+        // sharing the collision groups of slot k + 8) and shaking eight at a time, sticky and
+        // slippery by turns, and slot k never like slot k + 8: each must end as it does alone
+        // (a slot that met another slot's box or took its friction would not).
         let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
         let model = model_of(&object);
         let hand = PandaHand::default();
         let physics = PhysicsConfig::default();
-        let specs: Vec<EpisodeSpec> = (0..MAX_LANES)
+        let specs: Vec<EpisodeSpec> = (0..CLOSING_LANES_PER_LANE * MAX_LANES)
             .map(|i| EpisodeSpec {
                 object_from_hand: top_down(0.015, true),
                 world_from_object: Isometry3::identity(),
-                friction: if i % 2 == 0 { 1.0 } else { 0.01 },
+                friction: if (i + i / MAX_LANES).is_multiple_of(2) {
+                    1.0
+                } else {
+                    0.01
+                },
                 slip_limit: f32::INFINITY,
             })
             .collect();
