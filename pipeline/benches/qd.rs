@@ -2,7 +2,9 @@
 //! evaluations, cells filled, wall time of a budget on all cores; ME-scs against random sampling
 //! with the same budget, each with its shakes raced (the default, `QdConfig::race`: successes are
 //! the grasps held to the end) and with full shakes, and random sampling on QD-Grasp-6DoF's plain
-//! 6-DoF pose genome (`QdGenome::Pose`) with full shakes. Budget from `QD_BENCH_EVALS` (default 20,000),
+//! 6-DoF pose genome (`QdGenome::Pose`) with full shakes, on all cores and on one thread (the rate
+//! of one core, without the wait at the end of a batch for the other cores' last chunks). Budget
+//! from `QD_BENCH_EVALS` (default 20,000),
 //! objects from `QD_BENCH_OBJECTS` (default mug,knife,powerdrill,hammer; `none` skips the report).
 //! Criterion then times a fixed set of 100 random-genome evaluations of the mug and the knife
 //! (single thread) against the collision mesh at the default 1 mm and at 0.5 mm, one at a time, and
@@ -101,22 +103,25 @@ fn report() {
     }
     for name in objects.split(',').filter(|n| *n != "none") {
         let object = resolve_object(name, None, &LoadOptions::default()).expect("bundled object");
-        // ME-scs and random sampling on the contact genome, raced and with full shakes; then
-        // random sampling on the plain 6-DoF pose genome with full shakes, the kind of poses
-        // the anchor's blended rate was measured over.
+        // ME-scs and random sampling on the contact genome, raced and with full shakes, on all
+        // cores; then random sampling on the plain 6-DoF pose genome with full shakes, the kind
+        // of poses the anchor's blended rate was measured over, on all cores and on one.
         let runs = solvers.iter().flat_map(|s| {
             [QdMethod::MeScs, QdMethod::Random]
                 .into_iter()
-                .flat_map(move |m| [true, false].map(|race| (s, m, QdGenome::Contact, race)))
-                .chain([(s, QdMethod::Random, QdGenome::Pose, false)])
+                .flat_map(move |m| {
+                    [true, false].map(|race| (s, m, QdGenome::Contact, race, threads))
+                })
+                .chain([threads, 1].map(|t| (s, QdMethod::Random, QdGenome::Pose, false, t)))
         });
-        for ((solver, physics), method, genome, race) in runs {
+        for ((solver, physics), method, genome, race, threads) in runs {
             let cfg = QdConfig {
                 evaluations: evals,
                 method,
                 genome,
                 physics: physics.clone(),
                 race,
+                threads: Some(threads),
                 ..QdConfig::default()
             };
             let t = std::time::Instant::now();
@@ -141,13 +146,14 @@ fn report() {
                 format!("{low:.1}-{high:.1}")
             };
             println!(
-                "| {name} | {solver} | {method:?}{}{} | {evals} | {wall:.1} | {:.0} | {:.0} | {:.1} | {anchor} | {} | {:?} |",
+                "| {name} | {solver} | {method:?}{}{}{} | {evals} | {wall:.1} | {:.0} | {:.0} | {:.1} | {anchor} | {} | {:?} |",
                 if genome == QdGenome::Pose {
                     ", pose genome"
                 } else {
                     ""
                 },
                 if race { ", raced" } else { "" },
+                if threads == 1 { ", 1 thread" } else { "" },
                 evals as f64 / run.stats.search_s / threads as f64,
                 evals as f64 / search_cpu_s,
                 run.stats.successes as f64 * 1000.0 / evals as f64,
