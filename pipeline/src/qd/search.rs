@@ -434,9 +434,11 @@ fn replays<'a>(
 
 /// Simulates `specs` on `pool`: the pre-checks of each first, then the episodes that pass them
 /// in chunks of about `chunk` (sizes that differ by one at most), one set of worlds each, so
-/// that the worlds' lanes are filled with episodes that run, however many the pre-checks
-/// reject (on the mug 88 % of random 6-DoF poses, see [`RANDOM_CHUNK`]). The chunks depend on the specs alone, never on the thread
-/// count, so the outcomes are deterministic; they come back in the order of `specs`.
+/// that the worlds' lanes are filled with episodes that run, however many the pre-checks reject
+/// (on the mug 88 % of random 6-DoF poses, see [`RANDOM_CHUNK`]). The chunks depend on the specs
+/// alone, never on the thread count, so the outcomes are deterministic; they come back in the
+/// order of `specs`. The episodes that pass run their pre-checks again in [`simulate_batch`], a
+/// small part of an episode's cost.
 fn simulate_in_chunks(
     pool: &rayon::ThreadPool,
     model: &ObjectModel,
