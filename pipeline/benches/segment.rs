@@ -36,10 +36,8 @@ fn object(name: &str, mesh: &str) -> Object {
 }
 
 fn print_dev_iou(objects: &[Object]) {
-    let gt_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/gt/parts.json");
-    let Ok(gt) = PartRegions::load(&gt_path)
-        .or_else(|_| PartRegions::load(std::path::Path::new("/work/shared/gt/parts.json")))
-    else {
+    let gt_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/gt/parts.json");
+    let Ok(gt) = PartRegions::load(&gt_path) else {
         eprintln!("gt/parts.json not found: no part IoU");
         return;
     };

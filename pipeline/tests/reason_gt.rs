@@ -11,15 +11,13 @@ fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// The ground-truth folder: `$TAGRASP_GT_DIR`, else `assets/gt`, else `../shared/gt` next to the
-/// workspace (the project's layout).
+/// The ground-truth folder: `$TAGRASP_GT_DIR`, else the repository's `assets/gt`.
 fn gt_dir() -> PathBuf {
     let mut candidates = Vec::new();
     if let Ok(d) = std::env::var("TAGRASP_GT_DIR") {
         candidates.push(PathBuf::from(d));
     }
     candidates.push(workspace().join("assets/gt"));
-    candidates.push(workspace().join("../shared/gt"));
     candidates
         .iter()
         .find(|d| d.join("tasks.json").is_file())

@@ -10,8 +10,7 @@ use tagrasp_pipeline::label::lexicon::same_part;
 
 #[test]
 fn dev_set_part_iou_and_names() {
-    let gt = PartRegions::load(&repo_root().join("../shared/gt/parts.json"))
-        .or_else(|_| PartRegions::load(std::path::Path::new("/work/shared/gt/parts.json")))
+    let gt = PartRegions::load(&repo_root().join("assets/gt/parts.json"))
         .expect("gt/parts.json");
     let mut ious = Vec::new();
     let mut named = 0usize;
@@ -83,8 +82,7 @@ fn as_bare_cloud(
 /// Mean part IoU of the development set's objects given as `points` of each mesh (the rest as
 /// the default segmenter and labeler make them).
 fn dev_set_mean_iou(objects: impl Fn(&str) -> tagrasp_pipeline::Object) -> f64 {
-    let gt = PartRegions::load(&repo_root().join("../shared/gt/parts.json"))
-        .or_else(|_| PartRegions::load(std::path::Path::new("/work/shared/gt/parts.json")))
+    let gt = PartRegions::load(&repo_root().join("assets/gt/parts.json"))
         .expect("gt/parts.json");
     let mut ious = Vec::new();
     for (name, gt_object) in &gt.objects {

@@ -9,8 +9,3 @@ pub fn repo_root() -> PathBuf {
         .map(PathBuf::from)
         .unwrap_or_default()
 }
-
-/// The `../shared` folder beside the repository (ground truth and the paper).
-pub fn shared_dir() -> PathBuf {
-    repo_root().join("..").join("shared")
-}

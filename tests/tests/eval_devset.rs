@@ -7,7 +7,7 @@ use tagrasp_pipeline::eval::{self, PartRegions, Preferences, TaskRegions};
 use tagrasp_pipeline::input::{LoadOptions, load_object};
 use tagrasp_pipeline::reason::offline::OfflineReasoner;
 
-/// `$TAGRASP_GT_DIR`, else `assets/gt`, else the project's `../shared/gt`.
+/// `$TAGRASP_GT_DIR`, else the repository's `assets/gt`.
 fn gt_dir() -> PathBuf {
     let assets = Catalogue::assets_dir().unwrap();
     let mut candidates: Vec<PathBuf> = std::env::var("TAGRASP_GT_DIR")
@@ -15,7 +15,6 @@ fn gt_dir() -> PathBuf {
         .map(PathBuf::from)
         .collect();
     candidates.push(assets.join("gt"));
-    candidates.push(assets.join("../../shared/gt"));
     candidates
         .iter()
         .find(|d| d.join("tasks.json").is_file())

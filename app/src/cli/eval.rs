@@ -27,7 +27,7 @@ pub enum SegmentationSource {
 #[derive(clap::Args, Debug, Default)]
 pub struct Args {
     /// Folder with `parts.json` and `tasks.json` (default: `$TAGRASP_GT_DIR`, else `assets/gt`,
-    /// else `../shared/gt`).
+    /// the repository's copy of the development set).
     #[arg(long)]
     pub gt: Option<PathBuf>,
     /// Folder of the ground truth's meshes (the YCB files named in `parts.json`); default the
@@ -74,10 +74,8 @@ pub fn gt_dir(given: Option<&Path>) -> anyhow::Result<PathBuf> {
     }
     if let Ok(assets) = Catalogue::assets_dir() {
         candidates.push(assets.join("gt"));
-        candidates.push(assets.join("../../shared/gt"));
     }
     candidates.push(PathBuf::from("assets/gt"));
-    candidates.push(PathBuf::from("../shared/gt"));
     candidates
         .iter()
         .find(|d| d.join("tasks.json").is_file())
