@@ -13,7 +13,7 @@ fn main() -> std::process::ExitCode {
         Err(err) => {
             // One line: the error and its causes, joined.
             eprintln!("error: {}", cli::one_line(&err));
-            std::process::ExitCode::FAILURE
+            std::process::ExitCode::from(cli::exit_code(&err))
         }
     }
 }

@@ -9,8 +9,9 @@
 //! Criterion then times a fixed set of 100 random-genome evaluations of the mug and the knife
 //! (single thread) against the collision mesh at the default 1 mm and at 0.5 mm, one at a time, and
 //! at 1 mm eight side by side in one world as the search runs them, and one at a time with parry's
-//! default finger-mesh triangles (session 5's episode). `QD_BENCH_BASELINE=1` adds report rows with
-//! session 10's steps (`session10_steps`: 1/120 s x 16 substeps for the shake too), the baseline of
+//! default finger-mesh triangles (every triangle in a finger's grown bounds examined).
+//! `QD_BENCH_BASELINE=1` adds report rows with uniform steps (`uniform_120hz_steps`: 1/120 s x 16
+//! substeps for the shake too), the baseline of
 //! the step settings' ratios in BENCHMARKS.md; criterion always times those steps eight side by
 //! side.
 //!
@@ -20,7 +21,7 @@
 //! they ran.
 //!
 //! The `x anchor` column compares with the pybullet re-implementation of QD-Grasp-6DoF's
-//! evaluation (DESIGN.md) on the run's own outcomes: its time per outcome (0.5 ms for a pose
+//! evaluation (its per-outcome times, as BENCHMARKS.md quotes them) on the run's own outcomes: its time per outcome (0.5 ms for a pose
 //! rejected for overlap, 3.9 ms for a closing that misses, 60-100 ms for a grasp that touches
 //! and is shaken) summed over this run's status counts, divided by this run's search time times
 //! its threads (idle time included); raced rows have none, since a stopped shake is not a
@@ -44,8 +45,9 @@ use tagrasp_pipeline::qd::{
     run_search, simulate_batch,
 };
 
-/// Session 10's steps: 1/120 s with 16 substeps, for the closing and the shake alike.
-fn session10_steps() -> PhysicsConfig {
+/// Uniform steps, the baseline of the step settings: 1/120 s with 16 substeps, for the closing
+/// and the shake alike.
+fn uniform_120hz_steps() -> PhysicsConfig {
     PhysicsConfig {
         substeps: 16,
         shake_dt: 1.0 / 120.0,
@@ -99,7 +101,7 @@ fn report() {
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let mut solvers = vec![("default", PhysicsConfig::default())];
     if baseline {
-        solvers.push(("session 10 steps", session10_steps()));
+        solvers.push(("uniform 120 Hz steps", uniform_120hz_steps()));
     }
     for name in objects.split(',').filter(|n| *n != "none") {
         let object = resolve_object(name, None, &LoadOptions::default()).expect("bundled object");
@@ -198,8 +200,8 @@ fn bench(c: &mut Criterion) {
             );
         }
         // The same genomes at 1 mm, eight episodes side by side in one world (as the search
-        // runs them) against the one-at-a-time baseline above, and session 5's episode (one at
-        // a time, every triangle in parry's grown bounds of a finger examined).
+        // runs them) against the one-at-a-time baseline above, and parry's default narrow phase
+        // (one at a time, every triangle in parry's grown bounds of a finger examined).
         let model = ObjectModel::new(&object, cfg.physics.density).expect("model");
         let parry_triangles = PhysicsConfig {
             tight_finger_triangles: false,
@@ -234,7 +236,7 @@ fn bench(c: &mut Criterion) {
             .collect();
         for (label, physics) in [
             ("", cfg.physics.clone()),
-            ("_session10_steps", session10_steps()),
+            ("_uniform_120hz_steps", uniform_120hz_steps()),
         ] {
             group.bench_function(
                 format!("{name}_100_random_evaluations_1_thread_mesh_1mm_{MAX_LANES}_lanes{label}"),

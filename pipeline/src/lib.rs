@@ -15,6 +15,7 @@ pub mod input;
 pub mod label;
 pub mod llm;
 pub mod object;
+pub mod output;
 pub mod pca;
 pub mod plan;
 pub mod pose;

@@ -874,6 +874,35 @@ fn units_out_of_range_are_reported_with_the_size() {
     let km = write(dir.path(), "km.stl", &binary_stl(&scaled(1e-3), b""));
     let err = expect_error(&km, &o, "kilometres");
     assert!(err.to_string().contains("1.732e-4 m across"), "{err}");
+    assert!(err.to_string().contains("read as metres"), "{err}");
+    // A file already in metres read with --units mm: the message names the unit applied.
+    let metres = write(dir.path(), "m.stl", &binary_stl(&scaled(1.0), b""));
+    let in_mm = LoadOptions {
+        unit: LengthUnit::Millimetre,
+        ..opts(500)
+    };
+    let err = expect_error(&metres, &in_mm, "read as millimetres");
+    assert!(err.to_string().contains("in metres already"), "{err}");
+    assert!(err.to_string().contains("drop --units mm"), "{err}");
+    assert!(!err.to_string().contains("kilometres"), "{err}");
+}
+
+#[test]
+fn a_collinear_cloud_is_refused_like_its_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let xyz: String = (0..500)
+        .map(|i| format!("{} {} {}\n", 0.001 * i as f32, 0.0005 * i as f32, 0.0))
+        .collect();
+    let path = write(dir.path(), "line.xyz", xyz.as_bytes());
+    let err = expect_error(&path, &opts(500), "lie on a line");
+    assert!(matches!(err, InputError::Collinear { count: 500, .. }), "{err}");
+    assert!(err.to_string().contains("line.xyz"), "{err}");
+    // A flat cloud (a sheet) is a surface and is accepted.
+    let sheet: String = (0..500)
+        .map(|i| format!("{} {} 0\n", 0.002 * (i % 25) as f32, 0.002 * (i / 25) as f32))
+        .collect();
+    let path = write(dir.path(), "sheet.xyz", sheet.as_bytes());
+    load_object(&path, "sheet", &opts(500)).unwrap();
 }
 
 #[test]

@@ -330,3 +330,98 @@ fn candidate_labels_are_checked_and_normalised() {
         .unwrap_err();
     assert!(matches!(err, LabelError::BadText { .. }), "{err}");
 }
+
+/// A server that accepts connections and never answers.
+fn silent_server() -> String {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let url = format!("http://{}/v1", listener.local_addr().unwrap());
+    std::thread::spawn(move || {
+        let mut held = Vec::new();
+        for stream in listener.incoming() {
+            held.push(stream);
+        }
+    });
+    url
+}
+
+#[test]
+fn a_silent_server_is_given_up_at_the_deadline() {
+    let url = silent_server();
+    let cfg = LlmConfig {
+        timeout: Duration::from_millis(400),
+        deadline: Duration::from_millis(1_500),
+        max_http_attempts: 10,
+        ..config(&url)
+    };
+    let labeler = OpenAiLabeler::new(LlmClient::with_key(cfg, "test-key".into()).unwrap());
+    let scene = mug();
+    let started = std::time::Instant::now();
+    let err = label(&scene, &labeler).unwrap_err();
+    let took = started.elapsed();
+    assert!(
+        matches!(
+            err,
+            LabelError::Llm(LlmError::DeadlineExceeded { attempts, .. }) if attempts >= 2
+        ),
+        "{err}"
+    );
+    assert!(
+        took >= Duration::from_millis(1_400) && took < Duration::from_millis(2_500),
+        "gave up after {took:?}"
+    );
+    let message = err.to_string();
+    assert!(message.contains("deadline of 1.5 s"), "{message}");
+    assert!(message.contains("TAGRASP_LLM_DEADLINE_S"), "{message}");
+}
+
+#[test]
+fn the_defaults_give_a_silent_server_up_within_two_minutes() {
+    let d = LlmConfig::default();
+    assert!(d.deadline <= Duration::from_secs(115), "{:?}", d.deadline);
+    assert!(d.timeout < d.deadline);
+    let env = LlmConfig::from_vars(|k| {
+        (k == "TAGRASP_LLM_TIMEOUT_S")
+            .then(|| "2.5".to_owned())
+            .or_else(|| (k == "TAGRASP_LLM_DEADLINE_S").then(|| "7".to_owned()))
+    })
+    .unwrap();
+    assert_eq!(env.timeout, Duration::from_millis(2_500));
+    assert_eq!(env.deadline, Duration::from_secs(7));
+    let bad = LlmConfig::from_vars(|k| (k == "TAGRASP_LLM_TIMEOUT_S").then(|| "-1".to_owned()));
+    assert!(
+        matches!(&bad, Err(LlmError::Config(m)) if m.contains("TAGRASP_LLM_TIMEOUT_S")),
+        "{bad:?}"
+    );
+}
+
+#[test]
+fn the_labels_are_asked_for_as_an_enum_and_plain_json_follows_a_refusal() {
+    let refusal = Reply {
+        status: 400,
+        body: r#"{"error": "response_format json_schema is not supported"}"#.into(),
+        delay: Duration::ZERO,
+        retry_after: None,
+    };
+    let server = serve(vec![refusal, answer(GOOD), answer(GOOD)]);
+    let scene = mug();
+    let labeler = labeler(&server.url);
+    assert_eq!(label(&scene, &labeler).unwrap(), ["body", "rim", "handle"]);
+    assert_eq!(label(&scene, &labeler).unwrap(), ["body", "rim", "handle"]);
+    let requests = server.requests.lock().unwrap();
+    assert_eq!(requests.len(), 3, "the refused request is asked once again");
+    let body = |i: usize| -> serde_json::Value { serde_json::from_str(&requests[i].1).unwrap() };
+    let format = &body(0)["response_format"];
+    assert_eq!(format["type"], "json_schema");
+    let labels = &format["json_schema"]["schema"]["properties"]["labels"];
+    assert_eq!(labels["required"], serde_json::json!(["1", "2", "3"]));
+    assert_eq!(
+        labels["properties"]["2"]["enum"],
+        serde_json::json!(["handle", "body", "rim"])
+    );
+    assert_eq!(body(1)["response_format"]["type"], "json_object");
+    assert_eq!(
+        body(2)["response_format"]["type"],
+        "json_object",
+        "the client remembers that the server refuses schemas"
+    );
+}

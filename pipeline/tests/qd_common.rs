@@ -1,5 +1,5 @@
 //! Helpers shared by the QD integration tests: bundled objects, and the ground-truth part
-//! predicates of `../shared/gt/parts.json` (copied here as data for mug and knife).
+//! predicates of `assets/gt/parts.json` (copied here as data for mug and knife).
 
 #![allow(dead_code)]
 

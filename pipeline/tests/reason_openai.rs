@@ -88,7 +88,16 @@ fn retries_faults_and_unknown_labels() {
     assert!(prompt.contains("best suited for grasping"), "{prompt}");
     assert!(prompt.contains("responsible for performing the task"));
     assert!(prompt.contains(r#"["rim","handle","body"]"#));
-    assert_eq!(requests[0]["response_format"]["type"], "json_object");
+    // Structured output: both labels an enum of the vocabulary's labels.
+    let format = &requests[0]["response_format"];
+    assert_eq!(format["type"], "json_schema");
+    let properties = &format["json_schema"]["schema"]["properties"];
+    for key in ["grasp_label", "task_label"] {
+        assert_eq!(
+            properties[key]["enum"],
+            serde_json::json!(["rim", "handle", "body"])
+        );
+    }
     // The retry after the unknown label sends the error back.
     let last = requests[4]["messages"].as_array().unwrap();
     let feedback = last.last().unwrap()["content"].as_str().unwrap();

@@ -2,8 +2,13 @@
 
 use anyhow::Context as _;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::{LengthUnit, LoadOptions};
+use tagrasp_pipeline::label::Labeler;
+use tagrasp_pipeline::label::offline::OfflineLabeler;
+use tagrasp_pipeline::label::openai::OpenAiLabeler;
+use tagrasp_pipeline::llm::{self, LlmClient, LlmConfig};
 use tagrasp_pipeline::views::{ViewError, ViewOptions, render_views};
 use tagrasp_pipeline::{Object, PcaFrame, ViewImage};
 use tagrasp_render::{AdapterPreference, GpuContext, HeadlessRenderer, create_headless_context};
@@ -59,8 +64,104 @@ impl ObjectArgs {
             "--units {} applies to a --mesh file; the bundled objects are in metres",
             self.units
         );
-        resolve_object(name, self.mesh.as_deref(), &self.load_options())
-            .with_context(|| format!("cannot load object {name:?}"))
+        // Reading a large scan and estimating its normals takes a while: say so as it goes.
+        let spinner = indicatif::ProgressBar::new_spinner().with_message(format!(
+            "loading {}",
+            self.mesh
+                .as_ref()
+                .map_or_else(|| name.to_owned(), |p| p.display().to_string())
+        ));
+        spinner.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {msg} ({elapsed})")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+        );
+        spinner.enable_steady_tick(std::time::Duration::from_millis(200));
+        let object = resolve_object(name, self.mesh.as_deref(), &self.load_options())
+            .with_context(|| format!("cannot load object {name:?}"));
+        spinner.finish_and_clear();
+        object
+    }
+}
+
+/// The error of a command stopped by Ctrl-C: the process exits with 130, as shells expect.
+#[derive(Debug, thiserror::Error)]
+#[error("interrupted by Ctrl-C{detail}")]
+pub struct Interrupted {
+    /// What was done about the output, e.g. "; the previous files in out/ were kept".
+    pub detail: String,
+}
+
+static CANCEL: AtomicBool = AtomicBool::new(false);
+
+/// The flag long work polls to stop: set by the first Ctrl-C (the work stops after its current
+/// step); a second Ctrl-C ends the process at once with exit code 130, leaving the output folder
+/// as it was (the staged files are removed by the next run).
+pub fn cancel_on_ctrl_c() -> &'static AtomicBool {
+    static INSTALLED: std::sync::Once = std::sync::Once::new();
+    INSTALLED.call_once(|| {
+        let handler = || {
+            if CANCEL.swap(true, Ordering::SeqCst) {
+                eprintln!("\ninterrupted again: stopping now");
+                std::process::exit(130);
+            }
+            eprintln!("\ninterrupted: stopping after the current step (Ctrl-C again to stop now)");
+        };
+        if let Err(e) = ctrlc::set_handler(handler) {
+            tracing::warn!("Ctrl-C will not stop the work cleanly: {e}");
+        }
+    });
+    &CANCEL
+}
+
+/// The labeler backends.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum LabelerKind {
+    /// Deterministic lexicon heuristic, no network.
+    #[default]
+    Offline,
+    /// An OpenAI-compatible chat-completions server with images (the same server, model and
+    /// cache as the openai reasoner: see `LlmArgs`).
+    Openai,
+}
+
+impl LabelerKind {
+    /// Builds the labeler; the openai one over `llm` (its key must be in the environment).
+    pub fn build(self, llm: &LlmConfig) -> anyhow::Result<Box<dyn Labeler>> {
+        Ok(match self {
+            Self::Offline => Box::new(OfflineLabeler),
+            Self::Openai => Box::new(OpenAiLabeler::new(
+                LlmClient::from_env(llm.clone()).context("the openai labeler")?,
+            )),
+        })
+    }
+}
+
+/// How the openai labeler and reasoner reach their server: one configuration for both, from
+/// the environment (`TAGRASP_LLM_BASE_URL`, `TAGRASP_LLM_MODEL`, `OPENAI_API_KEY`,
+/// `TAGRASP_CACHE_DIR`, `TAGRASP_LLM_TIMEOUT_S`, `TAGRASP_LLM_DEADLINE_S`), the flags winning.
+#[derive(clap::Args, Clone, Debug, Default, PartialEq)]
+pub struct LlmArgs {
+    /// Seconds one request to the model server may take (default: $TAGRASP_LLM_TIMEOUT_S, else
+    /// 30).
+    #[arg(long, value_name = "S")]
+    pub llm_timeout_s: Option<f64>,
+    /// Seconds one answer may take, every retry included; a silent server is given up after it
+    /// (default: $TAGRASP_LLM_DEADLINE_S, else 110).
+    #[arg(long, value_name = "S")]
+    pub llm_deadline_s: Option<f64>,
+}
+
+impl LlmArgs {
+    /// The configuration: the environment's, with these flags applied.
+    pub fn config(&self) -> anyhow::Result<LlmConfig> {
+        let mut config = LlmConfig::from_env()?;
+        if let Some(s) = self.llm_timeout_s {
+            config.timeout = llm::seconds("--llm-timeout-s", &s.to_string())?;
+        }
+        if let Some(s) = self.llm_deadline_s {
+            config.deadline = llm::seconds("--llm-deadline-s", &s.to_string())?;
+        }
+        Ok(config)
     }
 }
 

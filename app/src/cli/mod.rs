@@ -70,8 +70,67 @@ pub fn init_tracing(verbose: u8) {
 
 /// An error and its chain of causes on one line.
 pub fn one_line(err: &anyhow::Error) -> String {
-    err.chain()
-        .map(|e| e.to_string())
-        .collect::<Vec<_>>()
-        .join(": ")
+    let mut parts: Vec<String> = Vec::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        // A cause whose text its context already quotes (thiserror's "{0}") is said once.
+        if !text.is_empty() && !parts.last().is_some_and(|p| p.contains(&text)) {
+            parts.push(text);
+        }
+    }
+    let line = parts.join(": ");
+    if line.chars().count() <= MAX_ERROR_CHARS {
+        return line;
+    }
+    let head: String = line.chars().take(MAX_ERROR_CHARS).collect();
+    format!("{head}... ({} characters in all)", line.chars().count())
+}
+
+/// The longest error line printed; the rest is cut (a 100 KB task would otherwise be echoed).
+const MAX_ERROR_CHARS: usize = 1_000;
+
+/// The process's exit code for an error: 130 for Ctrl-C, as shells expect, else 1.
+pub fn exit_code(err: &anyhow::Error) -> u8 {
+    if err.downcast_ref::<common::Interrupted>().is_some() {
+        130
+    } else {
+        1
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("chat backend: {0}")]
+    struct Wrapping(#[source] std::io::Error);
+
+    #[test]
+    fn an_error_quoted_by_its_context_is_said_once() {
+        let inner = std::io::Error::other("connection refused");
+        let err = anyhow::Error::new(Wrapping(inner)).context("the openai reasoner");
+        assert_eq!(
+            one_line(&err),
+            "the openai reasoner: chat backend: connection refused"
+        );
+    }
+
+    #[test]
+    fn a_long_error_line_is_cut() {
+        let err = anyhow::anyhow!("task {:?} is bad", "x".repeat(100_000));
+        let line = one_line(&err);
+        assert!(line.chars().count() < MAX_ERROR_CHARS + 40, "{}", line.len());
+        assert!(line.ends_with("characters in all)"), "{line}");
+    }
+
+    #[test]
+    fn ctrl_c_exits_with_130() {
+        let interrupted = anyhow::Error::new(common::Interrupted {
+            detail: String::new(),
+        })
+        .context("QD search");
+        assert_eq!(exit_code(&interrupted), 130);
+        assert_eq!(exit_code(&anyhow::anyhow!("other")), 1);
+    }
 }

@@ -2,15 +2,17 @@
 //!
 //! Writes `DIR/archive.json` (format `tagrasp-archive/1`), `DIR/archive.npy` (graspnetAPI layout)
 //! and `DIR/archive.png` (elites around the object coloured by robustness, and a heat map of the
-//! filled cells). Ctrl-C stops the search after the current batch and writes what was found.
+//! filled cells), as one set (a reader sees the previous set or this one). Ctrl-C stops the
+//! search after the current batch and exits with 130, keeping the previous files unless
+//! `--keep-partial` asks for what was found; a second Ctrl-C stops at once.
 
-use super::common::ObjectArgs;
+use super::common::{Interrupted, ObjectArgs, cancel_on_ctrl_c};
 use anyhow::Context as _;
 use image::{Rgb, RgbImage};
 use nalgebra::{Point3, Vector3};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
 use tagrasp_pipeline::archive::{graspnet, json};
+use tagrasp_pipeline::output::OutputDir;
 use tagrasp_pipeline::qd::{GraspStatus, QdConfig, QdGenome, QdMethod, QdProgress, run_search};
 use tagrasp_pipeline::{Archive, Object};
 
@@ -55,9 +57,11 @@ pub struct Args {
     /// replace: the same archive, sooner.
     #[arg(long)]
     pub full_shakes: bool,
+    /// On Ctrl-C, write the archive found so far in place of the folder's previous files (by
+    /// default they are kept and nothing is written).
+    #[arg(long)]
+    pub keep_partial: bool,
 }
-
-static CANCEL: AtomicBool = AtomicBool::new(false);
 
 /// Runs `tagrasp qd`.
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -74,11 +78,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     cfg.hand = cfg.hand.with_max_force(args.max_force);
     cfg.physics.table = args.table;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
-    if let Err(e) = ctrlc::set_handler(|| CANCEL.store(true, Ordering::Relaxed)) {
-        tracing::warn!("Ctrl-C will not stop the search cleanly: {e}");
-    }
+    cfg.validate().context("the QD settings")?;
+    let output = OutputDir::begin(&args.out)?;
+    let cancel = cancel_on_ctrl_c();
     let bar = indicatif::ProgressBar::new(args.evals);
     bar.set_style(
         indicatif::ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} {msg}")
@@ -91,22 +93,35 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             p.phase, p.successes, p.cells, p.evals_per_s
         ));
     };
-    let result = run_search(&object, &cfg, &progress, &CANCEL)
+    let result = run_search(&object, &cfg, &progress, cancel)
         .with_context(|| format!("QD search on {:?}", object.name))?;
     bar.finish();
     let archive = &result.archive;
-    if result.stats.cancelled {
-        tracing::warn!(
-            "cancelled after {} evaluations; writing what was found",
-            archive.evaluations
-        );
+    if result.stats.cancelled && !args.keep_partial {
+        drop(output);
+        return Err(Interrupted {
+            detail: format!(
+                " after {} evaluations; the previous files in {} were kept (--keep-partial writes what was found)",
+                archive.evaluations,
+                args.out.display()
+            ),
+        }
+        .into());
     }
-    let json_path = args.out.join("archive.json");
-    json::write(archive, &json_path)?;
-    let npy_path = args.out.join("archive.npy");
-    graspnet::write(archive, args.object_id, &npy_path)?;
-    let png_path = args.out.join("archive.png");
-    write_picture(&object, archive, &png_path)?;
+    json::write(archive, &output.dir().join("archive.json"))?;
+    graspnet::write(archive, args.object_id, &output.dir().join("archive.npy"))?;
+    write_picture(&object, archive, &output.dir().join("archive.png"))?;
+    output.commit()?;
+    if result.stats.cancelled {
+        return Err(Interrupted {
+            detail: format!(
+                " after {} evaluations; the partial archive was written to {}",
+                archive.evaluations,
+                args.out.display()
+            ),
+        }
+        .into());
+    }
     let outclassed = match result.stats.count(GraspStatus::Outclassed) {
         0 => String::new(),
         n => format!(" (and {n} shakes stopped once outclassed)"),

@@ -1,13 +1,10 @@
 //! `tagrasp segment`: segment an object into labelled subparts and export the annotated
 //! segmentation (`segmentation.ply`, `vocabulary.json`, `views/<view>_segments.png`).
 
-use super::common::{ObjectArgs, ViewRenderer};
+use super::common::{LabelerKind, LlmArgs, ObjectArgs, ViewRenderer};
 use anyhow::Context as _;
 use std::path::PathBuf;
 use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
-use tagrasp_pipeline::label::Labeler;
-use tagrasp_pipeline::label::offline::OfflineLabeler;
-use tagrasp_pipeline::label::openai::OpenAiLabeler;
 use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::segment::{GeometricSegmenter, Segmenter};
 
@@ -19,17 +16,6 @@ pub enum SegmenterKind {
     Default,
     /// SAM / MobileSAM on the views (needs the `sam` feature and --sam-weights).
     Sam,
-}
-
-/// Which labeler to use.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum LabelerKind {
-    /// Deterministic lexicon heuristic, no network.
-    #[default]
-    Offline,
-    /// An OpenAI-compatible chat-completions server (TAGRASP_LLM_BASE_URL, TAGRASP_LLM_MODEL,
-    /// OPENAI_API_KEY).
-    Openai,
 }
 
 /// The SAM model of `--sam-weights`.
@@ -63,6 +49,9 @@ pub struct Args {
     /// The labeler.
     #[arg(long, value_enum, default_value_t = LabelerKind::Offline)]
     pub labeler: LabelerKind,
+    /// The model server of --labeler openai.
+    #[command(flatten)]
+    pub llm: LlmArgs,
     /// Write segmentation.ply as ascii instead of binary little endian.
     #[arg(long)]
     pub ascii: bool,
@@ -113,10 +102,7 @@ fn sam_segmenter(
 /// Runs `tagrasp segment`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let segmenter = segmenter(&args)?;
-    let labeler: Box<dyn Labeler> = match args.labeler {
-        LabelerKind::Offline => Box::new(OfflineLabeler),
-        LabelerKind::Openai => Box::new(OpenAiLabeler::from_env().context("the openai labeler")?),
-    };
+    let labeler = args.labeler.build(&args.llm.config()?)?;
     let object = args.object.load()?;
     let renderer = ViewRenderer::new()?;
     let (frame, views) = renderer

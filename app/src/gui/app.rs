@@ -324,12 +324,21 @@ impl GuiApp {
     pub fn open_archive(&mut self, path: &Path) {
         match pipeline_jobs::load_archive(path) {
             Ok(archive) => {
-                self.notice(format!(
-                    "{}: {} grasps of {:?}",
-                    path.display(),
-                    archive.grasps.len(),
-                    archive.object
-                ));
+                let mismatch = self
+                    .document
+                    .object
+                    .as_ref()
+                    .and_then(|o| archive.check_fits(o).err());
+                match mismatch {
+                    // The operator sees the grasps and decides; the CLI refuses such an archive.
+                    Some(m) => self.error(format!("{}: {m}", path.display())),
+                    None => self.notice(format!(
+                        "{}: {} grasps of {:?}",
+                        path.display(),
+                        archive.grasps.len(),
+                        archive.object
+                    )),
+                }
                 self.document.archive = Some(archive);
                 self.document.archive_path = Some(path.to_path_buf());
                 self.document.dirty = true;

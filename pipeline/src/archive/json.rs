@@ -67,6 +67,17 @@ pub fn from_json(text: &str, path: &Path) -> Result<Archive, ArchiveError> {
             format!("format {:?}, expected {FORMAT:?}", file.format),
         ));
     }
+    let max_width = file.gripper.max_width;
+    if !(max_width.is_finite() && max_width > 0.0 && max_width <= super::MAX_GRIPPER_WIDTH) {
+        return Err(ArchiveError::format(
+            path,
+            format!(
+                "gripper {:?}: max_width {max_width} m is not a parallel-jaw hand's opening (0 to {} m)",
+                file.gripper.name,
+                super::MAX_GRIPPER_WIDTH
+            ),
+        ));
+    }
     let mut grasps = Vec::with_capacity(file.grasps.len());
     for (i, g) in file.grasps.into_iter().enumerate() {
         let object_from_hand = g.pose.to_isometry().ok_or_else(|| {
@@ -80,6 +91,21 @@ pub fn from_json(text: &str, path: &Path) -> Result<Archive, ArchiveError> {
             return Err(ArchiveError::format(
                 path,
                 format!("grasp {i}: width, force, contact must be finite, robustness in [0, 1]"),
+            ));
+        }
+        if g.force < 0.0 {
+            return Err(ArchiveError::format(
+                path,
+                format!("grasp {i}: force {} N is negative", g.force),
+            ));
+        }
+        if g.width > max_width + super::WIDTH_TOLERANCE {
+            return Err(ArchiveError::format(
+                path,
+                format!(
+                    "grasp {i}: width {} m is wider than the gripper opens ({max_width} m)",
+                    g.width
+                ),
             ));
         }
         grasps.push(Grasp {
@@ -187,5 +213,25 @@ pub(crate) mod tests {
         )
         .unwrap();
         assert!(read(&bad).unwrap_err().to_string().contains("robustness"));
+    }
+
+    #[test]
+    fn forces_widths_and_grippers_out_of_range_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let bad = dir.path().join("bad.json");
+        let edited = |edit: &dyn Fn(&mut serde_json::Value)| -> String {
+            let mut v: serde_json::Value =
+                serde_json::from_str(&to_json(&sample_archive())).unwrap();
+            edit(&mut v);
+            std::fs::write(&bad, v.to_string()).unwrap();
+            read(&bad).unwrap_err().to_string()
+        };
+        let err = edited(&|v| v["grasps"][1]["force"] = (-5.0).into());
+        assert!(err.contains("grasp 1: force -5 N is negative"), "{err}");
+        let err = edited(&|v| v["grasps"][2]["width"] = 5.0.into());
+        assert!(err.contains("grasp 2: width 5 m is wider"), "{err}");
+        let err = edited(&|v| v["gripper"]["max_width"] = 5.0.into());
+        assert!(err.contains("max_width 5 m"), "{err}");
+        assert!(err.contains("bad.json"), "{err}");
     }
 }

@@ -57,6 +57,112 @@ pub mod graspnet;
 pub mod json;
 pub mod npz;
 
+/// The widest opening an archive's gripper may declare (m): wider than any parallel-jaw hand.
+pub const MAX_GRIPPER_WIDTH: f32 = 0.5;
+/// How far a grasp's width may exceed its gripper's opening (m), for rounding in other tools.
+pub const WIDTH_TOLERANCE: f32 = 0.001;
+/// A grasp's contact point farther than this from every point of the object is off its
+/// surface (m): the archive was made for another object or in another frame.
+pub const MAX_CONTACT_OFFSET: f32 = 0.01;
+
+/// Why an archive does not fit the object it is used on.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ArchiveMismatch {
+    /// The archive names another object.
+    #[error("the archive was made for {archive:?}, not {object:?}")]
+    OtherObject {
+        /// The archive's object.
+        archive: String,
+        /// The object it is used on.
+        object: String,
+    },
+    /// Grasps lie away from the object's surface.
+    #[error(
+        "{off} of {total} grasps have their contact point more than {:.0} mm from the object's surface (farthest {farthest:.3} m, grasp {worst}): the archive is for another object or in another frame",
+        limit * 1000.0
+    )]
+    OffSurface {
+        /// Grasps off the surface.
+        off: usize,
+        /// Grasps in the archive.
+        total: usize,
+        /// The largest distance (m).
+        farthest: f32,
+        /// The index of the farthest grasp.
+        worst: usize,
+        /// The distance allowed (m).
+        limit: f32,
+    },
+}
+
+impl Archive {
+    /// Checks that the archive fits `object`: made for an object of the same name (compared
+    /// without case, spaces, `_` or `-`), and every grasp's contact point within
+    /// [`MAX_CONTACT_OFFSET`] (or three point spacings of a sparse cloud) of the object's points:
+    /// it must lie on the surface it touched.
+    pub fn check_fits(&self, object: &crate::Object) -> Result<(), ArchiveMismatch> {
+        let key = |s: &str| -> String {
+            s.chars()
+                .filter(|c| c.is_alphanumeric())
+                .flat_map(char::to_lowercase)
+                .collect()
+        };
+        if !self.object.trim().is_empty() && key(&self.object) != key(&object.name) {
+            return Err(ArchiveMismatch::OtherObject {
+                archive: self.object.clone(),
+                object: object.name.clone(),
+            });
+        }
+        if self.grasps.is_empty() || object.points.is_empty() {
+            return Ok(());
+        }
+        let mut tree: kiddo::KdTree<f32, 3> = kiddo::KdTree::with_capacity(object.points.len());
+        for (i, p) in object.points.iter().enumerate() {
+            tree.add(&[p.x, p.y, p.z], i as u64);
+        }
+        // A sparse cloud's points are far apart: allow a few point spacings.
+        let step = (object.points.len() / 256).max(1);
+        let mut spacings: Vec<f32> = object
+            .points
+            .iter()
+            .step_by(step)
+            .filter_map(|p| {
+                tree.nearest_n::<kiddo::SquaredEuclidean>(&[p.x, p.y, p.z], 2)
+                    .get(1)
+                    .map(|n| n.distance.sqrt())
+            })
+            .collect();
+        spacings.sort_by(f32::total_cmp);
+        let spacing = spacings.get(spacings.len() / 2).copied().unwrap_or(0.0);
+        let limit = MAX_CONTACT_OFFSET.max(3.0 * spacing);
+        let mut off = 0;
+        let (mut farthest, mut worst) = (0.0f32, 0);
+        for (i, g) in self.grasps.iter().enumerate() {
+            let c = g.contact;
+            let d = tree
+                .nearest_one::<kiddo::SquaredEuclidean>(&[c.x, c.y, c.z])
+                .distance
+                .sqrt();
+            if d > limit {
+                off += 1;
+            }
+            if d > farthest {
+                (farthest, worst) = (d, i);
+            }
+        }
+        if off > 0 {
+            return Err(ArchiveMismatch::OffSurface {
+                off,
+                total: self.grasps.len(),
+                farthest,
+                worst,
+                limit,
+            });
+        }
+        Ok(())
+    }
+}
+
 /// Errors reading or writing archive files; each names the file.
 #[derive(Debug, thiserror::Error)]
 pub enum ArchiveError {
@@ -91,5 +197,71 @@ impl ArchiveError {
             path: path.to_path_buf(),
             source,
         }
+    }
+}
+
+#[cfg(test)]
+mod fit_tests {
+    use super::*;
+    use nalgebra::Isometry3;
+
+    fn sphere(name: &str) -> crate::Object {
+        let points: Vec<Point3<f32>> = (0..2000)
+            .map(|i| {
+                let t = i as f32 * 2.399_963;
+                let z = 1.0 - 2.0 * (i as f32 + 0.5) / 2000.0;
+                let r = (1.0 - z * z).sqrt();
+                Point3::new(0.05 * r * t.cos(), 0.05 * r * t.sin(), 0.05 * z)
+            })
+            .collect();
+        let normals = points.iter().map(|p| p.coords.normalize()).collect();
+        crate::Object {
+            name: name.into(),
+            points,
+            normals,
+            ..crate::Object::default()
+        }
+    }
+
+    fn archive_with(object: &str, contacts: &[Point3<f32>]) -> Archive {
+        Archive {
+            object: object.into(),
+            seed: 0,
+            evaluations: 1,
+            elapsed_s: 0.0,
+            gripper: crate::hand::PandaHand::default().spec(),
+            grasps: contacts
+                .iter()
+                .map(|c| Grasp {
+                    object_from_hand: Isometry3::translation(c.x, c.y, c.z),
+                    width: 0.03,
+                    contact: *c,
+                    force: 50.0,
+                    success: true,
+                    robustness: 1.0,
+                    cell: [0; 3],
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn an_archive_fits_its_own_object_only() {
+        let ball = sphere("ball");
+        let on_surface = [Point3::new(0.05, 0.0, 0.0), Point3::new(0.0, -0.05, 0.0)];
+        assert_eq!(archive_with("Ball", &on_surface).check_fits(&ball), Ok(()));
+        assert!(matches!(
+            archive_with("knife", &on_surface).check_fits(&ball),
+            Err(ArchiveMismatch::OtherObject { .. })
+        ));
+        let far = [on_surface[0], Point3::new(100.0, 0.0, 0.0)];
+        let e = archive_with("ball", &far).check_fits(&ball).unwrap_err();
+        assert!(
+            matches!(e, ArchiveMismatch::OffSurface { off: 1, total: 2, worst: 1, .. }),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("1 of 2 grasps"), "{e}");
+        let inside = [Point3::new(0.0, 0.0, 0.0)];
+        assert!(archive_with("ball", &inside).check_fits(&ball).is_err());
     }
 }

@@ -100,6 +100,16 @@ impl LengthUnit {
         }
     }
 
+    /// The unit's plural name in messages, e.g. `"millimetres"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Metre => "metres",
+            Self::Centimetre => "centimetres",
+            Self::Millimetre => "millimetres",
+            Self::Inch => "inches",
+        }
+    }
+
     /// The unit's symbol, as `--units` takes it.
     pub fn symbol(self) -> &'static str {
         match self {
@@ -242,17 +252,37 @@ pub enum InputError {
     },
     /// The object's size says the file is not in metres.
     #[error(
-        "{}: the object is {} m across (bounding-box diagonal): {hint}; tagrasp expects metres",
+        "{}: the object is {} m across (bounding-box diagonal) with its coordinates read as {}: {hint}",
         .path.display(),
-        significant(*.diagonal_m)
+        significant(*.diagonal_m),
+        .unit.name()
     )]
     Units {
         /// The file.
         path: PathBuf,
-        /// Bounding-box diagonal in the file's units, read as metres.
+        /// Bounding-box diagonal in metres, after the conversion from `unit`.
         diagonal_m: f32,
+        /// The unit the coordinates were read in.
+        unit: LengthUnit,
         /// What the size suggests ("looks like millimetres", ...).
-        hint: &'static str,
+        hint: String,
+    },
+    /// The points do not span a surface: they lie on a line (or at one point).
+    #[error(
+        "{}: the {count} points lie on a line {} m long (no surface to segment or grasp: their spread across it is {} m)",
+        .path.display(),
+        significant(*.length_m),
+        significant(*.spread_m)
+    )]
+    Collinear {
+        /// The file.
+        path: PathBuf,
+        /// Points in the file.
+        count: usize,
+        /// The extent along the line (m).
+        length_m: f32,
+        /// The largest spread across the line (standard deviation, m).
+        spread_m: f32,
     },
     /// The options cannot be honoured.
     #[error("{}: {message}", .path.display())]
@@ -279,6 +309,7 @@ impl InputError {
             | Self::TooFewPoints { path, .. }
             | Self::TooLarge { path, .. }
             | Self::Units { path, .. }
+            | Self::Collinear { path, .. }
             | Self::InvalidOptions { path, .. } => path,
         }
     }
@@ -519,24 +550,68 @@ fn first_non_finite(points: &[Point3<f32>]) -> Option<(usize, [f32; 3])> {
         .map(|i| (i, [points[i].x, points[i].y, points[i].z]))
 }
 
-/// Refuses objects whose size says the file is not in metres.
-fn check_units(points: &[Point3<f32>], path: &Path) -> Result<(), InputError> {
+/// Refuses objects whose size (after the conversion from `unit`) says the unit is wrong.
+fn check_units(points: &[Point3<f32>], unit: LengthUnit, path: &Path) -> Result<(), InputError> {
     let Some((lo, hi)) = bounds_of(points) else {
         return Ok(());
     };
     let diagonal_m = (hi - lo).norm();
     let hint = if diagonal_m > MAX_DIAGONAL_M {
-        "larger than 10 m, looks like millimetres or centimetres (give the file's unit: --units mm, or File units in the GUI)"
+        let smaller = match unit {
+            LengthUnit::Metre => "millimetres or centimetres",
+            _ => "a smaller unit",
+        };
+        format!(
+            "larger than 10 m, the file looks like {smaller} (give the file's unit: --units mm, or File units in the GUI)"
+        )
     } else if diagonal_m < MIN_DIAGONAL_M {
-        "smaller than 1 mm, looks like kilometres (or a scale error)"
+        match unit {
+            LengthUnit::Metre => {
+                "smaller than 1 mm, the file looks like kilometres (or a scale error)".to_owned()
+            }
+            other => format!(
+                "smaller than 1 mm: the file looks like it is in metres already, not {} (drop --units {other})",
+                other.name()
+            ),
+        }
     } else {
         return Ok(());
     };
     Err(InputError::Units {
         path: path.to_path_buf(),
         diagonal_m,
+        unit,
         hint,
     })
+}
+
+/// Refuses a cloud whose points lie on a line: its spread across its main direction is under a
+/// thousandth of its length (a mesh of such points has no area and is refused the same way).
+fn check_not_collinear(points: &[Point3<f32>], path: &Path) -> Result<(), InputError> {
+    let n = points.len() as f64;
+    let mean = points
+        .iter()
+        .fold(Vector3::<f64>::zeros(), |a, p| a + p.coords.cast::<f64>())
+        / n;
+    let mut covariance = nalgebra::Matrix3::<f64>::zeros();
+    for p in points {
+        let d = p.coords.cast::<f64>() - mean;
+        covariance += d * d.transpose();
+    }
+    covariance /= n;
+    let mut eigen: Vec<f64> = covariance.symmetric_eigenvalues().iter().copied().collect();
+    eigen.sort_by(|a, b| b.total_cmp(a));
+    let (along, across) = (eigen[0].max(0.0).sqrt(), eigen[1].max(0.0).sqrt());
+    if across <= 1e-3 * along || across < 1e-7 {
+        let length_m = bounds_of(points).map_or(0.0, |(lo, hi)| (hi - lo).norm());
+        return Err(InputError::Collinear {
+            path: path.to_path_buf(),
+            count: points.len(),
+            length_m,
+            spread_m: across as f32,
+        });
+    }
+    Ok(())
 }
 
 /// Signed volume enclosed by a mesh (m³): positive when its triangles are counter-clockwise seen
@@ -637,7 +712,7 @@ fn object_from_mesh(
             triangles: file_triangles,
         });
     }
-    check_units(&welded.vertices, path)?;
+    check_units(&welded.vertices, opts.unit, path)?;
     let mut welded = welded;
     if signed_volume(&welded) < 0.0 {
         tracing::info!(path = %path.display(), "mesh is inside out (negative volume); flipping its triangles");
@@ -691,7 +766,8 @@ fn object_from_cloud(
         });
     }
     to_metres(&mut points, opts.unit);
-    check_units(&points, path)?;
+    check_units(&points, opts.unit, path)?;
+    check_not_collinear(&points, path)?;
     let kept: Vec<usize> = if points.len() > opts.num_points {
         let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
         let mut kept = rand::seq::index::sample(&mut rng, points.len(), opts.num_points).into_vec();

@@ -13,7 +13,7 @@ use super::offline::{assign, segment_features};
 use super::{LabelError, LabelInput, Labeler, check_text, normalize_label};
 use crate::ViewImage;
 use crate::export::draw::{draw_numbered, png_bytes};
-use crate::llm::{ChatMessage, LlmClient, LlmConfig, quote};
+use crate::llm::{ChatMessage, JsonSchema, LlmClient, LlmConfig, quote};
 use image::RgbaImage;
 use serde_json::Value;
 
@@ -45,7 +45,45 @@ impl OpenAiLabeler {
     /// A labeler configured from the environment (see [`LlmConfig::from_env`]); a missing key is
     /// an error before any request.
     pub fn from_env() -> Result<Self, LabelError> {
-        Ok(Self::new(LlmClient::from_env(LlmConfig::from_env())?))
+        Ok(Self::new(LlmClient::from_env(LlmConfig::from_env()?)?))
+    }
+}
+
+/// The structured-output schema of the candidate list: 1 to [`MAX_CANDIDATES`] strings.
+pub fn candidates_schema() -> JsonSchema {
+    JsonSchema {
+        name: "candidate_labels".to_owned(),
+        schema: serde_json::json!({
+            "type": "object",
+            "properties": {"labels": {
+                "type": "array", "items": {"type": "string"},
+                "minItems": 1, "maxItems": MAX_CANDIDATES,
+            }},
+            "required": ["labels"],
+            "additionalProperties": false,
+        }),
+    }
+}
+
+/// The structured-output schema of the mask labels: every mask number a key, every value one of
+/// the candidates (an `enum`).
+pub fn mask_labels_schema(numbers: &[usize], candidates: &[String]) -> JsonSchema {
+    let keys: Vec<String> = numbers.iter().map(usize::to_string).collect();
+    let properties: serde_json::Map<String, Value> = keys
+        .iter()
+        .map(|k| (k.clone(), serde_json::json!({"type": "string", "enum": candidates})))
+        .collect();
+    JsonSchema {
+        name: "mask_labels".to_owned(),
+        schema: serde_json::json!({
+            "type": "object",
+            "properties": {"labels": {
+                "type": "object", "properties": properties,
+                "required": keys, "additionalProperties": false,
+            }},
+            "required": ["labels"],
+            "additionalProperties": false,
+        }),
     }
 }
 
@@ -152,7 +190,11 @@ impl Labeler for OpenAiLabeler {
             ChatMessage::system(SYSTEM),
             ChatMessage::user_with_images(prompt, vec![png]),
         ];
-        Ok(self.client.chat_json(&messages, &parse_candidates)?)
+        Ok(self.client.chat_structured(
+            &messages,
+            Some(&candidates_schema()),
+            &parse_candidates,
+        )?)
     }
 
     fn label_segments(&self, input: &LabelInput<'_>) -> Result<Vec<String>, LabelError> {
@@ -226,9 +268,12 @@ impl Labeler for OpenAiLabeler {
             ChatMessage::system(SYSTEM),
             ChatMessage::user_with_images(prompt, pngs),
         ];
-        let answer = self.client.chat_json(&messages, &|v: &Value| {
-            parse_mask_labels(v, &numbers, &candidates)
-        })?;
+        let schema = mask_labels_schema(&numbers, &candidates);
+        let answer = self
+            .client
+            .chat_structured(&messages, Some(&schema), &|v: &Value| {
+                parse_mask_labels(v, &numbers, &candidates)
+            })?;
         for (s, label) in visible.iter().zip(answer) {
             labels[*s] = label;
         }

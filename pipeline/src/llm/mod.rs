@@ -2,17 +2,26 @@
 //! retries with exponential backoff on 429/5xx/timeouts (honouring `Retry-After`), answers
 //! checked by the caller and retried with the error in the conversation, and a disk cache.
 //!
-//! Configuration ([`LlmConfig::from_env`]): `TAGRASP_LLM_BASE_URL` (default
-//! `https://api.openai.com/v1`), `TAGRASP_LLM_MODEL` (default `gpt-4o`), the key from
-//! `OPENAI_API_KEY` (never logged or written), the cache in `TAGRASP_CACHE_DIR` or
-//! `~/.cache/tagrasp`. Works with OpenAI, and local Ollama, vLLM or llama.cpp servers.
+//! Configuration ([`LlmConfig::from_env`], one for the labeler and the reasoner):
+//! `TAGRASP_LLM_BASE_URL` (default `https://api.openai.com/v1`), `TAGRASP_LLM_MODEL` (default
+//! `gpt-4o`), the key from `OPENAI_API_KEY` (never logged or written), the cache in
+//! `TAGRASP_CACHE_DIR` or `~/.cache/tagrasp`, the per-request timeout `TAGRASP_LLM_TIMEOUT_S`
+//! (default 30) and the deadline of one answer, all retries included, `TAGRASP_LLM_DEADLINE_S`
+//! (default 110). Works with OpenAI, and local Ollama, vLLM or llama.cpp servers.
+//!
+//! Answers are asked for as structured output (`response_format` of type `json_schema`, the
+//! caller's schema, e.g. the vocabulary's labels as an `enum`), which OpenAI, vLLM, llama.cpp's
+//! server and Ollama constrain decoding to; a server that refuses the schema (HTTP 400 or 422) is
+//! asked again in plain JSON mode, and so is every later request of that client. The answer is
+//! validated by the caller either way.
 
 use base64::Engine as _;
 use serde_json::{Value, json};
 use sha2::{Digest as _, Sha256};
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::time::Duration;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 /// Default server.
 pub const DEFAULT_BASE_URL: &str = "https://api.openai.com/v1";
@@ -20,6 +29,16 @@ pub const DEFAULT_BASE_URL: &str = "https://api.openai.com/v1";
 pub const DEFAULT_MODEL: &str = "gpt-4o";
 /// The environment variable holding the API key.
 pub const API_KEY_VAR: &str = "OPENAI_API_KEY";
+/// The environment variable of the server's base URL.
+pub const BASE_URL_VAR: &str = "TAGRASP_LLM_BASE_URL";
+/// The environment variable of the model name.
+pub const MODEL_VAR: &str = "TAGRASP_LLM_MODEL";
+/// The environment variable of the answer cache folder.
+pub const CACHE_DIR_VAR: &str = "TAGRASP_CACHE_DIR";
+/// The environment variable of one request's timeout, in seconds.
+pub const TIMEOUT_VAR: &str = "TAGRASP_LLM_TIMEOUT_S";
+/// The environment variable of one answer's deadline (every retry included), in seconds.
+pub const DEADLINE_VAR: &str = "TAGRASP_LLM_DEADLINE_S";
 
 /// Why a request to the language model failed.
 #[derive(Debug, thiserror::Error)]
@@ -69,6 +88,22 @@ pub enum LlmError {
         /// The caller's last objection.
         last_error: String,
     },
+    /// The answer's deadline passed before the server gave a usable reply.
+    #[error(
+        "{url}: no answer within the deadline of {deadline_s:.1} s ({attempts} attempts in {elapsed_s:.1} s; last: {last}); set {DEADLINE_VAR} or {TIMEOUT_VAR} to wait longer"
+    )]
+    DeadlineExceeded {
+        /// The endpoint.
+        url: String,
+        /// The deadline (s).
+        deadline_s: f64,
+        /// Time spent (s).
+        elapsed_s: f64,
+        /// HTTP attempts made.
+        attempts: u32,
+        /// The last fault.
+        last: String,
+    },
     /// The cache could not be written.
     #[error("LLM cache {path}: {source}")]
     Cache {
@@ -80,7 +115,7 @@ pub enum LlmError {
 }
 
 /// Where the client sends requests and how patiently.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct LlmConfig {
     /// Base URL, e.g. `https://api.openai.com/v1` (the client posts to `<base>/chat/completions`).
     pub base_url: String,
@@ -88,8 +123,11 @@ pub struct LlmConfig {
     pub model: String,
     /// The environment variable the key is read from.
     pub api_key_var: String,
-    /// Timeout of one request.
+    /// Timeout of one HTTP request.
     pub timeout: Duration,
+    /// Longest time one answer may take, every HTTP attempt, backoff and re-asked answer
+    /// included; a server that stays silent is given up after it.
+    pub deadline: Duration,
     /// HTTP attempts per answer (retries on 429, 5xx, timeouts and connection errors).
     pub max_http_attempts: u32,
     /// First backoff; doubled on each retry.
@@ -100,8 +138,11 @@ pub struct LlmConfig {
     pub max_answer_attempts: u32,
     /// The disk cache folder; `None` disables the cache.
     pub cache_dir: Option<PathBuf>,
-    /// Ask for `response_format: {"type": "json_object"}` (OpenAI, vLLM, Ollama support it).
+    /// Ask for `response_format: {"type": "json_object"}` when the caller gives no schema, and
+    /// as the fallback for a server that refuses one.
     pub json_mode: bool,
+    /// Ask for structured output (`json_schema`) when the caller gives a schema.
+    pub structured_output: bool,
 }
 
 impl Default for LlmConfig {
@@ -110,32 +151,62 @@ impl Default for LlmConfig {
             base_url: DEFAULT_BASE_URL.to_owned(),
             model: DEFAULT_MODEL.to_owned(),
             api_key_var: API_KEY_VAR.to_owned(),
-            timeout: Duration::from_secs(90),
+            timeout: Duration::from_secs(30),
+            deadline: Duration::from_secs(110),
             max_http_attempts: 5,
             initial_backoff: Duration::from_secs(1),
             max_backoff: Duration::from_secs(60),
             max_answer_attempts: 3,
             cache_dir: None,
             json_mode: true,
+            structured_output: true,
         }
     }
 }
 
 impl LlmConfig {
-    /// The defaults with `TAGRASP_LLM_BASE_URL`, `TAGRASP_LLM_MODEL` and the cache folder
-    /// (`TAGRASP_CACHE_DIR`, else `~/.cache/tagrasp`) from the environment.
-    pub fn from_env() -> Self {
-        let var = |k: &str| std::env::var(k).ok().filter(|v| !v.trim().is_empty());
-        let cache_dir = var("TAGRASP_CACHE_DIR")
+    /// The defaults with the server, model, cache folder, timeout and deadline from the
+    /// environment (the module documentation lists the variables); the one configuration of the
+    /// labeler and the reasoner. A timeout that is not a positive number of seconds is an error.
+    pub fn from_env() -> Result<Self, LlmError> {
+        Self::from_vars(|k| std::env::var(k).ok())
+    }
+
+    /// [`LlmConfig::from_env`] over any source of variables (tests give a map).
+    pub fn from_vars(get: impl Fn(&str) -> Option<String>) -> Result<Self, LlmError> {
+        let var = |k: &str| get(k).filter(|v| !v.trim().is_empty());
+        let cache_dir = var(CACHE_DIR_VAR)
             .map(PathBuf::from)
             .or_else(|| var("HOME").map(|h| PathBuf::from(h).join(".cache").join("tagrasp")));
-        Self {
-            base_url: var("TAGRASP_LLM_BASE_URL").unwrap_or_else(|| DEFAULT_BASE_URL.to_owned()),
-            model: var("TAGRASP_LLM_MODEL").unwrap_or_else(|| DEFAULT_MODEL.to_owned()),
+        let mut config = Self {
+            base_url: var(BASE_URL_VAR).unwrap_or_else(|| DEFAULT_BASE_URL.to_owned()),
+            model: var(MODEL_VAR).unwrap_or_else(|| DEFAULT_MODEL.to_owned()),
             cache_dir,
             ..Self::default()
+        };
+        if let Some(v) = var(TIMEOUT_VAR) {
+            config.timeout = seconds(TIMEOUT_VAR, &v)?;
         }
+        if let Some(v) = var(DEADLINE_VAR) {
+            config.deadline = seconds(DEADLINE_VAR, &v)?;
+        }
+        Ok(config)
     }
+}
+
+/// A positive, finite number of seconds, or an error naming `what`.
+pub fn seconds(what: &str, text: &str) -> Result<Duration, LlmError> {
+    text.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|s| s.is_finite() && *s > 0.0 && *s < 1e7)
+        .map(Duration::from_secs_f64)
+        .ok_or_else(|| {
+            LlmError::Config(format!(
+                "{what} = {:?} is not a positive number of seconds",
+                text.chars().take(40).collect::<String>()
+            ))
+        })
 }
 
 /// One part of a message.
@@ -230,6 +301,8 @@ pub struct LlmClient {
     config: LlmConfig,
     api_key: String,
     agent: ureq::Agent,
+    /// Set once the server has refused a `json_schema` response format.
+    schema_refused: AtomicBool,
 }
 
 impl std::fmt::Debug for LlmClient {
@@ -245,6 +318,8 @@ impl std::fmt::Debug for LlmClient {
 enum Attempt {
     /// Worth retrying, after at least this long (from `Retry-After`), with a description.
     Retry(Option<Duration>, String),
+    /// The server refused the request's `json_schema` response format (HTTP 400 or 422).
+    SchemaRefused(LlmError),
     /// Not worth retrying.
     Fatal(LlmError),
 }
@@ -273,6 +348,11 @@ impl LlmClient {
         if config.model.trim().is_empty() {
             return Err(LlmError::Config("the model name is empty".into()));
         }
+        if config.timeout.is_zero() || config.deadline.is_zero() {
+            return Err(LlmError::Config(
+                "the request timeout and the deadline must be positive".into(),
+            ));
+        }
         // ring is the workspace's rustls provider (no C toolchain needed); rustls 0.23.48 marks
         // its default set deprecated only for lacking post-quantum key exchange.
         #[allow(deprecated)]
@@ -291,6 +371,7 @@ impl LlmClient {
             config,
             api_key: api_key.trim().to_owned(),
             agent,
+            schema_refused: AtomicBool::new(false),
         })
     }
 
@@ -315,18 +396,25 @@ impl LlmClient {
         messages: &[ChatMessage],
         validate: &dyn Fn(&Value) -> Result<T, String>,
     ) -> Result<T, LlmError> {
+        self.chat_structured(messages, None, validate)
+    }
+
+    /// As [`LlmClient::chat_json`], asking for structured output that follows `schema` (a JSON
+    /// schema, `{"name": .., "schema": ..}` is built around it), falling back to plain JSON mode
+    /// on a server that refuses it. The whole call, every retry included, ends by
+    /// [`LlmConfig::deadline`].
+    pub fn chat_structured<T>(
+        &self,
+        messages: &[ChatMessage],
+        schema: Option<&JsonSchema>,
+        validate: &dyn Fn(&Value) -> Result<T, String>,
+    ) -> Result<T, LlmError> {
+        let deadline = Deadline::new(self.config.deadline);
         let mut conversation = messages.to_vec();
         let mut last_error = String::new();
         let attempts = self.config.max_answer_attempts.max(1);
         for attempt in 1..=attempts {
-            let body = self.request_body(&conversation);
-            let key = self.cache_key(&body);
-            let cached = self.cache_read(&key);
-            let from_cache = cached.is_some();
-            let text = match cached {
-                Some(t) => t,
-                None => self.complete(&body)?,
-            };
+            let (text, from_cache, key) = self.answer_text(&conversation, schema, &deadline)?;
             let checked = parse_json_answer(&text).and_then(|v| validate(&v));
             match checked {
                 Ok(answer) => {
@@ -351,14 +439,54 @@ impl LlmClient {
         })
     }
 
-    /// The request body for a conversation.
-    fn request_body(&self, conversation: &[ChatMessage]) -> Value {
+    /// One answer's text for a conversation, from the cache or the server (asking again in plain
+    /// JSON mode when the server refuses the schema), with the cache key of the request that
+    /// produced it.
+    fn answer_text(
+        &self,
+        conversation: &[ChatMessage],
+        schema: Option<&JsonSchema>,
+        deadline: &Deadline,
+    ) -> Result<(String, bool, String), LlmError> {
+        let use_schema = schema.filter(|_| {
+            self.config.structured_output && !self.schema_refused.load(Ordering::Relaxed)
+        });
+        let body = self.request_body(conversation, use_schema);
+        let key = self.cache_key(&body);
+        if let Some(text) = self.cache_read(&key) {
+            return Ok((text, true, key));
+        }
+        match self.complete(&body, deadline) {
+            Ok(text) => Ok((text, false, key)),
+            Err(Failure::SchemaRefused(e)) => {
+                tracing::warn!(error = %e, "the server refused the JSON schema; asking in plain JSON mode");
+                self.schema_refused.store(true, Ordering::Relaxed);
+                let body = self.request_body(conversation, None);
+                let key = self.cache_key(&body);
+                if let Some(text) = self.cache_read(&key) {
+                    return Ok((text, true, key));
+                }
+                self.complete(&body, deadline)
+                    .map(|text| (text, false, key))
+                    .map_err(Failure::into_error)
+            }
+            Err(Failure::Other(e)) => Err(e),
+        }
+    }
+
+    /// The request body for a conversation; with a schema, structured output.
+    fn request_body(&self, conversation: &[ChatMessage], schema: Option<&JsonSchema>) -> Value {
         let mut body = json!({
             "model": self.config.model,
             "messages": conversation.iter().map(ChatMessage::to_json).collect::<Vec<_>>(),
             "temperature": 0,
         });
-        if self.config.json_mode {
+        if let Some(schema) = schema {
+            body["response_format"] = json!({
+                "type": "json_schema",
+                "json_schema": {"name": schema.name, "strict": true, "schema": schema.schema},
+            });
+        } else if self.config.json_mode {
             body["response_format"] = json!({"type": "json_object"});
         }
         body
@@ -400,15 +528,33 @@ impl LlmClient {
         })
     }
 
-    /// One answer's text, with HTTP retries.
-    fn complete(&self, body: &Value) -> Result<String, LlmError> {
+    /// One answer's text, with HTTP retries, each request's timeout cut to what is left of the
+    /// deadline.
+    fn complete(&self, body: &Value, deadline: &Deadline) -> Result<String, Failure> {
         let url = self.endpoint();
         let attempts = self.config.max_http_attempts.max(1);
         let mut last = String::new();
+        let mut made = 0;
+        let out_of_time = |made: u32, last: String| {
+            Failure::Other(LlmError::DeadlineExceeded {
+                url: url.clone(),
+                deadline_s: deadline.total.as_secs_f64(),
+                elapsed_s: deadline.started.elapsed().as_secs_f64(),
+                attempts: made,
+                last: if last.is_empty() {
+                    "no request could be made".to_owned()
+                } else {
+                    last
+                },
+            })
+        };
         for attempt in 0..attempts {
-            match self.post_once(&url, body) {
+            let Some(left) = deadline.left() else {
+                return Err(out_of_time(made, last));
+            };
+            made += 1;
+            match self.post_once(&url, body, self.config.timeout.min(left)) {
                 Ok(text) => return Ok(text),
-                Err(Attempt::Fatal(e)) => return Err(e),
                 Err(Attempt::Retry(retry_after, why)) => {
                     last = why;
                     if attempt + 1 == attempts {
@@ -422,22 +568,34 @@ impl LlmClient {
                         .unwrap_or(backoff)
                         .max(backoff)
                         .min(self.config.max_backoff);
+                    match deadline.left() {
+                        Some(left) if left > wait => {}
+                        _ => return Err(out_of_time(made, last)),
+                    }
                     tracing::warn!(attempt = attempt + 1, wait_s = wait.as_secs_f32(), fault = %last, "LLM request failed; retrying");
                     std::thread::sleep(wait);
                 }
+                Err(Attempt::SchemaRefused(e)) => return Err(Failure::SchemaRefused(e)),
+                Err(Attempt::Fatal(e)) => return Err(Failure::Other(e)),
             }
         }
-        Err(LlmError::RetriesExhausted {
+        if deadline.left().is_none() {
+            return Err(out_of_time(made, last));
+        }
+        Err(Failure::Other(LlmError::RetriesExhausted {
             url,
             attempts,
             last,
-        })
+        }))
     }
 
-    fn post_once(&self, url: &str, body: &Value) -> Result<String, Attempt> {
+    fn post_once(&self, url: &str, body: &Value, timeout: Duration) -> Result<String, Attempt> {
         let response = self
             .agent
             .post(url)
+            .config()
+            .timeout_global(Some(timeout))
+            .build()
             .header("Authorization", &format!("Bearer {}", self.api_key))
             .header("Content-Type", "application/json")
             .send(body.to_string().as_bytes());
@@ -471,11 +629,16 @@ impl LlmClient {
             return Err(Attempt::Retry(retry_after, format!("HTTP {status}")));
         }
         if !(200..300).contains(&status) {
-            return Err(Attempt::Fatal(LlmError::Http {
+            let error = LlmError::Http {
                 url: url.to_owned(),
                 status,
                 body: text.chars().take(300).collect(),
-            }));
+            };
+            let sent_schema = body["response_format"]["type"] == "json_schema";
+            if sent_schema && (status == 400 || status == 422) {
+                return Err(Attempt::SchemaRefused(error));
+            }
+            return Err(Attempt::Fatal(error));
         }
         let malformed = |reason: String| {
             Attempt::Fatal(LlmError::Malformed {
@@ -490,6 +653,53 @@ impl LlmClient {
             .as_str()
             .map(str::to_owned)
             .ok_or_else(|| malformed("no choices[0].message.content".into()))
+    }
+}
+
+/// A structured-output schema: a name (letters, digits, `_` and `-`) and a JSON schema.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JsonSchema {
+    /// The schema's name, as `response_format.json_schema.name`.
+    pub name: String,
+    /// The JSON schema of the answer.
+    pub schema: Value,
+}
+
+/// The end of one answer's time.
+struct Deadline {
+    started: Instant,
+    total: Duration,
+}
+
+impl Deadline {
+    fn new(total: Duration) -> Self {
+        Self {
+            started: Instant::now(),
+            total,
+        }
+    }
+
+    /// What is left, or `None` once it has passed.
+    fn left(&self) -> Option<Duration> {
+        self.total
+            .checked_sub(self.started.elapsed())
+            .filter(|d| !d.is_zero())
+    }
+}
+
+/// Why [`LlmClient::complete`] gave no text.
+enum Failure {
+    /// The server refused the `json_schema` response format: ask again without it.
+    SchemaRefused(LlmError),
+    /// Anything else: final.
+    Other(LlmError),
+}
+
+impl Failure {
+    fn into_error(self) -> LlmError {
+        match self {
+            Self::SchemaRefused(e) | Self::Other(e) => e,
+        }
     }
 }
 

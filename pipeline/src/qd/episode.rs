@@ -499,7 +499,7 @@ pub const MAX_LANES: usize = GROUP_SLOTS;
 /// take fewer steps than it: on the mug, 46 % of the random 6-DoF poses that pass the
 /// pre-checks reach the shake, after about 36 closing steps, for 57 steps of shake. With as many
 /// lanes closing as shaking, the shaking world was starved (5.2 of 8 lanes filled); with twice
-/// as many, 2,048 such poses take 9 % fewer instructions (BENCHMARKS.md, session 18).
+/// as many, 2,048 such poses take 9 % fewer instructions (BENCHMARKS.md, "QD archive").
 pub const CLOSING_LANES_PER_LANE: usize = 2;
 
 /// A world with the episode's solver settings, in the hands' frames: no gravity of its own

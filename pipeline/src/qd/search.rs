@@ -137,7 +137,7 @@ pub struct QdConfig {
     pub cell_size: f32,
     /// Standard deviation of the Gaussian mutation (in gene units, genes span [-1, 1]). The
     /// default is QD-Grasp-6DoF's (`--sigma-mut 0.05`): against 0.04 it fills 4-20 % more
-    /// cells for up to 7 % fewer successes (BENCHMARKS.md, session 15).
+    /// cells for up to 7 % fewer successes (BENCHMARKS.md, "The mutation step").
     pub mutation_sigma: f32,
     /// Random genomes evaluated before mutation starts.
     pub initial_random: u64,
@@ -366,6 +366,14 @@ pub fn random_genome(rng: &mut ChaCha8Rng) -> Genome {
 fn mutate(parent: &Genome, sigma: f32, rng: &mut ChaCha8Rng) -> Genome {
     let normal = Normal::new(0.0f32, sigma.max(1e-6)).expect("finite sigma");
     std::array::from_fn(|k| (parent[k] + normal.sample(rng)).clamp(-1.0, 1.0))
+}
+
+impl QdConfig {
+    /// Checks every setting (batch sizes, cell size, friction, force limit, steps, threads), so
+    /// that a caller can refuse bad settings before any other work; the search checks them too.
+    pub fn validate(&self) -> Result<(), QdError> {
+        validate(self)
+    }
 }
 
 fn validate(cfg: &QdConfig) -> Result<(), QdError> {

@@ -83,6 +83,12 @@ pub fn check_inputs(object_name: &str, task: &str, labels: &[String]) -> Result<
     Ok(())
 }
 
+/// Checks a task's text (not empty, at most 200 characters, no control characters), so that a
+/// run can refuse a bad task before its first stage.
+pub fn check_task(task: &str) -> Result<(), ReasonError> {
+    check_text("task", task)
+}
+
 fn check_text(what: &str, text: &str) -> Result<(), ReasonError> {
     if text.trim().is_empty() {
         return Err(ReasonError::BadInput(format!("the {what} is empty")));
@@ -152,41 +158,40 @@ pub fn reason_runs(
 pub enum ReasonerSpec {
     /// [`offline::OfflineReasoner`].
     Offline,
-    /// [`openai::OpenAiReasoner`] over [`crate::llm::LlmClient`].
+    /// [`openai::OpenAiReasoner`] over [`crate::llm::LlmClient`], with the same configuration as
+    /// the openai labeler ([`crate::llm::LlmConfig::from_env`]).
     OpenAi {
-        /// Base URL up to `/v1`.
-        base_url: String,
-        /// Model name.
-        model: String,
-        /// Environment variable holding the API key.
-        api_key_env: String,
-        /// Reply cache folder, if any.
-        cache_dir: Option<std::path::PathBuf>,
+        /// Server, model, key variable, cache, timeout and deadline.
+        config: crate::llm::LlmConfig,
     },
 }
 
 impl ReasonerSpec {
-    /// Parses `offline` or `openai` (also `openai:<model>`). The OpenAI backend reads
-    /// `TAGRASP_OPENAI_BASE_URL` (default `https://api.openai.com/v1`) and the key from
-    /// `OPENAI_API_KEY`; the default model is `gpt-4o`, the paper's.
-    pub fn parse(text: &str, cache_dir: Option<std::path::PathBuf>) -> Result<Self, ReasonError> {
+    /// Parses `offline` or `openai` (also `openai:<model>`, which overrides the configured
+    /// model) over the LLM configuration `llm` (usually [`crate::llm::LlmConfig::from_env`]:
+    /// `TAGRASP_LLM_BASE_URL`, `TAGRASP_LLM_MODEL`, `TAGRASP_CACHE_DIR`, ...).
+    pub fn parse(text: &str, llm: &crate::llm::LlmConfig) -> Result<Self, ReasonError> {
         let (kind, model) = match text.split_once(':') {
-            Some((k, m)) => (k, Some(m)),
+            Some((k, m)) => (k, Some(m.trim())),
             None => (text, None),
         };
         match kind.trim().to_lowercase().as_str() {
             "offline" if model.is_none() => Ok(Self::Offline),
-            "openai" => Ok(Self::OpenAi {
-                base_url: std::env::var("TAGRASP_OPENAI_BASE_URL")
-                    .unwrap_or_else(|_| "https://api.openai.com/v1".to_owned()),
-                model: model
-                    .map(str::to_owned)
-                    .unwrap_or_else(|| "gpt-4o".to_owned()),
-                api_key_env: "OPENAI_API_KEY".to_owned(),
-                cache_dir,
-            }),
+            "openai" => {
+                let mut config = llm.clone();
+                if let Some(model) = model {
+                    if model.is_empty() {
+                        return Err(ReasonError::BadInput(
+                            "\"openai:\" names no model".to_owned(),
+                        ));
+                    }
+                    config.model = model.to_owned();
+                }
+                Ok(Self::OpenAi { config })
+            }
             _ => Err(ReasonError::BadInput(format!(
-                "unknown reasoner {text:?}: use \"offline\" or \"openai\" (\"openai:<model>\")"
+                "unknown reasoner {:?}: use \"offline\" or \"openai\" (\"openai:<model>\")",
+                text.chars().take(40).collect::<String>()
             ))),
         }
     }
@@ -196,20 +201,8 @@ impl ReasonerSpec {
     pub fn build(&self) -> Result<Box<dyn Reasoner>, ReasonError> {
         match self {
             Self::Offline => Ok(Box::new(offline::OfflineReasoner)),
-            Self::OpenAi {
-                base_url,
-                model,
-                api_key_env,
-                cache_dir,
-            } => {
-                let config = crate::llm::LlmConfig {
-                    base_url: base_url.clone(),
-                    model: model.clone(),
-                    api_key_var: api_key_env.clone(),
-                    cache_dir: cache_dir.clone(),
-                    ..crate::llm::LlmConfig::default()
-                };
-                let client = crate::llm::LlmClient::from_env(config)
+            Self::OpenAi { config } => {
+                let client = crate::llm::LlmClient::from_env(config.clone())
                     .map_err(|e| ReasonError::Backend(e.to_string()))?;
                 Ok(Box::new(openai::OpenAiReasoner::new(client)))
             }
@@ -253,15 +246,31 @@ mod tests {
 
     #[test]
     fn specs() {
+        let llm = crate::llm::LlmConfig {
+            base_url: "http://127.0.0.1:9/v1".into(),
+            model: "local-model".into(),
+            ..crate::llm::LlmConfig::default()
+        };
         assert_eq!(
-            ReasonerSpec::parse("offline", None).unwrap(),
+            ReasonerSpec::parse("offline", &llm).unwrap(),
             ReasonerSpec::Offline
         );
-        match ReasonerSpec::parse("openai:gpt-4o-mini", None).unwrap() {
-            ReasonerSpec::OpenAi { model, .. } => assert_eq!(model, "gpt-4o-mini"),
+        match ReasonerSpec::parse("openai:gpt-4o-mini", &llm).unwrap() {
+            ReasonerSpec::OpenAi { config } => {
+                assert_eq!(config.model, "gpt-4o-mini");
+                assert_eq!(config.base_url, llm.base_url, "the configured server");
+            }
             other => panic!("{other:?}"),
         }
-        assert!(ReasonerSpec::parse("oracle", None).is_err());
+        assert_eq!(
+            ReasonerSpec::parse("openai", &llm).unwrap(),
+            ReasonerSpec::OpenAi {
+                config: llm.clone()
+            },
+            "the configured model, server and cache"
+        );
+        assert!(ReasonerSpec::parse("openai:", &llm).is_err());
+        assert!(ReasonerSpec::parse("oracle", &llm).is_err());
         assert_eq!(ReasonerSpec::Offline.build().unwrap().name(), "offline");
     }
 }

@@ -15,7 +15,7 @@
 
 use super::{ReasonError, Reasoner, check_inputs};
 use crate::TaskParts;
-use crate::llm::{ChatMessage, LlmClient, LlmError, parse_json_answer};
+use crate::llm::{ChatMessage, JsonSchema, LlmClient, LlmError, parse_json_answer};
 use serde_json::Value;
 
 /// The system prompt.
@@ -38,6 +38,24 @@ pub fn prompt(object_name: &str, task: &str, labels: &[String]) -> String {
         quote(task),
         labels_json
     )
+}
+
+/// The structured-output schema of the answer: both labels an `enum` of the vocabulary's labels.
+pub fn answer_schema(labels: &[String]) -> JsonSchema {
+    let label = serde_json::json!({"type": "string", "enum": labels});
+    JsonSchema {
+        name: "task_parts".to_owned(),
+        schema: serde_json::json!({
+            "type": "object",
+            "properties": {
+                "grasp_label": label,
+                "task_label": label,
+                "rationale": {"type": "string"},
+            },
+            "required": ["grasp_label", "task_label", "rationale"],
+            "additionalProperties": false,
+        }),
+    }
 }
 
 /// Parses and validates a reply text; returns (grasp_label, task_label, rationale) with the
@@ -109,7 +127,9 @@ impl Reasoner for OpenAiReasoner {
         ];
         let (grasp_label, task_label, rationale) = self
             .client
-            .chat_json(&messages, &|v| validate_answer(v, labels))
+            .chat_structured(&messages, Some(&answer_schema(labels)), &|v| {
+                validate_answer(v, labels)
+            })
             .map_err(|e| match e {
                 LlmError::InvalidAnswer {
                     attempts,
