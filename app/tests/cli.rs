@@ -389,3 +389,104 @@ fn units_that_do_not_fit_name_the_unit_applied() {
         "{line}"
     );
 }
+
+#[test]
+fn each_subcommand_runs_on_a_bundled_object_with_results_on_stdout() {
+    let tmp = tempfile::tempdir().unwrap();
+    let render = run(tagrasp()
+        .args(["render", "--object", "knife", "--size", "64", "--out"])
+        .arg(tmp.path().join("render")));
+    assert!(render.status.success(), "{}", stderr(&render));
+    assert!(files_in(&tmp.path().join("render")).iter().any(|f| f.ends_with(".png")));
+    let segment = run(tagrasp()
+        .args(["segment", "--object", "knife", "--view-size", "64", "--out"])
+        .arg(tmp.path().join("segment")));
+    assert!(segment.status.success(), "{}", stderr(&segment));
+    let stdout = String::from_utf8_lossy(&segment.stdout);
+    assert!(stdout.contains("points"), "{stdout}");
+    for f in ["segmentation.ply", "vocabulary.json"] {
+        assert!(tmp.path().join("segment").join(f).is_file(), "{f}");
+    }
+    let qd = run(tagrasp()
+        .args(["qd", "--object", "knife", "--evals", "200", "--out"])
+        .arg(tmp.path().join("qd")));
+    assert!(qd.status.success(), "{}", stderr(&qd));
+    assert!(String::from_utf8_lossy(&qd.stdout).contains("200 evaluations"));
+    for f in ["archive.json", "archive.npy", "archive.png"] {
+        assert!(tmp.path().join("qd").join(f).is_file(), "{f}");
+    }
+    let planned = run(tagrasp()
+        .args(["run", "--object", "mug", "--task", "pour", "--plan", "--json"])
+        .args(["--view-size", "128", "--archive"])
+        .arg(assets().join("archives/mug.json"))
+        .arg("--out")
+        .arg(tmp.path().join("run")));
+    assert!(planned.status.success(), "{}", stderr(&planned));
+    let summary: serde_json::Value = serde_json::from_slice(&planned.stdout)
+        .unwrap_or_else(|e| panic!("stdout is the JSON summary ({e})"));
+    assert_eq!(summary["format"], "tagrasp-run/1");
+    assert_eq!(summary["task_parts"]["grasp_label"], "handle");
+    assert!(summary["best"]["archive_index"].is_u64(), "{summary}");
+    assert!(summary["warnings"].as_array().unwrap().is_empty());
+    for f in ["grasps.json", "task.json", "plan.json", "segmentation.ply"] {
+        assert!(tmp.path().join("run").join(f).is_file(), "{f}");
+    }
+    let eval = run(tagrasp().args(["eval", "--json"]));
+    assert!(eval.status.success(), "{}", stderr(&eval));
+    let report: serde_json::Value = serde_json::from_slice(&eval.stdout).unwrap();
+    assert_eq!(report["format"], "tagrasp-eval/1", "{report}");
+    // Logs go to stderr without colour codes when it is not a terminal.
+    for output in [&render, &segment, &qd, &planned, &eval] {
+        assert!(!stderr(output).contains('\u{1b}'), "{}", stderr(output));
+        assert!(!String::from_utf8_lossy(&output.stdout).contains('\u{1b}'));
+    }
+}
+
+#[test]
+fn an_unknown_task_is_a_warning_that_names_the_known_ones() {
+    let tmp = tempfile::tempdir().unwrap();
+    let output = run(tagrasp()
+        .args(["run", "--object", "knife", "--task", "juggle", "--until", "reason"])
+        .args(["--view-size", "128", "--json", "--out"])
+        .arg(tmp.path().join("run")));
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(stderr(&output).contains("unknown task \"juggle\""), "{}", stderr(&output));
+    let summary: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let warning = summary["warnings"][0].as_str().unwrap();
+    assert!(warning.contains("hand over") && warning.contains("cut"), "{warning}");
+}
+
+#[test]
+fn help_texts_name_their_placeholders_and_defaults() {
+    let help = run(tagrasp().args(["run", "--help"]));
+    assert!(help.status.success());
+    let text = String::from_utf8_lossy(&help.stdout);
+    assert!(text.contains("--object-xy <X,Y>"), "{text}");
+    assert!(text.contains("[default: 0.5,0]"), "{text}");
+    assert!(!text.contains("<X,Y> <X,Y>"), "{text}");
+    assert!(text.contains("--llm-deadline-s <S>"), "{text}");
+    assert!(text.contains("--force-archive"), "{text}");
+    let help = run(tagrasp().args(["qd", "--help"]));
+    let text = String::from_utf8_lossy(&help.stdout);
+    assert!(text.contains("--keep-partial"), "{text}");
+    let bad = run(tagrasp().args(["run", "--object", "mug"]));
+    assert_eq!(bad.status.code(), Some(2), "clap's usage error");
+    assert!(stderr(&bad).contains("--task"), "{}", stderr(&bad));
+    let unknown = run(tagrasp()
+        .args(["run", "--object", "spork", "--task", "eat", "--out"])
+        .arg(tempfile::tempdir().unwrap().path().join("x")));
+    assert_eq!(unknown.status.code(), Some(1));
+    assert!(error_line(&unknown).contains("spork"), "{}", error_line(&unknown));
+}
+
+#[test]
+fn the_object_placement_takes_one_x_comma_y_value() {
+    for (value, needle) in [("1", "1 numbers"), ("0.4,x", "X,Y in metres"), ("nan,0", "finite")] {
+        let output = run(tagrasp()
+            .args(["run", "--object", "mug", "--task", "pour", "--plan", "--object-xy", value])
+            .arg("--out")
+            .arg(tempfile::tempdir().unwrap().path().join("x")));
+        assert_eq!(output.status.code(), Some(2), "{value}");
+        assert!(stderr(&output).contains(needle), "{value}: {}", stderr(&output));
+    }
+}
