@@ -257,6 +257,9 @@ pub struct RunSummary {
     pub timings: Vec<StageTiming>,
     /// Files written, relative to the output folder, sorted.
     pub files: Vec<String>,
+    /// What the user should know about the inputs (an unknown task, ...), also logged.
+    #[serde(default)]
+    pub warnings: Vec<String>,
 }
 
 impl RunSummary {
@@ -277,6 +280,7 @@ impl RunSummary {
             plan: None,
             timings: Vec::new(),
             files: Vec::new(),
+            warnings: Vec::new(),
         }
     }
 
@@ -331,7 +335,8 @@ pub struct RunConfig {
 }
 
 impl RunConfig {
-    /// The defaults for a task: every stage up to score, the paper's gains, 3 control grasps,
+    /// The defaults for a task: every stage up to score, the default scoring
+    /// ([`crate::score::Scoring::Clearance`]; the paper's gains for `paper`), 3 control grasps,
     /// seed 0, the 10 best grasps drawn.
     pub fn new(task: &str) -> Self {
         Self {
@@ -461,6 +466,23 @@ pub struct RunOutputs {
     pub control_group: Vec<usize>,
 }
 
+/// A warning for a task the offline reasoner's lexicon does not know (it then falls back to
+/// general rules), naming the tasks it knows; `None` for a known task.
+pub fn unknown_task_warning(task: &str) -> Option<String> {
+    use crate::reason::lexicon::{TASK_LEXICON, classify_task};
+    if classify_task(task).1 {
+        return None;
+    }
+    let mut known: Vec<&str> = TASK_LEXICON.iter().map(|(_, sense)| sense.verb).collect();
+    known.sort_unstable();
+    known.dedup();
+    let shown: String = task.chars().take(60).collect();
+    Some(format!(
+        "unknown task {shown:?}: the offline reasoner falls back to its general rules; it knows {}",
+        known.join(", ")
+    ))
+}
+
 /// Runs the pipeline on `object` up to `config.until`, writing each stage's files into `out`,
 /// one log line per stage with its time. Returns the outputs and the summary.
 pub fn run_pipeline(
@@ -472,6 +494,10 @@ pub fn run_pipeline(
 ) -> Result<(RunOutputs, RunSummary), RunError> {
     let mut timer = StageTimer::default();
     let mut summary = RunSummary::new(&object.name, &config.task);
+    if let Some(warning) = unknown_task_warning(&config.task) {
+        tracing::warn!("{warning}");
+        summary.warnings.push(warning);
+    }
     let mut outputs = RunOutputs::default();
     let stage_err = |stage: &'static str| move |message: String| RunError::Stage { stage, message };
     std::fs::create_dir_all(out).map_err(|e| RunError::Stage {
@@ -489,7 +515,7 @@ pub fn run_pipeline(
         let (vocabulary, files) = timer.time(
             "segment",
             || (stages.segment)(object, &outputs.views, out).map_err(stage_err("segment")),
-            |(v, _)| format!("{} labels {:?}", v.labels.len(), v.labels),
+            |(v, _)| format!("{} labels: {}", v.labels.len(), v.labels.join(", ")),
         )?;
         summary.add_files(out, &files);
         summary.labels = vocabulary.labels.clone();
@@ -500,7 +526,7 @@ pub fn run_pipeline(
         let parts = timer.time(
             "reason",
             || reason_stage(reasoner, object, vocabulary, &config.task),
-            |p| format!("grasp {:?}, task {:?}", p.grasp_label, p.task_label),
+            |p| format!("grasp {}, task {}", p.grasp_label, p.task_label),
         )?;
         summary.add_files(out, &[export_task(out, object, &parts)?]);
         summary.task_parts = Some(parts.clone());
@@ -532,12 +558,15 @@ pub fn run_pipeline(
                 )
             },
             |(r, _)| {
+                let best = r.best().map_or_else(
+                    || "no g*".to_owned(),
+                    |b| format!("g* = grasp {}", b.archive_index),
+                );
                 format!(
-                    "{} of {} grasps on {:?}, g* = {:?}",
+                    "{} of {} grasps on {}, {best}",
                     r.num_on_grasp_part(),
                     r.entries.len(),
                     r.grasp_label,
-                    r.best().map(|b| b.archive_index)
                 )
             },
         )?;

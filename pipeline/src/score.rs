@@ -1,15 +1,33 @@
-//! The paper's task score C(g, T) and the ranking of an archive.
+//! The task scores of a grasp and the ranking of an archive.
 //!
 //! For a grasp g with contact point p_g and contact force F:
 //! - L_g = the label of the object point nearest to p_g (a kd-tree over all points);
-//! - d_task = the distance from p_g to the nearest point of the L_task part (a kd-tree over it);
-//! - C(g, T) = K_force F + K_dist d_task if L_g = L_grasp, else 0.
+//! - d_task = the distance from p_g to the nearest point of the L_task part (a kd-tree over it).
 //!
-//! Defaults K_force = 10, K_dist = 1 (the paper's). With F in N and d_task in m the distance term
-//! is small; [`ScoreConfig::normalized`] uses F / max F (max over the archive's successful grasps)
-//! and d_task / (the object's bounding-box diagonal) instead, so both terms are in [0, 1] and the
-//! gains weigh them directly. Only successful grasps (`success`) can score; a failed grasp has
-//! C = 0 and is never in the control group. g* = argmax C, ties to the earlier archive index.
+//! [`Scoring::Paper`] is exactly the paper's C(g, T) = K_force F + K_dist d_task if L_g =
+//! L_grasp, else 0, with K_force = 10, K_dist = 1 by default. With F in N and d_task in m the
+//! distance term is small, and F sits near the gripper's 70 N cap on most held grasps, so
+//! K_force F decides alone: on the knife, cut, g* lies 11 mm from the blade.
+//! [`ScoreConfig::normalized`] uses F / max F (max over the archive's successful grasps) and
+//! d_task / (the object's bounding-box diagonal) instead, so both terms are in [0, 1] and the
+//! gains weigh them directly.
+//!
+//! The other scorings are task-aware rankings measured against it on the development set
+//! (`tagrasp eval --grasps`, `pipeline/tests/reason_gt.rs`); each scores the grasps on L_grasp
+//! above 0 and orders them by tiers, the score being the tier plus a fraction in [0, 1):
+//! - [`Scoring::Threshold`]: force as a threshold: a grasp pressing with at least
+//!   [`FORCE_SHARE`] of the gripper's force cap is firm, and among firm grasps the one farthest
+//!   from L_task wins (2 + d_task / diagonal); weaker grasps follow by force.
+//! - [`Scoring::Lexicographic`]: d_task first (to the millimetre), then F.
+//! - [`Scoring::Clearance`] (the default): the grasp's finger pads should close on L_grasp alone.
+//!   Tier 1 for the grasps whose pads' footprint ([`pad_footprint`]: the object's points
+//!   between the pads) holds a point of another part, tier 3 for those that touch L_grasp
+//!   only; within each tier as [`Scoring::Threshold`]. Why: a contact point on L_grasp
+//!   says nothing about the 19 mm pads around it, and where the force saturates the distance
+//!   from L_task must decide.
+//!
+//! Only successful grasps (`success`) can score; a failed grasp has C = 0 and is never in the
+//! control group. g* = argmax C, ties to the earlier archive index.
 
 use crate::{Archive, Object, Vocabulary};
 use kiddo::SquaredEuclidean;
@@ -18,9 +36,76 @@ use nalgebra::Point3;
 use rand::SeedableRng as _;
 use rayon::prelude::*;
 
-/// Gains of the score and whether it is normalised.
+/// The share of the gripper's force cap at which a grasp counts as firm in the tiered
+/// scorings: the held grasps of the bundled archives press with 59-75 N (10th to 90th
+/// percentile) against the Panda's 70 N, so nearly every held grasp is firm and the distance
+/// from L_task decides among them.
+pub const FORCE_SHARE: f32 = 0.8;
+
+/// Margin (m) added around the pads' closing region when collecting [`pad_footprint`]: the
+/// sampled surface points that the pads press on lie up to the sampling's spacing outside it.
+pub const PAD_MARGIN_M: f32 = 0.002;
+
+/// Which ranking of the archive (see the module documentation).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Scoring {
+    /// The paper's C(g, T) = K_force F + K_dist d_task (normalised with `normalized`).
+    Paper,
+    /// Force as a threshold, then the distance from L_task.
+    Threshold,
+    /// The distance from L_task, then the force.
+    Lexicographic,
+    /// Pads on L_grasp only first, then as [`Scoring::Threshold`].
+    #[default]
+    Clearance,
+}
+
+impl Scoring {
+    /// Every scoring, the paper's first.
+    pub const ALL: [Scoring; 4] = [
+        Scoring::Paper,
+        Scoring::Threshold,
+        Scoring::Lexicographic,
+        Scoring::Clearance,
+    ];
+
+    /// The name used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Paper => "paper",
+            Self::Threshold => "threshold",
+            Self::Lexicographic => "lexicographic",
+            Self::Clearance => "clearance",
+        }
+    }
+
+    /// The scoring of a name ([`Scoring::name`]).
+    pub fn parse(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.name() == name.trim())
+    }
+
+    /// The scoring a file names when it names none: files written before the scorings existed
+    /// were ranked by the paper's score.
+    pub fn unnamed() -> Self {
+        Self::Paper
+    }
+}
+
+impl std::fmt::Display for Scoring {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The scoring, its gains (used by [`Scoring::Paper`]) and whether they are normalised.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ScoreConfig {
+    /// Which ranking.
+    #[serde(default = "Scoring::unnamed")]
+    pub scoring: Scoring,
     /// K_force (per N, or per unit of F / max F when normalised).
     pub k_force: f32,
     /// K_dist (per m, or per unit of d_task / diagonal when normalised).
@@ -32,9 +117,28 @@ pub struct ScoreConfig {
 impl Default for ScoreConfig {
     fn default() -> Self {
         Self {
+            scoring: Scoring::default(),
             k_force: 10.0,
             k_dist: 1.0,
             normalized: false,
+        }
+    }
+}
+
+impl ScoreConfig {
+    /// The paper's score at its gains (K_force = 10, K_dist = 1, not normalised).
+    pub fn paper() -> Self {
+        Self {
+            scoring: Scoring::Paper,
+            ..Self::default()
+        }
+    }
+
+    /// `scoring` at the default gains.
+    pub fn with_scoring(scoring: Scoring) -> Self {
+        Self {
+            scoring,
+            ..Self::default()
         }
     }
 }
@@ -96,6 +200,9 @@ pub struct Ranking {
     pub max_force: f32,
     /// The object's bounding-box diagonal (m), the distance normaliser.
     pub diagonal: f32,
+    /// The force at which a grasp is firm in the tiered scorings (N): [`FORCE_SHARE`] of the
+    /// gripper's cap (of `max_force` when the archive gives no cap).
+    pub firm_force: f32,
 }
 
 impl Ranking {
@@ -155,6 +262,15 @@ impl PointIndex {
         })
     }
 
+    /// Indices of the points within `radius` (m) of `p`, in no order.
+    pub fn within(&self, p: &Point3<f32>, radius: f32) -> Vec<usize> {
+        self.tree
+            .within_unsorted::<SquaredEuclidean>(&[p.x, p.y, p.z], radius * radius)
+            .into_iter()
+            .map(|n| (n.item as usize).min(self.len - 1))
+            .collect()
+    }
+
     /// Index (into the slice it was built from) and distance (m) of the nearest point.
     pub fn nearest(&self, p: &Point3<f32>) -> (usize, f32) {
         let n = self.tree.nearest_one::<SquaredEuclidean>(&[p.x, p.y, p.z]);
@@ -163,6 +279,31 @@ impl PointIndex {
             n.distance.max(0.0).sqrt(),
         )
     }
+}
+
+/// The object's points between a grasp's finger pads: the pads' closing region at the grasp's
+/// opening (the Panda hand's pads, `hand`), grown by [`PAD_MARGIN_M`], placed at the grasp's
+/// pose. Indices into `points`, ascending.
+pub fn pad_footprint(
+    points: &[Point3<f32>],
+    index: &PointIndex,
+    grasp: &crate::Grasp,
+    hand: &crate::hand::PandaHand,
+) -> Vec<usize> {
+    let region = hand.closing_region(grasp.width.max(0.0));
+    let half = region.half_extents + nalgebra::Vector3::repeat(PAD_MARGIN_M);
+    let center = grasp.object_from_hand * region.center;
+    let hand_from_object = grasp.object_from_hand.inverse();
+    let mut inside: Vec<usize> = index
+        .within(&center, half.norm())
+        .into_iter()
+        .filter(|&i| {
+            let q = hand_from_object * points[i] - region.center;
+            q.x.abs() <= half.x && q.y.abs() <= half.y && q.z.abs() <= half.z
+        })
+        .collect();
+    inside.sort_unstable();
+    inside
 }
 
 /// Scores every grasp of `archive` for L_grasp / L_task and ranks them (see the module docs).
@@ -217,6 +358,14 @@ pub fn score_archive(
         .map(|g| g.force)
         .fold(0.0f32, f32::max);
     let diagonal = object.diagonal();
+    let cap = archive.gripper.max_force;
+    let firm_force = FORCE_SHARE
+        * if cap.is_finite() && cap > 0.0 {
+            cap
+        } else {
+            max_force
+        };
+    let hand = crate::hand::PandaHand::default();
     let mut entries: Vec<ScoredGrasp> = archive
         .grasps
         .par_iter()
@@ -248,7 +397,18 @@ pub fn score_archive(
                 (g.force, d_task)
             };
             let score = if g.success && grasped_label == grasp_li {
-                let c = config.k_force * force_term + config.k_dist * dist_term;
+                let c = match config.scoring {
+                    Scoring::Paper => config.k_force * force_term + config.k_dist * dist_term,
+                    Scoring::Threshold => tiered(g.force, d_task, firm_force, diagonal),
+                    Scoring::Lexicographic => lexicographic(g.force, d_task, max_force),
+                    Scoring::Clearance => {
+                        let clear = pad_footprint(&object.points, &all, g, &hand)
+                            .iter()
+                            .all(|&i| vocabulary.point_label[i] == grasp_li);
+                        tiered(g.force, d_task, firm_force, diagonal)
+                            + if clear { 2.0 } else { 0.0 }
+                    }
+                };
                 if c.is_finite() { c } else { 0.0 }
             } else {
                 0.0
@@ -270,7 +430,45 @@ pub fn score_archive(
         entries,
         max_force,
         diagonal,
+        firm_force,
     })
+}
+
+/// The largest fraction used within a tier, so that a tier never reaches the next one.
+const BELOW_ONE: f32 = 0.999;
+
+/// Force as a threshold: 2 + d_task / diagonal for a firm grasp (F >= `firm_force`), else
+/// 1 + F / firm_force; always at least 1 for a grasp on L_grasp.
+fn tiered(force: f32, d_task: f32, firm_force: f32, diagonal: f32) -> f32 {
+    let fraction = |x: f32| {
+        if x.is_finite() {
+            x.clamp(0.0, BELOW_ONE)
+        } else {
+            0.0
+        }
+    };
+    if firm_force > 0.0 && force >= firm_force {
+        2.0 + fraction(if diagonal > 0.0 {
+            d_task / diagonal
+        } else {
+            0.0
+        })
+    } else if firm_force > 0.0 {
+        1.0 + fraction(force / firm_force)
+    } else {
+        1.0
+    }
+}
+
+/// d_task in whole millimetres first, then F: 1 + mm + F / max F (kept below the next mm).
+fn lexicographic(force: f32, d_task: f32, max_force: f32) -> f32 {
+    let mm = (d_task * 1000.0).floor().max(0.0);
+    let f = if max_force > 0.0 && force.is_finite() {
+        (force / max_force).clamp(0.0, BELOW_ONE)
+    } else {
+        0.0
+    };
+    1.0 + mm + f
 }
 
 #[cfg(test)]
@@ -330,7 +528,7 @@ mod tests {
         }
     }
 
-    /// The ranking for grasping the handle to use the head, at the paper's gains.
+    /// The ranking for grasping the handle to use the head, with the paper's score and gains.
     fn rank(object: &Object, vocabulary: &Vocabulary, archive: &Archive) -> Ranking {
         score_archive(
             object,
@@ -338,7 +536,7 @@ mod tests {
             archive,
             "handle",
             "head",
-            &ScoreConfig::default(),
+            &ScoreConfig::paper(),
         )
         .unwrap()
     }
@@ -461,6 +659,7 @@ mod tests {
         let (object, vocabulary) = rod();
         let a = archive(vec![grasp(0.05, 35.0), grasp(0.0, 70.0)]);
         let config = ScoreConfig {
+            scoring: Scoring::Paper,
             k_force: 1.0,
             k_dist: 1.0,
             normalized: true,
@@ -476,6 +675,7 @@ mod tests {
         // unnormalised, 1 N outweighs 1 m, so distance never decides at the default gains.
         let a = archive(vec![grasp(0.09, 70.0), grasp(0.0, 60.0)]);
         let far = ScoreConfig {
+            scoring: Scoring::Paper,
             k_force: 1.0,
             k_dist: 10.0,
             normalized: true,
@@ -514,6 +714,136 @@ mod tests {
         assert!(c1.iter().all(|&i| i < 20));
         assert_ne!(c1, r.control_group(&a, 3, 8));
         assert_eq!(r.control_group(&a, 100, 0).len(), 20);
+    }
+
+    /// A grasp on the rod whose pads close across the rod at `x` (approach along -z, closing
+    /// along y), with force `force`.
+    fn pad_grasp(x: f32, force: f32) -> Grasp {
+        Grasp {
+            object_from_hand: Isometry3::translation(x, 0.0, 0.0),
+            width: 0.02,
+            contact: Point3::new(x, 0.01, 0.0),
+            ..grasp(x, force)
+        }
+    }
+
+    #[test]
+    fn the_paper_score_ignores_distance_where_force_saturates_and_the_others_do_not() {
+        let (object, vocabulary) = rod();
+        // Both on the handle and firm; the paper's score takes the 1 N stronger grasp next to
+        // the head, the task-aware scorings the one 9 cm from it.
+        let a = archive(vec![pad_grasp(0.095, 70.0), pad_grasp(0.01, 69.0)]);
+        let best = |scoring| {
+            score_archive(
+                &object,
+                &vocabulary,
+                &a,
+                "handle",
+                "head",
+                &ScoreConfig::with_scoring(scoring),
+            )
+            .unwrap()
+            .best()
+            .unwrap()
+            .archive_index
+        };
+        assert_eq!(best(Scoring::Paper), 0);
+        assert_eq!(best(Scoring::Threshold), 1);
+        assert_eq!(best(Scoring::Lexicographic), 1);
+        assert_eq!(best(Scoring::Clearance), 1);
+        // A weak grasp (below FORCE_SHARE of the 70 N cap) loses to a firm one even when it is
+        // farther from the head, except for the lexicographic ranking.
+        let a = archive(vec![pad_grasp(0.06, 60.0), pad_grasp(0.0, 40.0)]);
+        let r = score_archive(
+            &object,
+            &vocabulary,
+            &a,
+            "handle",
+            "head",
+            &ScoreConfig::with_scoring(Scoring::Threshold),
+        )
+        .unwrap();
+        assert_eq!(r.best().unwrap().archive_index, 0);
+        assert!((r.firm_force - 56.0).abs() < 1e-4);
+        assert!(r.entries.iter().all(|e| e.score >= 1.0));
+        let r = score_archive(
+            &object,
+            &vocabulary,
+            &a,
+            "handle",
+            "head",
+            &ScoreConfig::with_scoring(Scoring::Lexicographic),
+        )
+        .unwrap();
+        assert_eq!(r.best().unwrap().archive_index, 1);
+    }
+
+    #[test]
+    fn clearance_prefers_pads_on_the_grasp_part_alone() {
+        let (object, vocabulary) = rod();
+        // At x = 0.095 the 19 mm pads reach over the head (x >= 0.1); at 0.05 they do not.
+        let near = pad_grasp(0.095, 70.0);
+        let index = PointIndex::new(&object.points).unwrap();
+        let hand = crate::hand::PandaHand::default();
+        let footprint = pad_footprint(&object.points, &index, &near, &hand);
+        assert!(
+            footprint.iter().any(|&i| vocabulary.point_label[i] == 1),
+            "the pads at 0.095 m touch the head"
+        );
+        assert!(footprint.iter().all(|&i| {
+            let x = object.points[i].x;
+            (0.095 - 0.0095 - PAD_MARGIN_M..=0.095 + 0.0095 + PAD_MARGIN_M).contains(&x)
+        }));
+        let clear = pad_grasp(0.05, 60.0);
+        let footprint = pad_footprint(&object.points, &index, &clear, &hand);
+        assert!(!footprint.is_empty());
+        assert!(footprint.iter().all(|&i| vocabulary.point_label[i] == 0));
+        // A far-off pose has an empty footprint.
+        let mut away = clear.clone();
+        away.object_from_hand = Isometry3::translation(1.0, 1.0, 1.0);
+        assert!(pad_footprint(&object.points, &index, &away, &hand).is_empty());
+        // A sliver labelled "cap" at the handle's far end (x < 0.004): grasp 0, 5 mm from the
+        // end, is the farthest from the head but its pads close over the cap; grasp 1 is clear.
+        let (object2, mut vocabulary2) = rod();
+        vocabulary2.labels.push("cap".into());
+        for (l, p) in vocabulary2.point_label.iter_mut().zip(&object2.points) {
+            if p.x < 0.0035 {
+                *l = 2;
+            }
+        }
+        let a = archive(vec![pad_grasp(0.005, 70.0), pad_grasp(0.03, 70.0)]);
+        let best = |scoring| {
+            score_archive(
+                &object2,
+                &vocabulary2,
+                &a,
+                "handle",
+                "head",
+                &ScoreConfig::with_scoring(scoring),
+            )
+            .unwrap()
+            .best()
+            .unwrap()
+            .archive_index
+        };
+        assert_eq!(best(Scoring::Threshold), 0);
+        assert_eq!(best(Scoring::Clearance), 1);
+    }
+
+    #[test]
+    fn scoring_names_round_trip_and_old_files_read_as_the_paper() {
+        for s in Scoring::ALL {
+            assert_eq!(Scoring::parse(s.name()), Some(s));
+            assert_eq!(
+                serde_json::to_value(s).unwrap(),
+                serde_json::json!(s.name())
+            );
+        }
+        assert_eq!(Scoring::parse("nonsense"), None);
+        assert_eq!(ScoreConfig::default().scoring, Scoring::Clearance);
+        let old: ScoreConfig =
+            serde_json::from_str(r#"{"k_force": 10, "k_dist": 1, "normalized": false}"#).unwrap();
+        assert_eq!(old, ScoreConfig::paper());
     }
 
     #[test]

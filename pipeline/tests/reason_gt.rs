@@ -1,11 +1,16 @@
-//! The offline reasoner on the development set, with the ground-truth parts as the segmentation:
-//! this measures the reasoner alone (the paper's weighted IoU of the predicted grasp region).
+//! The offline reasoner and the scorings on the development set (41 combinations of 12
+//! objects), with the ground-truth parts as the segmentation: this measures the reasoner alone
+//! (the paper's weighted IoU of the predicted grasp region) and the ranking alone (g* in the
+//! ground-truth grasp region).
 
 use nalgebra::Point3;
 use rand::{Rng as _, SeedableRng as _};
 use std::path::PathBuf;
+use tagrasp_pipeline::archive::json;
 use tagrasp_pipeline::eval::{self, PartRegions, TaskRegions};
+use tagrasp_pipeline::input::{LoadOptions, load_object};
 use tagrasp_pipeline::reason::offline::OfflineReasoner;
+use tagrasp_pipeline::score::Scoring;
 
 fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
@@ -63,8 +68,7 @@ fn sample_stl(path: &std::path::Path, n: usize) -> Vec<Point3<f32>> {
 #[test]
 fn offline_reasoner_on_the_dev_set_with_gt_parts() {
     let gt = gt_dir();
-    let parts = PartRegions::load(&gt.join("parts.json")).unwrap();
-    let tasks = TaskRegions::load(&gt.join("tasks.json")).unwrap();
+    let (parts, tasks) = eval::load_dir(&gt).unwrap();
     let report = eval::run_eval(
         &parts,
         &tasks,
@@ -83,7 +87,9 @@ fn offline_reasoner_on_the_dev_set_with_gt_parts() {
     )
     .unwrap();
     println!("{}", report.table());
-    assert_eq!(report.combinations.len(), 22);
+    // The four Table I objects (22) and the eight YCB objects outside Table I (19).
+    assert_eq!(report.combinations.len(), 41);
+    assert_eq!(report.objects.len(), 12);
     // The ground-truth segmentation matches itself; a deterministic reasoner always agrees.
     assert!(
         report.objects.iter().all(|o| o.mean_iou > 0.999),
@@ -96,7 +102,51 @@ fn offline_reasoner_on_the_dev_set_with_gt_parts() {
             .iter()
             .all(|c| c.agreement == 1.0 && c.runs == 2)
     );
-    assert!(report.mean.iou >= 0.85, "weighted IoU {}", report.mean.iou);
+    assert!(report.mean.iou >= 0.90, "weighted IoU {}", report.mean.iou);
+    // Every answer holds a part that most people hold for that task (weight 1): the only
+    // shortfall of the IoU is the weight below 1 that some parts get.
+    assert!(
+        report
+            .combinations
+            .iter()
+            .all(|c| c.metrics.precision > 0.99),
+        "{}",
+        report.table()
+    );
+    // The bottles are poured by their body, never by the cap; the spray bottle is held by
+    // its sprayer to spray.
+    for (object, task, grasp) in [
+        ("mustard_bottle", "pour", "body"),
+        ("bleach_cleanser", "pour", "body"),
+        ("windex_bottle", "spray", "sprayer"),
+        ("medium_clamp", "clamp", "handles"),
+        ("adjustable_wrench", "tighten", "handle"),
+        ("phillips_screwdriver", "screw", "handle"),
+        ("skillet_lid", "hand over", "handle"),
+    ] {
+        let c = report
+            .combinations
+            .iter()
+            .find(|c| c.object == object && c.task == task)
+            .unwrap_or_else(|| panic!("{object} / {task} is evaluated"));
+        assert_eq!(c.grasp_label, grasp, "{object} / {task}");
+    }
+    // The Table I part of the set alone (parts.json, tasks.json).
+    let table_i = eval::run_eval(
+        &PartRegions::load(&gt.join("parts.json")).unwrap(),
+        &TaskRegions::load(&gt.join("tasks.json")).unwrap(),
+        &[],
+        "ground truth",
+        &OfflineReasoner,
+        1,
+        |_, g| {
+            let points = sample_stl(&workspace().join("assets/ycb").join(&g.mesh), 5_000);
+            Ok((points.clone(), eval::gt_vocabulary(g, &points)))
+        },
+    )
+    .unwrap();
+    assert_eq!(table_i.combinations.len(), 22);
+    assert!(table_i.mean.iou >= 0.90, "{}", table_i.table());
     // One object only.
     let knife = eval::run_eval(
         &parts,
@@ -123,5 +173,61 @@ fn offline_reasoner_on_the_dev_set_with_gt_parts() {
             |_, _| { Err("unused".to_owned()) }
         )
         .is_err()
+    );
+}
+
+/// g* of every scoring on the 41 combinations, with the ground-truth parts as the segmentation
+/// (so that the ranking is measured alone) and the offline reasoner's answers; the objects'
+/// archives are the bundled ones (`assets/archives/<object>.json`, 3,000 evaluations on a
+/// table, seed 0).
+#[test]
+fn g_star_lies_in_the_grasp_region_with_the_default_scoring() {
+    let gt = gt_dir();
+    let (parts, tasks) = eval::load_dir(&gt).unwrap();
+    let opts = LoadOptions::default();
+    let report = eval::run_grasp_eval(
+        &parts,
+        &tasks,
+        &[],
+        "ground truth",
+        &OfflineReasoner,
+        &Scoring::ALL,
+        |name, g| {
+            let object = load_object(&workspace().join("assets/ycb").join(&g.mesh), name, &opts)
+                .map_err(|e| e.to_string())?;
+            let vocabulary = eval::gt_vocabulary(g, &object.points);
+            let archive = json::read(&workspace().join(format!("assets/archives/{name}.json")))
+                .map_err(|e| e.to_string())?;
+            Ok((object, vocabulary, archive))
+        },
+    )
+    .unwrap();
+    println!("{}", report.table());
+    let default = report.summary(Scoring::default()).unwrap();
+    let paper = report.summary(Scoring::Paper).unwrap();
+    assert_eq!(default.combinations, 41);
+    assert_eq!(default.with_best, 41, "every combination has a g*");
+    assert!(
+        default.in_region_share >= 0.90,
+        "g* in the grasp region for {} of 41 with the default scoring\n{}",
+        default.in_region,
+        report.table()
+    );
+    // The default is the measured best of the scorings, and keeps g* farther from L_task
+    // than the paper's score, whose force term decides alone.
+    for s in &report.summaries {
+        assert!(
+            default.in_region >= s.in_region,
+            "{:?} puts more g* in the region ({} vs {})",
+            s.scoring,
+            s.in_region,
+            default.in_region
+        );
+    }
+    assert!(
+        default.mean_d_task_m > paper.mean_d_task_m,
+        "mean d_task {} (default) vs {} (paper)",
+        default.mean_d_task_m,
+        paper.mean_d_task_m
     );
 }

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 use tagrasp_pipeline::catalogue::Catalogue;
-use tagrasp_pipeline::eval::{self, PartRegions, Preferences, TaskRegions};
+use tagrasp_pipeline::eval::{self, Preferences};
 use tagrasp_pipeline::input::{LoadOptions, load_object};
 use tagrasp_pipeline::reason::offline::OfflineReasoner;
 
@@ -25,8 +25,7 @@ fn gt_dir() -> PathBuf {
 #[test]
 fn dev_set_with_gt_parts_and_offline_reasoner() {
     let gt = gt_dir();
-    let parts = PartRegions::load(&gt.join("parts.json")).unwrap();
-    let tasks = TaskRegions::load(&gt.join("tasks.json")).unwrap();
+    let (parts, tasks) = eval::load_dir(&gt).unwrap();
     let meshes = Catalogue::assets_dir().unwrap().join("ycb");
     let opts = LoadOptions {
         num_points: 10_000,
@@ -47,8 +46,10 @@ fn dev_set_with_gt_parts_and_offline_reasoner() {
         },
     )
     .unwrap();
-    assert_eq!(report.combinations.len(), 22);
-    assert!(report.mean.iou >= 0.85, "{}", report.table());
+    // The four Table I objects and the eight YCB objects outside Table I, loaded by path with
+    // the ground truth's name as the category (none of the eight is in the catalogue).
+    assert_eq!(report.combinations.len(), 41);
+    assert!(report.mean.iou >= 0.90, "{}", report.table());
     assert!(report.mean.precision > 0.99);
     let json = serde_json::to_value(&report).unwrap();
     assert_eq!(json["format"], "tagrasp-eval/1");
@@ -89,8 +90,7 @@ fn dev_set_with_the_default_pipeline_reaches_the_target() {
     let context = create_headless_context(AdapterPreference::Cpu).unwrap();
     let renderer = HeadlessRenderer::new(&context).unwrap();
     let gt = gt_dir();
-    let parts = PartRegions::load(&gt.join("parts.json")).unwrap();
-    let tasks = TaskRegions::load(&gt.join("tasks.json")).unwrap();
+    let (parts, tasks) = eval::load_dir(&gt).unwrap();
     let meshes = Catalogue::assets_dir().unwrap().join("ycb");
     let opts = LoadOptions::default();
     let report = eval::run_eval(
@@ -117,6 +117,15 @@ fn dev_set_with_the_default_pipeline_reaches_the_target() {
         },
     )
     .unwrap();
-    assert_eq!(report.combinations.len(), 22);
-    assert!(report.mean.iou >= 0.80, "{}", report.table());
+    println!("{}", report.table());
+    assert_eq!(report.combinations.len(), 41);
+    // The four Table I objects of the set, on which the default segmenter was developed.
+    let table_i: Vec<_> = report
+        .combinations
+        .iter()
+        .filter(|c| ["mug", "knife", "hammer", "spoon"].contains(&c.object.as_str()))
+        .collect();
+    assert_eq!(table_i.len(), 22);
+    let table_i_iou = table_i.iter().map(|c| c.metrics.iou).sum::<f64>() / table_i.len() as f64;
+    assert!(table_i_iou >= 0.80, "{}", report.table());
 }

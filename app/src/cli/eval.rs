@@ -2,13 +2,16 @@
 
 use super::common::ViewRenderer;
 use anyhow::{Context as _, bail};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use tagrasp_pipeline::archive::json;
 use tagrasp_pipeline::catalogue::Catalogue;
-use tagrasp_pipeline::eval::{self, PartRegions, Preferences, TaskRegions};
+use tagrasp_pipeline::eval::{self, Preferences};
 use tagrasp_pipeline::input::{LoadOptions, load_object};
 use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::reason::ReasonerSpec;
+use tagrasp_pipeline::score::Scoring;
 use tagrasp_pipeline::segment::GeometricSegmenter;
 use tagrasp_pipeline::{Object, Vocabulary};
 
@@ -26,8 +29,10 @@ pub enum SegmentationSource {
 /// Arguments of `tagrasp eval`.
 #[derive(clap::Args, Debug, Default)]
 pub struct Args {
-    /// Folder with `parts.json` and `tasks.json` (default: `$TAGRASP_GT_DIR`, else `assets/gt`,
-    /// the repository's copy of the development set).
+    /// Folder with `parts.json` and `tasks.json`, and any `<prefix>-parts.json` /
+    /// `<prefix>-tasks.json` pairs beside them (the development set's `extra-*.json`), merged
+    /// (default: `$TAGRASP_GT_DIR`, else `assets/gt`, the repository's copy of the development
+    /// set, 41 combinations).
     #[arg(long)]
     pub gt: Option<PathBuf>,
     /// Folder of the ground truth's meshes (the YCB files named in `parts.json`); default the
@@ -46,7 +51,8 @@ pub struct Args {
     /// Ask the reasoner this many times per combination and average (the paper used 10).
     #[arg(long, default_value_t = 1)]
     pub runs: usize,
-    /// Cache folder for the openai reasoner's replies.
+    /// Cache folder for the openai reasoner's replies (default: $TAGRASP_CACHE_DIR, else
+    /// ~/.cache/tagrasp).
     #[arg(long)]
     pub cache: Option<PathBuf>,
     /// Points sampled per mesh.
@@ -58,6 +64,14 @@ pub struct Args {
     /// A `tagrasp-preferences/1` file: adds the one-sided binomial test of each study.
     #[arg(long)]
     pub preferences: Option<PathBuf>,
+    /// Also rank each object's archive (`<archives>/<object>.json`) with every scoring and
+    /// check g* against the grasp region: the share of combinations whose g*'s finger pads
+    /// close on points of weight at least 0.5, and g*'s distance from L_task.
+    #[arg(long)]
+    pub grasps: bool,
+    /// With --grasps: the folder of the archives (default: the bundled `assets/archives`).
+    #[arg(long, value_name = "DIR")]
+    pub archives: Option<PathBuf>,
     /// Print the report as JSON (`tagrasp-eval/1`) instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -100,9 +114,12 @@ fn segment_default(object: &Object, renderer: &ViewRenderer) -> Result<Vocabular
 /// Runs `tagrasp eval`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let gt = gt_dir(args.gt.as_deref())?;
-    let parts = PartRegions::load(&gt.join("parts.json"))?;
-    let tasks = TaskRegions::load(&gt.join("tasks.json"))?;
-    let spec = ReasonerSpec::parse(&args.reasoner, args.cache.clone())?;
+    let (parts, tasks) = eval::load_dir(&gt)?;
+    let mut llm = tagrasp_pipeline::llm::LlmConfig::from_env()?;
+    if let Some(cache) = &args.cache {
+        llm.cache_dir = Some(cache.clone());
+    }
+    let spec = ReasonerSpec::parse(&args.reasoner, &llm)?;
     let reasoner = spec.build()?;
     let load = LoadOptions {
         num_points: args.points,
@@ -121,6 +138,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         SegmentationSource::Gt => None,
         SegmentationSource::Pipeline => Some(ViewRenderer::new()?),
     };
+    let mut prepared: BTreeMap<String, (Object, Vocabulary)> = BTreeMap::new();
     let mut report = eval::run_eval(
         &parts,
         &tasks,
@@ -143,9 +161,35 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 vocabulary.labels.len(),
                 vocabulary.labels
             );
-            Ok((object.points, vocabulary))
+            let points = object.points.clone();
+            prepared.insert(name.to_owned(), (object, vocabulary.clone()));
+            Ok((points, vocabulary))
         },
     )?;
+    if args.grasps {
+        let archives = match &args.archives {
+            Some(d) => d.clone(),
+            None => Catalogue::assets_dir()?.join("archives"),
+        };
+        let grasps = eval::run_grasp_eval(
+            &parts,
+            &tasks,
+            &args.objects,
+            segmentation,
+            reasoner.as_ref(),
+            &Scoring::ALL,
+            |name, _| {
+                let (object, vocabulary) = prepared
+                    .remove(name)
+                    .ok_or_else(|| "not segmented".to_owned())?;
+                let path = archives.join(format!("{name}.json"));
+                let archive = json::read(&path).map_err(|e| e.to_string())?;
+                Ok((object, vocabulary, archive))
+            },
+        )
+        .context("ranking the archives")?;
+        report.grasps = Some(grasps);
+    }
     if let Some(path) = &args.preferences {
         report.preferences = Preferences::load(path)?.test();
     }
@@ -156,6 +200,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print!("{}", report.table());
+        if let Some(grasps) = &report.grasps {
+            print!("{}", grasps.table());
+        }
     }
     Ok(())
 }

@@ -1,31 +1,21 @@
 //! `tagrasp run`: render, segment, label, reason, QD (or a given archive), score, export.
 
-use super::common::{ObjectArgs, ViewRenderer};
+use super::common::{
+    Interrupted, LabelerKind, LlmArgs, ObjectArgs, ViewRenderer, cancel_on_ctrl_c,
+};
 use anyhow::Context as _;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::Ordering;
 use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
-use tagrasp_pipeline::label::Labeler;
-use tagrasp_pipeline::label::offline::OfflineLabeler;
-use tagrasp_pipeline::label::openai::OpenAiLabeler;
+use tagrasp_pipeline::output::OutputDir;
 use tagrasp_pipeline::plan::{ObjectPlacement, PlanConfig};
 use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::qd::QdConfig;
-use tagrasp_pipeline::reason::ReasonerSpec;
+use tagrasp_pipeline::reason::{ReasonerSpec, check_task};
 use tagrasp_pipeline::run::{PlanSummary, RunConfig, Stage, StageFns, plan_stage, run_pipeline};
-use tagrasp_pipeline::score::ScoreConfig;
+use tagrasp_pipeline::score::{ScoreConfig, Scoring};
 use tagrasp_pipeline::segment::GeometricSegmenter;
 use tagrasp_pipeline::{Archive, Object, PcaFrame, ViewImage, Vocabulary};
-
-/// The labeler backends.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum LabelerKind {
-    /// Deterministic, no network.
-    #[default]
-    Offline,
-    /// An OpenAI-compatible chat server with images.
-    Openai,
-}
 
 /// The last stage to run.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,15 +46,23 @@ pub struct Args {
     /// archive (`.npz`, read for the Panda hand with 1 cm cells).
     #[arg(long, conflicts_with = "evals")]
     pub archive: Option<PathBuf>,
+    /// Use --archive even when it names another object or its grasps lie off this object's
+    /// surface (by default such an archive is refused).
+    #[arg(long, requires = "archive")]
+    pub force_archive: bool,
     /// QD evaluations when generating the archive.
     #[arg(long, default_value_t = 20_000)]
     pub evals: u64,
     /// The labeler.
     #[arg(long, value_enum, default_value_t = LabelerKind::Offline)]
     pub labeler: LabelerKind,
-    /// The reasoner: `offline` or `openai[:model]`.
+    /// The reasoner: `offline` or `openai[:model]` (the server, model and cache of
+    /// --labeler openai; `:model` overrides the model).
     #[arg(long, default_value = "offline")]
     pub reasoner: String,
+    /// The model server of --labeler openai and --reasoner openai.
+    #[command(flatten)]
+    pub llm: LlmArgs,
     /// K_force.
     #[arg(long, default_value_t = 10.0)]
     pub k_force: f32,
@@ -74,6 +72,12 @@ pub struct Args {
     /// Use the normalised score (F / max F, d_task / object diagonal).
     #[arg(long)]
     pub normalize: bool,
+    /// The ranking: `clearance` (the default: the finger pads on L_grasp alone, force as a
+    /// threshold, then the distance from L_task), `paper` (the paper's C(g,T) = K_force F +
+    /// K_dist d_task, weighed by --k-force, --k-dist and --normalize), `threshold` (force as a
+    /// threshold, then distance) or `lexicographic` (distance, then force).
+    #[arg(long, value_name = "SCORING", default_value = "clearance", value_parser = parse_scoring)]
+    pub score: Scoring,
     /// Stop after this stage.
     #[arg(long, value_enum, default_value_t = Until::Score)]
     pub until: Until,
@@ -89,8 +93,8 @@ pub struct Args {
     pub plan_tries: usize,
     /// With --plan: where the centre of the object's bounding box stands on the table, in the
     /// robot base frame (m).
-    #[arg(long, value_name = "X,Y", value_delimiter = ',', num_args = 2, default_values_t = [0.5, 0.0])]
-    pub object_xy: Vec<f32>,
+    #[arg(long, value_name = "X,Y", default_value = "0.5,0", value_parser = parse_xy, allow_hyphen_values = true)]
+    pub object_xy: [f32; 2],
     /// With --plan: the object's turn about the vertical axis on the table (degrees), e.g. 180
     /// to face a mug's handle (its +x) towards the arm.
     #[arg(
@@ -105,14 +109,78 @@ pub struct Args {
     pub json: bool,
 }
 
-/// Runs `tagrasp run`.
+/// `--object-xy`'s value: two finite numbers `X,Y` (metres).
+fn parse_xy(text: &str) -> Result<[f32; 2], String> {
+    let numbers: Vec<f32> = text
+        .split(',')
+        .map(|t| t.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| format!("{e}: give two numbers, X,Y in metres"))?;
+    match numbers[..] {
+        [x, y] if x.is_finite() && y.is_finite() => Ok([x, y]),
+        [_, _] => Err("X and Y must be finite".to_owned()),
+        _ => Err(format!(
+            "{} numbers: give two, X,Y in metres",
+            numbers.len()
+        )),
+    }
+}
+
+/// Reads `--archive` (an `archive.json` or a QD-Grasp-6DoF `.npz`) and checks that it fits
+/// `object` unless `force`.
+fn read_archive(path: &Path, object: &Object, force: bool) -> anyhow::Result<Archive> {
+    let is_npz = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("npz"));
+    let archive = if is_npz {
+        let gripper = tagrasp_pipeline::hand::PandaHand::default().spec();
+        tagrasp_pipeline::archive::npz::read(path, &gripper, 0.01)
+    } else {
+        tagrasp_pipeline::archive::json::read(path)
+    }?;
+    if let Err(mismatch) = archive.check_fits(object) {
+        if !force {
+            anyhow::bail!(
+                "{}: {mismatch} (--force-archive uses it anyway)",
+                path.display()
+            );
+        }
+        tracing::warn!(archive = %path.display(), "{mismatch}; used anyway (--force-archive)");
+    }
+    Ok(archive)
+}
+
+/// `--score`'s value.
+fn parse_scoring(name: &str) -> Result<Scoring, String> {
+    Scoring::parse(name).ok_or_else(|| {
+        format!(
+            "unknown scoring {name:?}; one of {}",
+            Scoring::ALL.map(Scoring::name).join(", ")
+        )
+    })
+}
+
+/// Runs `tagrasp run`. Every input (task, output folder, archive, model server, plan
+/// placement) is checked before the first stage; the run's files land as one set.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    check_task(&args.task).context("--task")?;
+    if args.plan && args.until != Until::Score {
+        anyhow::bail!("--plan needs every stage up to score (drop --until)");
+    }
+    let [x, y] = args.object_xy;
+    if !args.object_yaw_deg.is_finite() {
+        anyhow::bail!("--object-yaw-deg must be a finite number");
+    }
+    let output = OutputDir::begin(&args.out)?;
     let object = args.object.load()?;
-    let labeler: Box<dyn Labeler> = match args.labeler {
-        LabelerKind::Offline => Box::new(OfflineLabeler),
-        LabelerKind::Openai => Box::new(OpenAiLabeler::from_env().context("the openai labeler")?),
+    let given_archive = match &args.archive {
+        Some(path) => Some(read_archive(path, &object, args.force_archive)?),
+        None => None,
     };
-    let reasoner = ReasonerSpec::parse(&args.reasoner, Some(args.out.join("cache")))?.build()?;
+    let llm = args.llm.config()?;
+    let labeler = args.labeler.build(&llm)?;
+    let reasoner = ReasonerSpec::parse(&args.reasoner, &llm)?.build()?;
+    let cancel = cancel_on_ctrl_c();
     let frame = PcaFrame::from_points(&object.points).with_context(|| {
         format!(
             "object {:?}: its points have no principal axes",
@@ -150,21 +218,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let seed = args.object.seed;
     let evals = args.evals;
-    let archive_file = args.archive.clone();
     let plan_on_table = args.plan;
     let archive = |o: &Object, out: &Path| -> Result<(Archive, Vec<PathBuf>), String> {
-        if let Some(path) = &archive_file {
-            let is_npz = path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("npz"));
-            let archive = if is_npz {
-                let gripper = tagrasp_pipeline::hand::PandaHand::default().spec();
-                tagrasp_pipeline::archive::npz::read(path, &gripper, 0.01)
-            } else {
-                tagrasp_pipeline::archive::json::read(path)
-            }
-            .map_err(|e| e.to_string())?;
-            return Ok((archive, Vec::new()));
+        if let Some(archive) = &given_archive {
+            return Ok((archive.clone(), Vec::new()));
         }
         let mut cfg = QdConfig {
             evaluations: evals,
@@ -173,22 +230,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         };
         // A plan puts the object on a table: search only grasps the arm can approach.
         cfg.physics.table = plan_on_table;
-        let cancel = AtomicBool::new(false);
-        let archive = tagrasp_pipeline::qd::search::generate_archive(o, &cfg, &|_| {}, &cancel)
+        let archive = tagrasp_pipeline::qd::search::generate_archive(o, &cfg, &|_| {}, cancel)
             .map_err(|e| e.to_string())?;
+        if cancel.load(Ordering::Relaxed) {
+            return Err("interrupted by Ctrl-C".to_owned());
+        }
         let path = out.join("archive.json");
         tagrasp_pipeline::archive::json::write(&archive, &path).map_err(|e| e.to_string())?;
         Ok((archive, vec![path]))
     };
-    if args.plan && args.until != Until::Score {
-        anyhow::bail!("--plan needs every stage up to score (drop --until)");
-    }
-    let [x, y] = args.object_xy[..] else {
-        anyhow::bail!("--object-xy takes two numbers, X,Y in metres");
-    };
-    if !(x.is_finite() && y.is_finite() && args.object_yaw_deg.is_finite()) {
-        anyhow::bail!("--object-xy and --object-yaw-deg must be finite numbers");
-    }
     let plan_config = PlanConfig {
         seed,
         placement: ObjectPlacement {
@@ -225,12 +275,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     config.seed = seed;
     config.score = ScoreConfig {
+        scoring: args.score,
         k_force: args.k_force,
         k_dist: args.k_dist,
         normalized: args.normalize,
     };
-    let (_, summary) = run_pipeline(&object, reasoner.as_ref(), &stages, &config, &args.out)
-        .with_context(|| format!("run of {:?} for {:?}", object.name, args.task))?;
+    let outcome = run_pipeline(&object, reasoner.as_ref(), &stages, &config, output.dir());
+    if cancel.load(Ordering::Relaxed) {
+        return Err(Interrupted {
+            detail: format!("; the previous files in {} were kept", args.out.display()),
+        }
+        .into());
+    }
+    let (_, summary) = outcome.with_context(|| format!("run of {:?}", object.name))?;
+    output.commit()?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {

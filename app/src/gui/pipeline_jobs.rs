@@ -145,9 +145,11 @@ pub fn reason(
     Ok(Some(parts))
 }
 
-/// The score configuration of the document's gains.
+/// The score configuration of the document's gains: the paper's score, which the gains panel
+/// weighs.
 fn score_config(gains: Gains) -> ScoreConfig {
     ScoreConfig {
+        scoring: tagrasp_pipeline::score::Scoring::Paper,
         k_force: gains.k_force,
         k_dist: gains.k_dist,
         normalized: gains.normalised,

@@ -339,6 +339,50 @@ impl TaskRegions {
     }
 }
 
+/// Reads a ground-truth folder: `parts.json` and `tasks.json`, merged with every
+/// `<prefix>-parts.json` and its `<prefix>-tasks.json` beside them (the development set's
+/// `extra-*.json`), in file-name order. An object named by two files is an error naming both.
+pub fn load_dir(dir: &Path) -> Result<(PartRegions, TaskRegions), GtError> {
+    let mut parts = PartRegions::load(&dir.join("parts.json"))?;
+    let mut tasks = TaskRegions::load(&dir.join("tasks.json"))?;
+    let mut extra: Vec<String> = std::fs::read_dir(dir)
+        .map_err(|cause| GtError::Io {
+            path: dir.display().to_string(),
+            cause,
+        })?
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.ends_with("-parts.json"))
+        .collect();
+    extra.sort();
+    for name in extra {
+        let prefix = name.trim_end_matches("-parts.json");
+        let parts_path = dir.join(&name);
+        let tasks_path = dir.join(format!("{prefix}-tasks.json"));
+        let more_parts = PartRegions::load(&parts_path)?;
+        let more_tasks = TaskRegions::load(&tasks_path)?;
+        for (object, gt) in more_parts.objects {
+            if parts.objects.contains_key(&object) {
+                return Err(GtError::Invalid {
+                    path: parts_path.display().to_string(),
+                    problem: format!("object {object:?} is also in parts.json"),
+                });
+            }
+            parts.objects.insert(object, gt);
+        }
+        for (object, t) in more_tasks.objects {
+            if tasks.objects.contains_key(&object) {
+                return Err(GtError::Invalid {
+                    path: tasks_path.display().to_string(),
+                    problem: format!("object {object:?} is also in another task file"),
+                });
+            }
+            tasks.objects.insert(object, t);
+        }
+    }
+    tasks.check_against(&parts, &dir.display().to_string())?;
+    Ok((parts, tasks))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -383,6 +427,37 @@ mod tests {
         let t = TaskRegions::parse(tasks, "t").unwrap();
         let parts = PartRegions::parse(PARTS, "parts").unwrap();
         assert!(t.check_against(&parts, "t").is_err());
+    }
+
+    #[test]
+    fn a_folder_merges_its_extra_files() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("parts.json"), PARTS).unwrap();
+        std::fs::write(
+            dir.path().join("tasks.json"),
+            r#"{"format": "task-regions/1", "objects": {"knife": {"cut": {"handle": 1.0}}}}"#,
+        )
+        .unwrap();
+        let (p, t) = load_dir(dir.path()).unwrap();
+        assert_eq!(p.objects.len(), 1);
+        assert_eq!(t.objects.len(), 1);
+        std::fs::write(
+            dir.path().join("extra-parts.json"),
+            PARTS.replace("\"knife\"", "\"saw\""),
+        )
+        .unwrap();
+        std::fs::write(
+            dir.path().join("extra-tasks.json"),
+            r#"{"format": "task-regions/1", "objects": {"saw": {"cut": {"handle": 1.0}}}}"#,
+        )
+        .unwrap();
+        let (p, t) = load_dir(dir.path()).unwrap();
+        assert_eq!(p.objects.keys().collect::<Vec<_>>(), ["knife", "saw"]);
+        assert_eq!(t.objects.keys().collect::<Vec<_>>(), ["knife", "saw"]);
+        // The same object twice is an error naming the file.
+        std::fs::write(dir.path().join("extra-parts.json"), PARTS).unwrap();
+        let e = load_dir(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("extra-parts.json") && e.contains("knife"), "{e}");
     }
 
     #[test]

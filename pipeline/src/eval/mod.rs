@@ -1,15 +1,18 @@
 //! Evaluation against ground truth: part IoU, weighted IoU/precision/recall, binomial test.
 //!
 //! [`gt`] reads the formats of `gt/README.md`; [`metrics`] holds the formulas; this module puts
-//! them together per object ([`evaluate_object`]) and over a set ([`EvalReport`]). Which
+//! them together per object ([`evaluate_object`]) and over a set ([`EvalReport`]); [`grasp`]
+//! checks g* of each scoring against the ground-truth grasp region ([`GraspReport`]). Which
 //! segmentation and which reasoner produce the predictions is the caller's choice (the `eval`
 //! command runs the pipeline, reads run folders, or uses the ground-truth parts as the
 //! segmentation to measure the reasoner alone, see [`gt_vocabulary`]).
 
+pub mod grasp;
 pub mod gt;
 pub mod metrics;
 
-pub use gt::{GtError, GtObject, PartRegions, TaskRegions};
+pub use grasp::{BestGraspResult, GraspReport, ScoringSummary, run_grasp_eval};
+pub use gt::{GtError, GtObject, PartRegions, TaskRegions, load_dir};
 pub use metrics::{PartMatch, RegionMetrics, binomial_p_value, part_ious, weighted_region_metrics};
 
 use crate::reason::{Reasoner, reason_runs};
@@ -296,6 +299,9 @@ pub struct EvalReport {
     /// Binomial tests, when a preference file was given.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub preferences: Vec<PreferenceResult>,
+    /// g* of each scoring against the grasp regions, when archives were ranked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grasps: Option<GraspReport>,
 }
 
 impl EvalReport {
@@ -329,6 +335,7 @@ impl EvalReport {
             mean,
             mean_part_iou,
             preferences: Vec::new(),
+            grasps: None,
         }
     }
 

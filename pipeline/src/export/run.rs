@@ -143,6 +143,10 @@ pub struct RankingFile {
     pub k_dist: f32,
     /// Whether the normalised score was used.
     pub normalized: bool,
+    /// Which scoring ranked the grasps (`paper`, `clearance`, ...; files without it were ranked
+    /// by the paper's score).
+    #[serde(default = "crate::score::Scoring::unnamed")]
+    pub scoring: crate::score::Scoring,
     /// max F over the successful grasps (N).
     pub max_force: f32,
     /// Object bounding-box diagonal (m).
@@ -213,6 +217,7 @@ impl RankingFile {
             k_force: ranking.config.k_force,
             k_dist: ranking.config.k_dist,
             normalized: ranking.config.normalized,
+            scoring: ranking.config.scoring,
             max_force: ranking.max_force,
             diagonal: ranking.diagonal,
             best: ranking.best().map(|b| b.archive_index),

@@ -20,8 +20,10 @@ pub enum PartRole {
     Opening,
     /// Where liquid leaves a container: spout, nozzle, beak.
     Spout,
-    /// A cutting part: blade, cutting edge, jaws.
+    /// A cutting part: blade, cutting edge, cutter.
     Blade,
+    /// Blunt gripping ends that close on a workpiece: the jaws of a clamp, a wrench or pliers.
+    Jaw,
     /// A sharp or narrow working end: tip, point, nib, bit, chuck, needle.
     Point,
     /// Prongs of a fork: tines, prongs, teeth.
@@ -38,7 +40,8 @@ pub enum PartRole {
     Lid,
     /// What the object stands on: base, bottom, foot, stand.
     Base,
-    /// A control on a handle: trigger, button, switch.
+    /// A control worked by the hand that holds it: trigger, button, switch, a spray bottle's
+    /// sprayer or pump.
     Trigger,
     /// A label the lexicon does not know.
     Unknown,
@@ -53,7 +56,7 @@ impl PartRole {
             Self::Shaft => 0.55,
             Self::Trigger => 0.5,
             Self::Unknown => 0.4,
-            Self::Lid | Self::Base | Self::Head | Self::Paddle | Self::Hook => 0.3,
+            Self::Lid | Self::Base | Self::Head | Self::Paddle | Self::Hook | Self::Jaw => 0.3,
             Self::Bowl => 0.25,
             Self::Opening => 0.2,
             Self::Spout => 0.1,
@@ -68,7 +71,7 @@ impl PartRole {
     pub fn giver_holdability(self) -> f32 {
         match self {
             Self::Body => 0.9,
-            Self::Head | Self::Bowl | Self::Paddle => 0.8,
+            Self::Head | Self::Bowl | Self::Paddle | Self::Jaw => 0.8,
             Self::Shaft => 0.7,
             Self::Unknown => 0.6,
             Self::Lid | Self::Base => 0.5,
@@ -89,6 +92,34 @@ impl PartRole {
         matches!(self, Self::Opening | Self::Spout)
     }
 
+    /// A removable closure (cap, lid, stopper): it may come off or open in the hand, so the
+    /// object is never held by it while another part is left.
+    pub fn is_detachable(self) -> bool {
+        self == Self::Lid
+    }
+
+    /// The end of a tool that does the work on something else (blade, point, tines, jaws, a
+    /// head, a bowl or a paddle): a part that a giver can hold so that the receiver gets the
+    /// handle, and that is not held to hang the object up.
+    pub fn is_working_end(self) -> bool {
+        matches!(
+            self,
+            Self::Blade
+                | Self::Point
+                | Self::Tines
+                | Self::Jaw
+                | Self::Head
+                | Self::Bowl
+                | Self::Paddle
+        )
+    }
+
+    /// Parts of the object's own mass or frame that carry no function of their own (body, shaft,
+    /// an unknown part), which a hand can hold whatever the task.
+    pub fn is_mass(self) -> bool {
+        matches!(self, Self::Body | Self::Shaft | Self::Unknown)
+    }
+
     /// Lower-case name, as used in rationales and documentation.
     pub fn name(self) -> &'static str {
         match self {
@@ -98,6 +129,7 @@ impl PartRole {
             Self::Opening => "opening",
             Self::Spout => "spout",
             Self::Blade => "blade",
+            Self::Jaw => "jaw",
             Self::Point => "point",
             Self::Tines => "tines",
             Self::Head => "head",
@@ -193,7 +225,7 @@ pub const PART_LEXICON: &[(&str, PartRole)] = &[
     ("nozzle", PartRole::Spout),
     ("beak", PartRole::Spout),
     ("blade", PartRole::Blade),
-    ("jaw", PartRole::Blade),
+    ("jaw", PartRole::Jaw),
     ("cutter", PartRole::Blade),
     ("serration", PartRole::Blade),
     ("saw", PartRole::Blade),
@@ -256,6 +288,9 @@ pub const PART_LEXICON: &[(&str, PartRole)] = &[
     ("trigger", PartRole::Trigger),
     ("button", PartRole::Trigger),
     ("switch", PartRole::Trigger),
+    ("sprayer", PartRole::Trigger),
+    ("pump", PartRole::Trigger),
+    ("dispenser", PartRole::Trigger),
 ];
 
 /// How the part to hold relates to the part that does the task.
@@ -273,7 +308,8 @@ pub enum GraspPolicy {
     Place,
     /// The robot hangs the object up by its hook, loop or handle: hold another, safe part.
     Hang,
-    /// The task acts on the held part itself (squeeze): hold the working part.
+    /// The task acts on the held part itself (squeeze), or the holding hand works a control on
+    /// it (spray: the sprayer's trigger): hold that part.
     Hold,
     /// The robot moves the object around (lift, carry, shake): hold the handle, else the body.
     Carry,
@@ -292,9 +328,11 @@ pub struct TaskSense {
 
 use PartRole as R;
 
-const CUT: &[PartRole] = &[R::Blade, R::Tines, R::Point, R::Opening];
-const POUR: &[PartRole] = &[R::Spout, R::Opening, R::Bowl, R::Body];
-const FILL: &[PartRole] = &[R::Opening, R::Bowl, R::Spout, R::Body];
+const CUT: &[PartRole] = &[R::Blade, R::Jaw, R::Tines, R::Point, R::Opening];
+// A container's liquid leaves (or enters) at its spout, opening or the cap closing it, never at
+// the body the hand holds.
+const POUR: &[PartRole] = &[R::Spout, R::Opening, R::Lid, R::Bowl, R::Body];
+const FILL: &[PartRole] = &[R::Opening, R::Lid, R::Bowl, R::Spout, R::Body];
 const SCOOP: &[PartRole] = &[R::Bowl, R::Paddle, R::Opening, R::Head, R::Tines, R::Body];
 const STIR: &[PartRole] = &[
     R::Bowl,
@@ -307,6 +345,7 @@ const STIR: &[PartRole] = &[
 ];
 const SHAKE: &[PartRole] = &[
     R::Opening,
+    R::Lid,
     R::Bowl,
     R::Body,
     R::Head,
@@ -317,7 +356,9 @@ const SHAKE: &[PartRole] = &[
 ];
 const STRIKE: &[PartRole] = &[R::Head, R::Base, R::Paddle, R::Body];
 const PRESS: &[PartRole] = &[R::Head, R::Paddle, R::Base, R::Point, R::Body];
-const SCREW: &[PartRole] = &[R::Point, R::Blade, R::Shaft, R::Head];
+const SCREW: &[PartRole] = &[R::Point, R::Blade, R::Jaw, R::Shaft, R::Head];
+const CLAMP: &[PartRole] = &[R::Jaw, R::Head, R::Point, R::Tines, R::Blade];
+const SPRAY: &[PartRole] = &[R::Trigger, R::Spout, R::Handle];
 const PRICK: &[PartRole] = &[R::Tines, R::Point, R::Blade, R::Head];
 const INSERT: &[PartRole] = &[R::Point, R::Blade, R::Tines, R::Shaft, R::Head, R::Lid];
 const WRITE: &[PartRole] = &[R::Point, R::Lid, R::Head];
@@ -431,6 +472,16 @@ pub const TASK_LEXICON: &[(&str, TaskSense)] = &[
     ("scrape", sense("flip", FLIP, GraspPolicy::Use)),
     ("lift", sense("flip", FLIP, GraspPolicy::Use)),
     ("fry", sense("flip", FLIP, GraspPolicy::Use)),
+    ("clamp", sense("clamp", CLAMP, GraspPolicy::Use)),
+    ("clip", sense("clamp", CLAMP, GraspPolicy::Use)),
+    ("pinch", sense("clamp", CLAMP, GraspPolicy::Use)),
+    ("fasten", sense("clamp", CLAMP, GraspPolicy::Use)),
+    ("secure", sense("clamp", CLAMP, GraspPolicy::Use)),
+    ("spray", sense("spray", SPRAY, GraspPolicy::Hold)),
+    ("spritz", sense("spray", SPRAY, GraspPolicy::Hold)),
+    ("squirt", sense("spray", SPRAY, GraspPolicy::Hold)),
+    ("mist", sense("spray", SPRAY, GraspPolicy::Hold)),
+    ("dispense", sense("spray", SPRAY, GraspPolicy::Hold)),
     ("squeeze", sense("squeeze", SQUEEZE, GraspPolicy::Hold)),
     ("squash", sense("squeeze", SQUEEZE, GraspPolicy::Hold)),
     ("compress", sense("squeeze", SQUEEZE, GraspPolicy::Hold)),

@@ -9,18 +9,28 @@
 //!      (the largest such part); L_grasp = the most holdable of the other parts (handle > body >
 //!      shaft > ...), never a sharp part (blade, point, tines) when a safe one is left.
 //!    - **Give** (hand over): the receiver should get the handle, so L_task = the handle and
-//!      L_grasp = the other part best for the giver (main body, then a blunt working end, a
-//!      sharp end only if nothing else is left). Without a handle, the giver holds the most
+//!      L_grasp = the other part best for the giver among the object's mass (body, shaft) and its
+//!      working ends (main body, then a blunt working end, a sharp end only if nothing else is
+//!      left). When the handle's only companions are parts nobody holds an object by (a rim, a
+//!      spout, a cap, a base: a lid's knob and its rim), the giver holds the handle and the
+//!      receiver takes the object by the next part. Without a handle, the giver holds the most
 //!      holdable part (as for carrying it) and L_task is the next most holdable part, which
 //!      the receiver takes.
 //!    - **Place**: a container (it has an opening or spout) is held by its body to keep it upright
 //!      and level, and so is an object without a handle; other objects by their handle. L_task =
 //!      what it stands on (base, else body), else the held part.
 //!    - **Hang**: L_task = the hook, loop or handle it hangs by; L_grasp = the most holdable other
-//!      part that is not sharp, else L_task itself.
-//!    - **Hold** (squeeze): the held part is the part the task acts on.
+//!      part among its handles and its mass (a mug's body), else L_task itself: a tool whose other
+//!      parts are working ends (a wrench's head, scissors' blades) is held by the handle it
+//!      hangs by.
+//!    - **Hold** (squeeze, spray): the held part is the part the task acts on (the body that is
+//!      squeezed, the sprayer whose trigger the hand pulls).
 //! 4. Unknown task: L_grasp = the most holdable part (the largest among equals, so with unknown
 //!    labels the largest part), L_task = the least holdable other part (the likeliest working end).
+//!
+//! Wherever the grasp part is chosen, a sharp part (blade, point, tines) and a removable closure
+//! (cap, lid: it may come off in the hand) are only chosen when no other candidate is left, so
+//! that a bottle is poured, shaken or handed over by its body and never by its cap.
 //!
 //! Ties between parts of the same standing go to the larger part (when sizes are given), then to
 //! the earlier label. There are no answers keyed by object names: the object's name is only quoted
@@ -150,7 +160,22 @@ fn decide<'a>(parts: &[Part<'a>], sense: &TaskSense, known: bool) -> (Part<'a>, 
         GraspPolicy::Give => {
             if let Some(handle) = first_with_roles(parts, &all, &[PartRole::Handle]) {
                 let others = without(&all, handle.index);
-                let grasp = best_of(parts, &others, |p| p.role.giver_holdability(), false)
+                let giver_parts: Vec<usize> = others
+                    .iter()
+                    .copied()
+                    .filter(|&i| parts[i].role.is_mass() || parts[i].role.is_working_end())
+                    .collect();
+                if giver_parts.is_empty() && !others.is_empty() {
+                    let receiver_part =
+                        best_of(parts, &others, |p| p.role.giver_holdability(), false)
+                            .unwrap_or(handle);
+                    let why = format!(
+                        "To hand it over, hold the handle {:?}: nothing else is made to be held, so the receiver takes it by {:?}",
+                        handle.label, receiver_part.label
+                    );
+                    return (handle, receiver_part, why);
+                }
+                let grasp = best_of(parts, &giver_parts, |p| p.role.giver_holdability(), false)
                     .unwrap_or(handle);
                 let why = if grasp.index == handle.index {
                     format!(
@@ -211,14 +236,14 @@ fn decide<'a>(parts: &[Part<'a>], sense: &TaskSense, known: bool) -> (Part<'a>, 
                 );
                 return (grasp, grasp, why);
             };
-            let safe_others: Vec<usize> = without(&all, task_part.index)
+            let holdable_others: Vec<usize> = without(&all, task_part.index)
                 .into_iter()
-                .filter(|&i| !parts[i].role.is_hazardous())
+                .filter(|&i| parts[i].role.is_mass() || parts[i].role == PartRole::Handle)
                 .collect();
-            let grasp = best_of(parts, &safe_others, hold, false).unwrap_or(task_part);
+            let grasp = best_of(parts, &holdable_others, hold, false).unwrap_or(task_part);
             let why = if grasp.index == task_part.index {
                 format!(
-                    "To hang it by {:?}, hold {:?} itself: the other parts are not safe to hold",
+                    "To hang it by {:?}, hold {:?} itself: the other parts are working ends or not made to be held",
                     task_part.label, grasp.label
                 )
             } else {
@@ -263,18 +288,20 @@ fn first_with_roles<'a>(
 }
 
 /// The candidate with the highest `score`; ties go to the larger part, then the earlier label.
-/// With `avoid_hazards`, sharp parts are only chosen when every candidate is sharp.
+/// With `avoid_hazards`, sharp parts and removable closures are only chosen when every candidate
+/// is one.
 fn best_of<'a>(
     parts: &[Part<'a>],
     candidates: &[usize],
     score: impl Fn(&Part<'_>) -> f32,
     avoid_hazards: bool,
 ) -> Option<Part<'a>> {
-    let any_safe = candidates.iter().any(|&i| !parts[i].role.is_hazardous());
+    let avoided = |p: &Part<'_>| p.role.is_hazardous() || p.role.is_detachable();
+    let any_safe = candidates.iter().any(|&i| !avoided(&parts[i]));
     candidates
         .iter()
         .map(|&i| parts[i])
-        .filter(|p| !(avoid_hazards && any_safe && p.role.is_hazardous()))
+        .filter(|p| !(avoid_hazards && any_safe && avoided(p)))
         .reduce(|best, p| {
             let (s, sb) = (score(&p), score(&best));
             if s > sb || (s == sb && p.size > best.size) {
@@ -354,6 +381,76 @@ mod tests {
             ask("squeeze", &["cap", "body", "tip"]),
             pair("body", "body")
         );
+    }
+
+    #[test]
+    fn new_verbs_follow_the_general_rules() {
+        // Screwing and tightening work with the tip or the jaws / head, held by the handle.
+        assert_eq!(
+            ask("screw", &["tip", "shaft", "handle"]),
+            pair("handle", "tip")
+        );
+        assert_eq!(ask("tighten", &["head", "handle"]), pair("handle", "head"));
+        assert_eq!(
+            ask("loosen a nut", &["jaws", "handle"]),
+            pair("handle", "jaws")
+        );
+        // A clamp is squeezed open by its handles and clamps with its jaws.
+        assert_eq!(ask("clamp", &["jaws", "handles"]), pair("handles", "jaws"));
+        assert_eq!(
+            ask("hand over", &["jaws", "handles"]),
+            pair("jaws", "handles")
+        );
+        // Spraying: the hand holds the sprayer and pulls its trigger; the bottle is handed
+        // over by its body.
+        assert_eq!(
+            ask("spray", &["sprayer", "body"]),
+            pair("sprayer", "sprayer")
+        );
+        assert_eq!(ask("hand over", &["sprayer", "body"]).0, "body");
+        assert_eq!(ask("squeeze", &["cap", "body"]), pair("body", "body"));
+    }
+
+    #[test]
+    fn a_bottle_is_poured_by_its_body_never_its_cap() {
+        // An unseen category with a cap and a body: the liquid leaves at the cap.
+        for task in ["pour", "pour ketchup", "fill", "shake", "empty"] {
+            assert_eq!(ask(task, &["cap", "body"]), pair("body", "cap"), "{task}");
+            assert_eq!(ask(task, &["body", "cap"]), pair("body", "cap"), "{task}");
+        }
+        // Even for a task the lexicon does not know, or with the cap the larger part.
+        assert_eq!(ask("frobnicate", &["cap", "body"]).0, "body");
+        let labels: Vec<String> = ["lid", "jar"].map(String::from).to_vec();
+        let a = OfflineReasoner
+            .reason_with_sizes("bottle", "pour", &labels, &[900, 100])
+            .unwrap();
+        assert_eq!(
+            (a.grasp_label.as_str(), a.task_label.as_str()),
+            ("jar", "lid")
+        );
+        assert_eq!(ask("hand over", &["cap", "body"]), pair("body", "cap"));
+    }
+
+    #[test]
+    fn hanging_a_tool_holds_the_handle_it_hangs_by() {
+        // A mug hangs by its handle and is held by its body; a wrench has only a working end
+        // besides its handle, so the handle is held.
+        assert_eq!(
+            ask("hang", &["rim", "handle", "body"]),
+            pair("body", "handle")
+        );
+        assert_eq!(ask("hang", &["head", "handle"]), pair("handle", "handle"));
+        assert_eq!(
+            ask("hang up", &["hanging loop", "handle", "blade"]),
+            pair("handle", "hanging loop")
+        );
+    }
+
+    #[test]
+    fn a_lid_is_handed_over_by_its_handle() {
+        // The rim of a lid is not made to be held: the giver keeps the handle.
+        assert_eq!(ask("hand over", &["handle", "rim"]), pair("handle", "rim"));
+        assert_eq!(ask("place", &["handle", "rim"]).0, "handle");
     }
 
     #[test]
