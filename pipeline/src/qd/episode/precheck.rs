@@ -1,0 +1,235 @@
+//! The parry checks before any simulation: the table, the open hand inside or against the
+//! object, the approach, and the fingers' exact sweep.
+
+use super::*;
+
+pub(super) fn cuboid(b: &HandBox) -> Cuboid {
+    Cuboid::new(Vector::new(
+        b.half_extents.x,
+        b.half_extents.y,
+        b.half_extents.z,
+    ))
+}
+
+pub(super) fn box_pose(world_from_hand: &Isometry3<f32>, b: &HandBox) -> Pose {
+    pose_from_isometry(&(world_from_hand * Translation3::from(b.center.coords)))
+}
+
+/// The parry checks before any simulation: `None` when the episode must be simulated.
+pub fn precheck(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    world_from_object: &Isometry3<f32>,
+    world_from_hand: &Isometry3<f32>,
+) -> Option<GraspStatus> {
+    let object_pose = pose_from_isometry(world_from_object);
+    let object_from_hand = world_from_object.inverse() * world_from_hand;
+    if model.solid {
+        // The TCP lies inside the object in a grasp; the hand's own parts must not.
+        let probes = [
+            hand.palm_box().center,
+            hand.finger_box(hand.max_width, 1.0).center,
+            hand.finger_box(hand.max_width, -1.0).center,
+        ];
+        if probes.iter().any(|p| {
+            model
+                .exact_shape
+                .contains_local_point(vec_from_point(&(object_from_hand * p)))
+        }) {
+            return Some(GraspStatus::Inside);
+        }
+    }
+    let shape = model.shape.as_ref();
+    let [palm, fingers @ ..] = hand.boxes(hand.max_width);
+    let checks =
+        std::iter::once((palm, model.hull.as_ref())).chain(fingers.into_iter().map(|b| (b, shape)));
+    for (b, against) in checks {
+        let hit = query::intersection_test(
+            &box_pose(world_from_hand, &b),
+            &cuboid(&b),
+            &object_pose,
+            against,
+        )
+        .map(|r| r.intersecting)
+        .unwrap_or(true);
+        if hit {
+            return Some(GraspStatus::Collision);
+        }
+    }
+    let region = hand.closing_region(hand.max_width);
+    let touches = query::intersection_test(
+        &box_pose(world_from_hand, &region),
+        &cuboid(&region),
+        &object_pose,
+        shape,
+    )
+    .map(|r| r.intersecting)
+    .unwrap_or(true);
+    if !touches {
+        // The object could still lie wholly inside the closing region.
+        let hand_from_object = object_from_hand.inverse();
+        let p = hand_from_object * model.points[0];
+        let d = p - region.center;
+        let h = region.half_extents;
+        if !(d.x.abs() <= h.x && d.y.abs() <= h.y && d.z.abs() <= h.z) {
+            return Some(GraspStatus::Miss);
+        }
+    }
+    None
+}
+
+/// Whether any corner of the open hand (`object_from_hand`, nominal object frame) lies below
+/// the table: the plane through the object's lowest bounding-box corner along gravity.
+pub fn below_table(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    object_from_hand: &Isometry3<f32>,
+) -> bool {
+    let g = Vector3::from(physics.gravity);
+    let Some(down) = g.try_normalize(1e-9) else {
+        return false;
+    };
+    let (lo, hi) = model.bounds;
+    let floor = (0..8)
+        .map(|i| {
+            let c = Vector3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            );
+            c.dot(&down)
+        })
+        .fold(f32::MIN, f32::max);
+    hand.boxes(hand.max_width).iter().any(|b| {
+        b.corners()
+            .iter()
+            .any(|c| (object_from_hand * c).coords.dot(&down) > floor)
+    })
+}
+
+/// Whether [`PhysicsConfig::table`] rejects the grasp `object_from_hand` (nominal object frame):
+/// the open hand at the grasp or at the pre-grasp reaches below the table. A few corner checks,
+/// cheap enough for the search to draw another genome instead.
+pub fn table_rejects(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    object_from_hand: &Isometry3<f32>,
+) -> bool {
+    if !physics.table {
+        return false;
+    }
+    below_table(model, hand, physics, object_from_hand)
+        || below_table(model, hand, physics, &pre_grasp(physics, object_from_hand))
+}
+
+/// The pre-grasp pose: `approach_distance` back along the approach (hand -z) from `grasp`.
+pub(super) fn pre_grasp(physics: &PhysicsConfig, grasp: &Isometry3<f32>) -> Isometry3<f32> {
+    grasp * Translation3::new(0.0, 0.0, -physics.approach_distance)
+}
+
+/// Whether the open hand, moved straight along its approach (hand +z) from
+/// `approach_distance` back to the grasp pose, touches the object's collision mesh on the way.
+pub fn approach_blocked(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    world_from_object: &Isometry3<f32>,
+    world_from_hand: &Isometry3<f32>,
+) -> bool {
+    let object_pose = pose_from_isometry(world_from_object);
+    let start = pre_grasp(physics, world_from_hand);
+    let direction = world_from_hand.rotation * Vector3::z();
+    // Stop short of the grasp pose by the contact margin: the pads start right at the object.
+    let travel = (physics.approach_distance - SWEEP_MARGIN).max(0.0);
+    hand.boxes(hand.max_width).iter().any(|b| {
+        let options = query::ShapeCastOptions {
+            max_time_of_impact: travel,
+            stop_at_penetration: true,
+            ..Default::default()
+        };
+        query::cast_shapes(
+            &box_pose(&start, b),
+            Vector::new(direction.x, direction.y, direction.z),
+            &cuboid(b),
+            &object_pose,
+            Vector::ZERO,
+            model.shape.as_ref(),
+            options,
+        )
+        .map(|hit| hit.is_some())
+        .unwrap_or(true)
+    })
+}
+
+/// The exact sweep of the closing fingers: how far (m) each finger (+y, -y) travels from the
+/// open hand towards the other side before its box first touches the object, `None` where
+/// it meets nothing over its whole travel (half the stroke). A finger only moves along the
+/// closing axis until it touches the object, so these distances are where the simulated
+/// closing would first make contact.
+pub fn finger_sweep(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    world_from_object: &Isometry3<f32>,
+    world_from_hand: &Isometry3<f32>,
+) -> [Option<f32>; 2] {
+    let object_pose = pose_from_isometry(world_from_object);
+    SIDES.map(|side| {
+        let b = hand.finger_box(hand.max_width, side);
+        let direction = world_from_hand.rotation * Vector3::y() * (-side);
+        let options = query::ShapeCastOptions {
+            max_time_of_impact: hand.finger_travel(),
+            stop_at_penetration: true,
+            ..Default::default()
+        };
+        query::cast_shapes(
+            &box_pose(world_from_hand, &b),
+            Vector::new(direction.x, direction.y, direction.z),
+            &cuboid(&b),
+            &object_pose,
+            Vector::ZERO,
+            model.shape.as_ref(),
+            options,
+        )
+        .ok()
+        .flatten()
+        .map(|hit| hit.time_of_impact)
+    })
+}
+
+/// The pre-checks of an episode, without simulating it: the status it is rejected with (table,
+/// inside, open-hand collision, blocked approach, fingers that sweep past the object), or how
+/// far the first finger travels before it touches the object (m, exact sweep).
+///
+/// [`simulate_batch`] runs them itself; a caller that runs them first can fill the worlds'
+/// lanes with the episodes that pass.
+pub fn first_touch(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    spec: &EpisodeSpec,
+) -> Result<f32, GraspStatus> {
+    let lab_from_hand = spec.object_from_hand;
+    let lab_from_object = &spec.world_from_object;
+    if table_rejects(model, hand, physics, &lab_from_hand) {
+        return Err(GraspStatus::Table);
+    }
+    if let Some(status) = precheck(model, hand, lab_from_object, &lab_from_hand) {
+        return Err(status);
+    }
+    if physics.table && approach_blocked(model, hand, physics, lab_from_object, &lab_from_hand) {
+        return Err(GraspStatus::Approach);
+    }
+    // Exact sweep: a grasp whose fingers meet nothing over their travel closes on air. Else
+    // the fingers start (moving) where the first of them touches, less a margin: until then
+    // nothing touches the free object in zero gravity, so the skipped free travel changes
+    // nothing but the time it takes.
+    let sweep = finger_sweep(model, hand, lab_from_object, &lab_from_hand);
+    sweep
+        .iter()
+        .flatten()
+        .copied()
+        .reduce(f32::min)
+        .ok_or(GraspStatus::Miss)
+}

@@ -1,0 +1,157 @@
+//! The settings of a simulated episode: steps, substeps, solver and contact options.
+
+use super::*;
+
+/// Settings of the simulated episode.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhysicsConfig {
+    /// Time step while the fingers close (s): short, so that a closing finger moves less
+    /// than [`Self::prediction_distance`] and more per step.
+    pub dt: f32,
+    /// Solver substeps per closing step. The outcome of a grasp is only trusted once it no
+    /// longer changes with more: with the defaults, the grasps held are 95 % of those held
+    /// with ten times the substeps (knife and mug; see BENCHMARKS.md).
+    pub substeps: usize,
+    /// Time step of the lift and shake (s). The closed grasp is carried into a world of its
+    /// own for them: the shake reaches the object as the hand frame's inertial forces,
+    /// smooth over a step, so longer steps than the closing fingers need keep the outcomes.
+    #[serde(default = "shake_dt_default")]
+    pub shake_dt: f32,
+    /// Solver substeps per step of the lift and shake.
+    #[serde(default = "shake_substeps_default")]
+    pub shake_substeps: usize,
+    /// Whether the solver merges a finger's contact manifolds of nearly the same normal into
+    /// one of at most four points (rapier's contact clustering). A pad pressed on a mesh has
+    /// one manifold per triangle under it, each one a sequential constraint on the object;
+    /// merged, a substep costs about half as much, and converged outcomes agree with the
+    /// unmerged ones as closely as two converged unmerged runs agree with each other.
+    #[serde(default = "contact_clustering_default")]
+    pub contact_clustering: bool,
+    /// Relaxation passes per substep after the position-correcting one (rapier's stabilization
+    /// iterations): they converge the velocities of the squeezed object within a substep, at
+    /// a fraction of a substep's cost.
+    #[serde(default = "stabilization_iterations_default")]
+    pub stabilization_iterations: usize,
+    /// Whether friction is solved in the position-correcting pass of each substep as well as
+    /// in the relaxation passes. Off (rapier's default), the pads press the object back into
+    /// place without friction, and a pinched object creeps a little each substep: with it on,
+    /// the outcomes come nearer those of a solver given many more substeps.
+    #[serde(default = "friction_in_bias_pass_default")]
+    pub friction_in_bias_pass: bool,
+    /// Whether a finger meets only the mesh triangles that can touch it this step
+    /// ([`super::contact::FingerMeshDispatcher`]) instead of every triangle in its bounding
+    /// box grown by a tenth (parry's default): the same contacts, fewer box-triangle tests.
+    #[serde(default = "tight_finger_triangles_default")]
+    pub tight_finger_triangles: bool,
+    /// Natural frequency of the contact constraints (Hz); stiff so that 70 N fingers do not
+    /// pass through thin walls or squeeze a 1.5 mm wall (at 300 Hz, with the solver converged,
+    /// the pads sank 0.3-0.4 mm into it each).
+    pub contact_hz: f32,
+    /// Damping ratio of the contact constraints.
+    pub contact_damping: f32,
+    /// Object density (kg/m³).
+    pub density: f32,
+    /// Least mass the simulated object gets (kg): a lighter object is simulated with this
+    /// mass (same centre of mass, inertia scaled alike). Rapier's contacts are soft in
+    /// proportion to the mass, and 70 N fingers squeezed through a few grams of thin plate;
+    /// the heavier object only makes the shake harder to survive.
+    pub min_mass: f32,
+    /// Gravity in the object's input frame (m/s²), switched on after closing.
+    pub gravity: [f32; 3],
+    /// Longest closing phase (s).
+    pub close_time_s: f32,
+    /// Linear and angular damping of the object while the fingers close (1/s): the support it
+    /// rests on, so that a finger touching first pushes it only while it pushes (quasi-static
+    /// closing) instead of sending it drifting in zero gravity. Off for the shake.
+    pub closing_damping: f32,
+    /// Lift distance along -gravity before the shake (m).
+    pub lift: f32,
+    /// Duration of the lift (s).
+    pub lift_time_s: f32,
+    /// Amplitude of the translational shake along each world axis (m).
+    pub shake_translation: f32,
+    /// Duration of one translational shake (s).
+    pub shake_translation_period_s: f32,
+    /// Amplitude of the rotational shake about each hand axis (rad).
+    pub shake_rotation: f32,
+    /// Duration of one rotational shake (s).
+    pub shake_rotation_period_s: f32,
+    /// Distance within which rapier generates (speculative) contacts (m).
+    pub prediction_distance: f32,
+    /// A contact pair whose relative pose moved less than this since its last full update keeps
+    /// its contacts (m; 0 disables recycling). Small, so that closing fingers are re-examined
+    /// every step or two while a steady grasp is not recomputed from scratch.
+    pub contact_recycle_distance: f32,
+    /// Closing steps ([`Self::dt`]) without any finger contact after which the object counts
+    /// as lost during the shake (the shake's steps are counted for as long).
+    pub lost_steps: u32,
+    /// Distance of the pre-grasp pose back along the approach (m): with [`Self::table`], the
+    /// open hand must come straight in from there, as the arm's plan does.
+    pub approach_distance: f32,
+    /// Whether the object stands on a table (off by default, as in QD-Grasp-6DoF, whose object
+    /// floats): a plane through its lowest point (along gravity)
+    /// that the open hand must stay above, so that every grasp can be reached by an arm
+    /// (grasps from below the object are rejected as [`GraspStatus::Table`]).
+    pub table: bool,
+    /// Deepest finger-object penetration still trusted (m); deeper contacts mark the episode
+    /// as an anomaly (not a success).
+    pub max_penetration: f32,
+}
+
+pub(super) fn shake_dt_default() -> f32 {
+    PhysicsConfig::default().shake_dt
+}
+
+pub(super) fn shake_substeps_default() -> usize {
+    PhysicsConfig::default().shake_substeps
+}
+
+pub(super) fn contact_clustering_default() -> bool {
+    PhysicsConfig::default().contact_clustering
+}
+
+pub(super) fn stabilization_iterations_default() -> usize {
+    PhysicsConfig::default().stabilization_iterations
+}
+
+pub(super) fn friction_in_bias_pass_default() -> bool {
+    PhysicsConfig::default().friction_in_bias_pass
+}
+
+pub(super) fn tight_finger_triangles_default() -> bool {
+    PhysicsConfig::default().tight_finger_triangles
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        Self {
+            dt: 1.0 / 120.0,
+            substeps: 12,
+            shake_dt: 1.0 / 60.0,
+            shake_substeps: 24,
+            contact_clustering: true,
+            stabilization_iterations: 2,
+            friction_in_bias_pass: true,
+            tight_finger_triangles: true,
+            contact_hz: 600.0,
+            contact_damping: 1.0,
+            density: 700.0,
+            min_mass: 0.1,
+            gravity: [0.0, 0.0, -9.81],
+            close_time_s: 0.6,
+            closing_damping: 20.0,
+            lift: 0.05,
+            lift_time_s: 0.1,
+            shake_translation: 0.005,
+            shake_translation_period_s: 0.1,
+            shake_rotation: 0.1,
+            shake_rotation_period_s: 0.15,
+            prediction_distance: 0.0005,
+            contact_recycle_distance: 0.0,
+            lost_steps: 10,
+            table: false,
+            approach_distance: 0.1,
+            max_penetration: 0.0015,
+        }
+    }
+}
