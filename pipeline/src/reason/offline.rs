@@ -7,7 +7,9 @@
 //! 3. The policy picks the parts:
 //!    - **Use / Carry** (cut, pour, stir, hammer, shake, ...): L_task = the first task role present
 //!      (the largest such part); L_grasp = the most holdable of the other parts (handle > body >
-//!      shaft > ...), never a sharp part (blade, point, tines) when a safe one is left.
+//!      shaft > ...), never a sharp part (blade, point, tines) when a safe one is left. When
+//!      L_task is the object's mass (body, shaft: the verb's last resort) and the part left to
+//!      hold is less holdable, the two swap: the body is held.
 //!    - **Give** (hand over): the receiver should get the handle, so L_task = the handle and
 //!      L_grasp = the other part best for the giver among the object's mass (body, shaft) and its
 //!      working ends (main body, then a blunt working end, a sharp end only if nothing else is
@@ -140,6 +142,17 @@ fn decide<'a>(parts: &[Part<'a>], sense: &TaskSense, known: bool) -> (Part<'a>, 
             };
             let others = without(&all, task_part.index);
             let grasp = best_of(parts, &others, hold, true).unwrap_or(task_part);
+            // The object's mass (its body) does the task only as the verb's last resort: when
+            // what is left to hold is less holdable than it, hold the body and keep clear of
+            // that part instead (a bottle whose cap is labelled "head" is poured by its body).
+            let (grasp, task_part) = if task_part.role.is_mass()
+                && grasp.index != task_part.index
+                && hold(&grasp) < hold(&task_part)
+            {
+                (task_part, grasp)
+            } else {
+                (grasp, task_part)
+            };
             let why = if grasp.index == task_part.index {
                 format!(
                     "Only {:?} can be held, and it also does the work",
@@ -429,6 +442,11 @@ mod tests {
             ("jar", "lid")
         );
         assert_eq!(ask("hand over", &["cap", "body"]), pair("body", "cap"));
+        // The cap under another name: the body is still held, whatever the verb.
+        assert_eq!(ask("pour", &["head", "body"]), pair("body", "head"));
+        assert_eq!(ask("pick up", &["cap", "body"]), pair("body", "cap"));
+        // A handle is still preferred to the body that does the task.
+        assert_eq!(ask("pour", &["handle", "body"]), pair("handle", "body"));
     }
 
     #[test]
