@@ -11,6 +11,7 @@ pub mod contact;
 pub mod convert;
 pub mod episode;
 pub mod frame;
+mod map_elites;
 pub mod model;
 pub mod search;
 

@@ -6,6 +6,7 @@ use super::episode::{
     EpisodeSpec, GraspOutcome, GraspStatus, MAX_LANES, PhysicsConfig, first_touch, simulate_batch,
     table_rejects,
 };
+use super::map_elites::{Cell, Elite, MapElites};
 use super::model::ObjectModel;
 use crate::archive::{Archive, Grasp};
 use crate::hand::PandaHand;
@@ -250,13 +251,6 @@ pub struct QdRun {
     pub archive: Archive,
     /// What happened.
     pub stats: QdStats,
-}
-
-#[derive(Clone, Debug)]
-struct Elite {
-    genome: Genome,
-    pose: Isometry3<f32>,
-    outcome: GraspOutcome,
 }
 
 /// A frame whose z is `z` (unit), with a deterministic x.
@@ -570,8 +564,7 @@ pub fn run_search(
     );
     let started = Instant::now();
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-    let mut archive: BTreeMap<[i32; 3], Elite> = BTreeMap::new();
-    let mut touched: BTreeMap<[i32; 3], Elite> = BTreeMap::new();
+    let mut grid = MapElites::default();
     let mut stats = QdStats::default();
     while stats.evaluations < cfg.evaluations {
         if cancel.load(Ordering::Relaxed) {
@@ -593,87 +586,27 @@ pub fn run_search(
         } else {
             (remaining.min(cfg.batch_size as u64) as usize, EVAL_CHUNK)
         };
-        let successful: Vec<&Elite> = archive.values().collect();
-        let fallback: Vec<&Elite> = touched.values().collect();
-        let parents = if successful.is_empty() {
-            &fallback
-        } else {
-            &successful
-        };
-        let draw = |rng: &mut ChaCha8Rng| {
-            if explore || parents.is_empty() {
-                random_genome(rng)
-            } else {
-                let p = parents[rng.random_range(0..parents.len())];
-                mutate(&p.genome, cfg.mutation_sigma, rng)
-            }
-        };
-        let genomes: Vec<Genome> = (0..n)
-            .map(|_| {
-                // On a table most random poses of a flat object come from below it: draw
-                // again (a few corner checks) rather than spend an evaluation on them.
-                let mut g = draw(&mut rng);
-                let draws = if cfg.physics.table { TABLE_DRAWS } else { 1 };
-                for _ in 1..draws {
-                    let pose = decode_genome(&model, cfg, &g);
-                    if !table_rejects(&model, &cfg.hand, &cfg.physics, &pose) {
-                        break;
-                    }
-                    stats.table_redrawn += 1;
-                    g = draw(&mut rng);
-                }
-                g
-            })
-            .collect();
-        let poses: Vec<(Isometry3<f32>, [i32; 3])> = genomes
-            .iter()
-            .map(|g| {
-                let pose = decode_genome(&model, cfg, g);
-                (
-                    pose,
-                    cell_of(&Point3::from(pose.translation.vector), cfg.cell_size),
-                )
-            })
-            .collect();
-        let specs: Vec<EpisodeSpec> = poses
-            .iter()
-            .map(|(pose, cell)| EpisodeSpec {
-                object_from_hand: *pose,
-                world_from_object: Isometry3::identity(),
-                friction: cfg.friction,
-                slip_limit: match archive.get(cell) {
-                    Some(elite) if cfg.race => elite.outcome.slip,
-                    _ => f32::INFINITY,
-                },
-            })
-            .collect();
+        let parents = if explore { Vec::new() } else { grid.parents() };
+        let genomes = draw_genomes(&model, cfg, &parents, n, &mut rng, &mut stats);
+        let batch = decode_batch(&model, cfg, &grid, &genomes);
+        let specs: Vec<EpisodeSpec> = batch.iter().map(|(_, _, spec)| *spec).collect();
         let outcomes = simulate_in_chunks(&pool, &model, cfg, &specs, chunk);
-        for (genome, ((pose, cell), outcome)) in
-            genomes.into_iter().zip(poses.into_iter().zip(outcomes))
+        for (genome, ((cell, pose, _), outcome)) in
+            genomes.into_iter().zip(batch.into_iter().zip(outcomes))
         {
             stats.steps += u64::from(outcome.steps);
             *stats.by_status.entry(outcome.status).or_insert(0) += 1;
-            let target = if outcome.success() {
+            if outcome.success() {
                 stats.successes += 1;
-                &mut archive
-            } else if outcome.touched() {
-                &mut touched
-            } else {
-                continue;
-            };
-            let better = target
-                .get(&cell)
-                .is_none_or(|e| outcome.slip < e.outcome.slip);
-            if better {
-                target.insert(
-                    cell,
-                    Elite {
-                        genome,
-                        pose,
-                        outcome,
-                    },
-                );
             }
+            grid.offer(
+                cell,
+                Elite {
+                    genome,
+                    pose,
+                    outcome,
+                },
+            );
         }
         stats.evaluations += n as u64;
         let elapsed = started.elapsed().as_secs_f64().max(1e-9);
@@ -681,29 +614,16 @@ pub fn run_search(
             evaluations: stats.evaluations,
             budget: cfg.evaluations,
             successes: stats.successes,
-            cells: archive.len(),
+            cells: grid.cells(),
             evals_per_s: stats.evaluations as f64 / elapsed,
             phase: "search",
         });
     }
     stats.search_s = started.elapsed().as_secs_f64();
 
-    // Robustness: K noisy replays of every elite, seeded per elite.
     let robust_started = Instant::now();
-    let elites: Vec<([i32; 3], Elite)> = archive.into_iter().collect();
-    // All the replays of all the elites, side by side in fixed chunks as in the search; elite
-    // i's replays are seeded as `robustness` seeds them.
-    let replay_specs: Vec<EpisodeSpec> = elites
-        .iter()
-        .enumerate()
-        .flat_map(|(i, (_, e))| replays(&model, cfg, &e.pose, cfg.seed.wrapping_add(1 + i as u64)))
-        .collect();
-    let replayed = simulate_in_chunks(&pool, &model, cfg, &replay_specs, EVAL_CHUNK);
-    let robustness_values: Vec<f32> = if cfg.replays == 0 {
-        vec![0.0; elites.len()]
-    } else {
-        replayed.chunks(cfg.replays).map(held_share).collect()
-    };
+    let elites = grid.into_elites();
+    let robustness_values = replay_elites(&pool, &model, cfg, &elites);
     stats.robustness_s = robust_started.elapsed().as_secs_f64();
     progress(&QdProgress {
         evaluations: stats.evaluations,
@@ -735,6 +655,91 @@ pub fn run_search(
         grasps,
     };
     Ok(QdRun { archive, stats })
+}
+
+/// Draws a batch of `n` genomes: random ones without `parents`, else mutations of parents drawn
+/// uniformly. On a table most random poses of a flat object come from below it: such a genome is
+/// drawn again (up to [`TABLE_DRAWS`] times, a few corner checks each) rather than spending an
+/// evaluation on it.
+fn draw_genomes(
+    model: &ObjectModel,
+    cfg: &QdConfig,
+    parents: &[&Elite],
+    n: usize,
+    rng: &mut ChaCha8Rng,
+    stats: &mut QdStats,
+) -> Vec<Genome> {
+    let draw = |rng: &mut ChaCha8Rng| {
+        if parents.is_empty() {
+            random_genome(rng)
+        } else {
+            let p = parents[rng.random_range(0..parents.len())];
+            mutate(&p.genome, cfg.mutation_sigma, rng)
+        }
+    };
+    (0..n)
+        .map(|_| {
+            let mut g = draw(rng);
+            let draws = if cfg.physics.table { TABLE_DRAWS } else { 1 };
+            for _ in 1..draws {
+                let pose = decode_genome(model, cfg, &g);
+                if !table_rejects(model, &cfg.hand, &cfg.physics, &pose) {
+                    break;
+                }
+                stats.table_redrawn += 1;
+                g = draw(rng);
+            }
+            g
+        })
+        .collect()
+}
+
+/// Each genome's cell, pose and nominal episode; with racing, the episode stops once its slip
+/// reaches that of its cell's elite.
+fn decode_batch(
+    model: &ObjectModel,
+    cfg: &QdConfig,
+    grid: &MapElites,
+    genomes: &[Genome],
+) -> Vec<(Cell, Isometry3<f32>, EpisodeSpec)> {
+    genomes
+        .iter()
+        .map(|g| {
+            let pose = decode_genome(model, cfg, g);
+            let cell = cell_of(&Point3::from(pose.translation.vector), cfg.cell_size);
+            let spec = EpisodeSpec {
+                object_from_hand: pose,
+                world_from_object: Isometry3::identity(),
+                friction: cfg.friction,
+                slip_limit: if cfg.race {
+                    grid.slip_to_beat(&cell)
+                } else {
+                    f32::INFINITY
+                },
+            };
+            (cell, pose, spec)
+        })
+        .collect()
+}
+
+/// Robustness: K noisy replays of every elite, all side by side in fixed chunks as in the
+/// search; elite i's replays are seeded as [`robustness`] seeds them.
+fn replay_elites(
+    pool: &rayon::ThreadPool,
+    model: &ObjectModel,
+    cfg: &QdConfig,
+    elites: &[(Cell, Elite)],
+) -> Vec<f32> {
+    if cfg.replays == 0 {
+        return vec![0.0; elites.len()];
+    }
+    let replay_specs: Vec<EpisodeSpec> = elites
+        .iter()
+        .enumerate()
+        .flat_map(|(i, (_, e))| replays(model, cfg, &e.pose, cfg.seed.wrapping_add(1 + i as u64)))
+        .collect();
+    let replayed = simulate_in_chunks(pool, model, cfg, &replay_specs, EVAL_CHUNK);
+    replayed.chunks(cfg.replays).map(held_share).collect()
 }
 
 /// Generates a grasp archive for `object` (see [`run_search`]).
