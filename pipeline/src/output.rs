@@ -336,7 +336,11 @@ mod tests {
         let set = OutputDir::begin(&out).unwrap();
         std::fs::write(set.dir().join("archive.json"), "new").unwrap();
         std::fs::write(set.dir().join("archive.npy"), "new").unwrap();
-        assert_eq!(read(&out.join("archive.json")), "old", "nothing moves before the commit");
+        assert_eq!(
+            read(&out.join("archive.json")),
+            "old",
+            "nothing moves before the commit"
+        );
         set.commit().unwrap();
         assert_eq!(read(&out.join("archive.json")), "new");
         assert_eq!(read(&out.join("archive.npy")), "new");
@@ -389,7 +393,10 @@ mod tests {
             assert!(!stale_dir.exists());
             assert!(!stale_file.exists());
         }
-        assert!(other_object.exists(), "another target's folders are not touched");
+        assert!(
+            other_object.exists(),
+            "another target's folders are not touched"
+        );
         drop(set);
     }
 

@@ -895,11 +895,20 @@ fn a_collinear_cloud_is_refused_like_its_mesh() {
         .collect();
     let path = write(dir.path(), "line.xyz", xyz.as_bytes());
     let err = expect_error(&path, &opts(500), "lie on a line");
-    assert!(matches!(err, InputError::Collinear { count: 500, .. }), "{err}");
+    assert!(
+        matches!(err, InputError::Collinear { count: 500, .. }),
+        "{err}"
+    );
     assert!(err.to_string().contains("line.xyz"), "{err}");
     // A flat cloud (a sheet) is a surface and is accepted.
     let sheet: String = (0..500)
-        .map(|i| format!("{} {} 0\n", 0.002 * (i % 25) as f32, 0.002 * (i / 25) as f32))
+        .map(|i| {
+            format!(
+                "{} {} 0\n",
+                0.002 * (i % 25) as f32,
+                0.002 * (i / 25) as f32
+            )
+        })
         .collect();
     let path = write(dir.path(), "sheet.xyz", sheet.as_bytes());
     load_object(&path, "sheet", &opts(500)).unwrap();

@@ -257,7 +257,15 @@ mod fit_tests {
         let far = [on_surface[0], Point3::new(100.0, 0.0, 0.0)];
         let e = archive_with("ball", &far).check_fits(&ball).unwrap_err();
         assert!(
-            matches!(e, ArchiveMismatch::OffSurface { off: 1, total: 2, worst: 1, .. }),
+            matches!(
+                e,
+                ArchiveMismatch::OffSurface {
+                    off: 1,
+                    total: 2,
+                    worst: 1,
+                    ..
+                }
+            ),
             "{e:?}"
         );
         assert!(e.to_string().contains("1 of 2 grasps"), "{e}");

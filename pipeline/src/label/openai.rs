@@ -71,7 +71,12 @@ pub fn mask_labels_schema(numbers: &[usize], candidates: &[String]) -> JsonSchem
     let keys: Vec<String> = numbers.iter().map(usize::to_string).collect();
     let properties: serde_json::Map<String, Value> = keys
         .iter()
-        .map(|k| (k.clone(), serde_json::json!({"type": "string", "enum": candidates})))
+        .map(|k| {
+            (
+                k.clone(),
+                serde_json::json!({"type": "string", "enum": candidates}),
+            )
+        })
         .collect();
     JsonSchema {
         name: "mask_labels".to_owned(),
@@ -190,11 +195,9 @@ impl Labeler for OpenAiLabeler {
             ChatMessage::system(SYSTEM),
             ChatMessage::user_with_images(prompt, vec![png]),
         ];
-        Ok(self.client.chat_structured(
-            &messages,
-            Some(&candidates_schema()),
-            &parse_candidates,
-        )?)
+        Ok(self
+            .client
+            .chat_structured(&messages, Some(&candidates_schema()), &parse_candidates)?)
     }
 
     fn label_segments(&self, input: &LabelInput<'_>) -> Result<Vec<String>, LabelError> {
