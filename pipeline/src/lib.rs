@@ -10,6 +10,7 @@ pub mod archive;
 pub mod catalogue;
 pub mod eval;
 pub mod export;
+pub mod generate;
 pub mod hand;
 pub mod input;
 pub mod label;

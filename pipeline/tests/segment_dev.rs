@@ -5,44 +5,67 @@ mod segment_support;
 
 use rand::SeedableRng as _;
 use segment_support::*;
-use tagrasp_pipeline::eval::{PartRegions, part_ious};
 use tagrasp_pipeline::label::lexicon::same_part;
+
+/// The least part IoU of any development object (see `dev_set_part_iou_and_names`).
+const LEAST_OBJECT_IOU: f64 = 0.45;
+
+/// Mean part IoU of one object's ground-truth parts.
+fn object_iou(matches: &[tagrasp_pipeline::eval::PartMatch]) -> f64 {
+    matches.iter().map(|m| m.iou).sum::<f64>() / matches.len().max(1) as f64
+}
 
 #[test]
 fn dev_set_part_iou_and_names() {
-    let gt = PartRegions::load(&repo_root().join("assets/gt/parts.json"))
-        .expect("gt/parts.json");
-    let mut ious = Vec::new();
+    // The twelve development objects (the four Table I objects of parts.json and the eight of
+    // extra-parts.json), each loaded from its mesh with its gt name as the category.
+    let mut per_object = Vec::new();
     let mut named = 0usize;
-    for (name, gt_object) in &gt.objects {
-        let object = load_object(name, 20_000);
-        let vocabulary = vocabulary_of(&object);
-        vocabulary.validate(object.points.len()).unwrap();
-        let gt_part = gt_object.label_points(&object.points);
-        for s in part_ious(
-            &gt_object
-                .parts
-                .iter()
-                .map(|p| p.name.clone())
-                .collect::<Vec<_>>(),
-            &gt_part,
-            &vocabulary.labels,
-            &vocabulary.point_label,
-        ) {
+    let mut parts = 0usize;
+    for d in dev_set(20_000) {
+        let vocabulary = vocabulary_of(&d.object);
+        vocabulary.validate(d.object.points.len()).unwrap();
+        let matches = dev_part_ious(&d.object, &d.gt, &vocabulary);
+        for s in &matches {
             let label = s.best_label.clone().unwrap_or_default();
-            println!("{name}: gt {} -> {label} IoU {:.3}", s.gt_part, s.iou);
-            ious.push(s.iou);
+            println!("{}: gt {} -> {label} IoU {:.3}", d.name, s.gt_part, s.iou);
             named += usize::from(same_part(&label, &s.gt_part));
+            parts += 1;
         }
+        per_object.push((d.name, object_iou(&matches)));
     }
-    let mean = ious.iter().sum::<f64>() / ious.len() as f64;
-    let named_share = named as f64 / ious.len() as f64;
+    let mean = per_object.iter().map(|(_, v)| v).sum::<f64>() / per_object.len() as f64;
+    let original: Vec<f64> = per_object
+        .iter()
+        .filter(|(n, _)| ["mug", "knife", "hammer", "spoon"].contains(&n.as_str()))
+        .map(|(_, v)| *v)
+        .collect();
+    let original_mean = original.iter().sum::<f64>() / original.len() as f64;
+    let named_share = named as f64 / parts as f64;
     println!(
-        "mean part IoU {mean:.3}, named {named_share:.2} of {} parts",
-        ious.len()
+        "part IoU per object {per_object:.3?}; mean {mean:.3}, the four of parts.json \
+         {original_mean:.3}; named {named_share:.2} of {parts} parts"
     );
-    assert!(ious.len() >= 9, "dev set has parts");
-    assert!(mean >= 0.80, "mean part IoU {mean:.3} < 0.80");
+    assert_eq!(
+        per_object.len(),
+        12,
+        "the development set has twelve objects"
+    );
+    assert_eq!(original.len(), 4);
+    // Measured: 0.860 mean; every object at least 0.86 but the two spring clamps (0.48, 0.46),
+    // whose jaws and handles the hierarchy does not yet cut at the pivot. The aim (issue 26) is
+    // at least 0.75 each and 0.90 mean.
+    for (name, iou) in &per_object {
+        assert!(
+            *iou >= LEAST_OBJECT_IOU,
+            "{name}: part IoU {iou:.3} < {LEAST_OBJECT_IOU}"
+        );
+    }
+    assert!(mean >= 0.85, "mean part IoU {mean:.3} < 0.85");
+    assert!(
+        original_mean >= 0.90,
+        "mean part IoU of parts.json's objects {original_mean:.3} < 0.90"
+    );
     assert!(
         named_share >= 0.80,
         "only {named_share:.2} of the parts named as the ground truth"
@@ -79,49 +102,44 @@ fn as_bare_cloud(
     tagrasp_pipeline::input::load_object(&path, &object.name, &opts).unwrap()
 }
 
-/// Mean part IoU of the development set's objects given as `points` of each mesh (the rest as
-/// the default segmenter and labeler make them).
-fn dev_set_mean_iou(objects: impl Fn(&str) -> tagrasp_pipeline::Object) -> f64 {
-    let gt = PartRegions::load(&repo_root().join("assets/gt/parts.json"))
-        .expect("gt/parts.json");
-    let mut ious = Vec::new();
-    for (name, gt_object) in &gt.objects {
-        let object = objects(name);
+/// Mean part IoU (per object, then over the objects) of the twelve development objects, each
+/// given as `objects(its mesh's sample points)` (the rest as the default segmenter and labeler
+/// make them).
+fn dev_set_mean_iou(
+    objects: impl Fn(&tagrasp_pipeline::Object) -> tagrasp_pipeline::Object,
+) -> f64 {
+    let set = dev_set(20_000);
+    let mut sum = 0.0;
+    for d in &set {
+        let object = objects(&d.object);
         let vocabulary = vocabulary_of(&object);
-        let gt_part = gt_object.label_points(&object.points);
-        let names: Vec<String> = gt_object.parts.iter().map(|p| p.name.clone()).collect();
-        for s in part_ious(
-            &names,
-            &gt_part,
-            &vocabulary.labels,
-            &vocabulary.point_label,
-        ) {
-            println!(
-                "{name}: gt {} -> {:?} IoU {:.3}",
-                s.gt_part, s.best_label, s.iou
-            );
-            ious.push(s.iou);
-        }
+        let matches = dev_part_ious(&object, &d.gt, &vocabulary);
+        let iou = object_iou(&matches);
+        println!("{}: {iou:.3} {matches:?}", d.name);
+        sum += iou;
     }
-    ious.iter().sum::<f64>() / ious.len() as f64
+    sum / set.len() as f64
 }
 
 #[test]
 fn dev_set_as_point_clouds_without_normals_segments_as_well_as_the_meshes() {
     // The meshes' sample points written as bare XYZ files, as sampled and with 0.5 mm of noise:
     // the loader estimates and orients the normals (a mug's inner wall must face inwards for its
-    // rim to be found). Measured: 0.964 and 0.957, meshes 0.964; normals oriented away from the
-    // centroid gave 0.749 without noise.
+    // rim to be found). Measured: 0.860 as sampled, 0.861 with noise, meshes 0.860.
     let dir = tempfile::tempdir().unwrap();
-    let from_cloud = |name: &str, noise_m: f32| {
+    let from_cloud = |object: &tagrasp_pipeline::Object, noise_m: f32| {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        as_bare_cloud(&load_object(name, 20_000), dir.path(), noise_m, &mut rng)
+        as_bare_cloud(object, dir.path(), noise_m, &mut rng)
     };
-    let cloud = dev_set_mean_iou(|name| from_cloud(name, 0.0));
-    let noisy = dev_set_mean_iou(|name| from_cloud(name, 0.0005));
-    let mesh = dev_set_mean_iou(|name| load_object(name, 20_000));
+    let cloud = dev_set_mean_iou(|o| from_cloud(o, 0.0));
+    let noisy = dev_set_mean_iou(|o| from_cloud(o, 0.0005));
+    let mesh = dev_set_mean_iou(Clone::clone);
     println!(
         "mean part IoU: point clouds {cloud:.3}, with 0.5 mm noise {noisy:.3}, meshes {mesh:.3}"
+    );
+    assert!(
+        noisy >= 0.85,
+        "point clouds with 0.5 mm noise: {noisy:.3} < 0.85"
     );
     assert!(
         cloud >= mesh - 0.05,

@@ -33,6 +33,11 @@ pub enum Feature {
     Loop,
     /// Many points.
     Big,
+    /// Its centre lies off the object's main axis, compared with its own width (a sprayer's
+    /// nozzle, a knob beside the axis).
+    OffAxis,
+    /// Its centre lies on the object's main axis (a cap, a tip).
+    OnAxis,
 }
 
 /// A part name with its synonyms and geometric prototype (weights over [`Feature`]s).
@@ -70,8 +75,10 @@ const SHAFT: &[(Feature, f32)] = &[(Narrow, 2.0), (Long, 1.0)];
 const TIP: &[(Feature, f32)] = &[(Narrow, 1.0), (End, 1.0), (Short, 1.0)];
 const BODY: &[(Feature, f32)] = &[(Body, 3.0), (Big, 1.0)];
 const RIM: &[(Feature, f32)] = &[(OpenEnd, 3.0)];
-const CAP: &[(Feature, f32)] = &[(End, 1.0), (Short, 1.0), (Wide, 0.5)];
+const CAP: &[(Feature, f32)] = &[(End, 1.0), (Short, 1.0), (Wide, 0.5), (OnAxis, 1.0)];
 const SPOUT: &[(Feature, f32)] = &[(Appendage, 1.0), (Short, 1.0)];
+/// A cap that sticks out to one side of the body's axis (a trigger sprayer's nozzle).
+const SPRAYER: &[(Feature, f32)] = &[(End, 1.0), (Short, 0.5), (OffAxis, 2.0)];
 
 /// Every part name the lexicon knows.
 pub const PARTS: &[PartWord] = &[
@@ -86,6 +93,8 @@ pub const PARTS: &[PartWord] = &[
             "loop",
             "finger loop",
             "bow",
+            "knob",
+            "pull",
         ],
         prototype: GRIP,
     },
@@ -150,8 +159,20 @@ pub const PARTS: &[PartWord] = &[
     },
     PartWord {
         name: "spout",
-        synonyms: &["nozzle", "beak"],
+        synonyms: &["beak"],
         prototype: SPOUT,
+    },
+    PartWord {
+        name: "sprayer",
+        synonyms: &[
+            "trigger sprayer",
+            "spray head",
+            "spray nozzle",
+            "nozzle",
+            "pump",
+            "trigger",
+        ],
+        prototype: SPRAYER,
     },
     PartWord {
         name: "chuck",
@@ -233,8 +254,19 @@ pub const CATEGORIES: &[Category] = &[
         parts: &["handle", "body", "rim"],
     },
     Category {
-        names: &["bottle", "water bottle", "flask", "thermos"],
-        parts: &["cap", "neck", "body"],
+        names: &[
+            "bottle",
+            "water bottle",
+            "flask",
+            "thermos",
+            "spray bottle",
+            "squeeze bottle",
+        ],
+        parts: &["cap", "neck", "body", "sprayer"],
+    },
+    Category {
+        names: &["lid", "pot lid", "pan lid", "cover"],
+        parts: &["handle", "rim"],
     },
     Category {
         names: &[
@@ -391,7 +423,7 @@ pub const CATEGORIES: &[Category] = &[
 ];
 
 /// The generic parts for a category the lexicon does not know.
-pub const GENERIC_PARTS: &[&str] = &["handle", "head", "body", "rim"];
+pub const GENERIC_PARTS: &[&str] = &["handle", "head", "body", "rim", "cap"];
 
 /// The lexicon entry of a part name (or a synonym of one).
 pub fn part_word(label: &str) -> Option<&'static PartWord> {
@@ -419,16 +451,25 @@ pub fn prototype(category: Option<&Category>, label: &str) -> Option<&'static [(
     })
 }
 
-/// Whether two labels name the same part (equal, or one is a lexicon synonym of the other).
+/// The lexicon's name for a label: the part word it names (or its singular names), else the
+/// normalised label itself.
+fn canonical(label: &str) -> String {
+    let l = super::normalize_label(label);
+    let known = |x: &str| part_word(x).map(|p| p.name.to_owned());
+    known(&l)
+        .or_else(|| l.strip_suffix('s').and_then(known))
+        .unwrap_or(l)
+}
+
+/// Whether two labels name the same part: equal, one a lexicon synonym of the other, or the
+/// plural of one (`handles` and `handle`).
 pub fn same_part(a: &str, b: &str) -> bool {
-    let (a, b) = (super::normalize_label(a), super::normalize_label(b));
-    if a == b {
-        return true;
-    }
-    PARTS.iter().any(|p| {
-        let names = |x: &str| p.name == x || p.synonyms.contains(&x);
-        names(&a) && names(&b)
-    })
+    let (a, b) = (canonical(a), canonical(b));
+    a == b
+        || PARTS.iter().any(|p| {
+            let names = |x: &str| p.name == x || p.synonyms.contains(&x);
+            names(&a) && names(&b)
+        })
 }
 
 /// The category of an object name: the whole name, then its last word, then any word, matched
@@ -488,5 +529,10 @@ mod tests {
         assert!(same_part("grip", "Handle"));
         assert!(same_part("lip", "rim"));
         assert!(!same_part("blade", "handle"));
+        assert!(same_part("handles", "handle"));
+        assert!(same_part("jaws", "jaw"));
+        assert!(same_part("knob", "handle"));
+        assert!(!same_part("cap", "sprayer"));
+        assert_eq!(parts_for("skillet_lid"), ["handle", "rim"]);
     }
 }

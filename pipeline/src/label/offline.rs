@@ -8,7 +8,8 @@
 //!   segmenter's hint (appendage, open end, body). Each candidate part has a
 //!   prototype (weights over these features, e.g. a blade is flat, a handle sticks out or is the
 //!   narrow long stretch, a rim is an open end). The labels are the assignment that maximises the
-//!   total match, under two rules: as many distinct labels as possible are used, and along the
+//!   total match, under two rules: as many distinct labels as possible are used (one per segment
+//!   of at least 3 % of the points; slivers may share a neighbour's), and along the
 //!   main axis each label covers one contiguous run of stretches (except a two-ended tool's
 //!   three stretches, where both ends may share the label that matches each of them best).
 
@@ -38,6 +39,9 @@ pub struct SegmentFeatures {
     /// Points of the segment on the rims of the object's finger-sized through-holes, as a share
     /// of the most any segment has there (0 where the object has none; see [`hole_rims`]).
     pub loops: f32,
+    /// Distance of its centre from the object's first PCA axis over half the object's width
+    /// (clamped to 1).
+    pub off_axis: f32,
     /// The segmenter's hint.
     pub hint: Option<SegmentHint>,
 }
@@ -70,6 +74,16 @@ pub fn segment_features(input: &LabelInput<'_>) -> Vec<SegmentFeatures> {
         }
     }
     let most_on_rims = rim_points.iter().copied().max().unwrap_or(0).max(1);
+    let half_width = {
+        let mut ys: Vec<f32> = local.iter().map(|p| p.y).collect();
+        ys.sort_by(f32::total_cmp);
+        let q = |f: f32| {
+            ys.get(((ys.len().saturating_sub(1)) as f32 * f) as usize)
+                .copied()
+                .unwrap_or(0.0)
+        };
+        (0.5 * (q(0.95) - q(0.05))).max(1e-6)
+    };
     coords
         .iter_mut()
         .zip(&input.segmentation.segments)
@@ -83,11 +97,15 @@ pub fn segment_features(input: &LabelInput<'_>) -> Vec<SegmentFeatures> {
                 let q = |f: f32| v[((v.len() - 1) as f32 * f) as usize];
                 q(0.95) - q(0.05)
             };
-            let position = if c[0].is_empty() {
-                0.0
-            } else {
-                c[0].iter().sum::<f32>() / c[0].len() as f32
+            let mean = |v: &[f32]| {
+                if v.is_empty() {
+                    0.0
+                } else {
+                    v.iter().sum::<f32>() / v.len() as f32
+                }
             };
+            let position = mean(&c[0]);
+            let off_axis = (mean(&c[1]).hypot(mean(&c[2])) / half_width).min(1.0);
             SegmentFeatures {
                 size: c[0].len() as f32 / n.max(1) as f32,
                 position,
@@ -95,6 +113,7 @@ pub fn segment_features(input: &LabelInput<'_>) -> Vec<SegmentFeatures> {
                 width: extent(&mut c[1]),
                 thickness: extent(&mut c[2]),
                 loops: rim as f32 / most_on_rims as f32,
+                off_axis,
                 hint: seg.hint,
             }
         })
@@ -224,6 +243,8 @@ fn feature_value(feature: Feature, i: usize, all: &[SegmentFeatures]) -> f32 {
         Feature::Short => 1.0 - f.length / max(|s| s.length),
         Feature::Big => f.size / max(|s| s.size),
         Feature::Loop => f.loops,
+        Feature::OffAxis => f.off_axis,
+        Feature::OnAxis => 1.0 - f.off_axis,
     }
 }
 
@@ -244,6 +265,10 @@ pub fn match_score(
         })
         .unwrap_or(0.0)
 }
+
+/// Segments with at least this share of the points must each bring a distinct label where
+/// there are enough candidates.
+const MIN_NAMED_SHARE: f32 = 0.03;
 
 /// The best assignment of `candidates` to the segments of an object of `category` (see the
 /// module documentation).
@@ -274,7 +299,14 @@ pub fn assign(
         })
         .collect();
     axial.sort_unstable();
-    let want_distinct = n.min(k);
+    // As many distinct labels as there are segments of some size: a sliver (a piece cut off
+    // the end of a part) may share its neighbour's label rather than take a part name of its own.
+    let sizeable = features
+        .iter()
+        .filter(|f| f.size >= MIN_NAMED_SHARE)
+        .count()
+        .max(1);
+    let want_distinct = sizeable.min(n).min(k);
     let mut best: Option<(f32, Vec<usize>)> = None;
     let mut current = vec![0usize; n];
     let total = (k as u64).saturating_pow(n as u32);

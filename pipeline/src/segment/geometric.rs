@@ -12,37 +12,31 @@
 //!    - if the body is hollow (inward-facing walls inside `R(h)`), an end of the axis with no cap
 //!      (no points near the axis there) is an **open end**: a band of points along that end (a
 //!      rim).
-//! 2. **Profile along the main axis.** Otherwise, for an elongated object, the cross-section
-//!    width and thickness (robust extents along the second and third PCA axes, in log scale) are
-//!    measured in bins along the first axis as two channels, the cross-section's size (log of
-//!    width times thickness) and aspect (log of width over thickness), and the object is split
-//!    where this profile steps (least-squares change points: handle vs blade, head, bowl, tines,
-//!    shaft), with a minimum length per piece so that tiny pieces are never made. The aspect is
-//!    what shows a spatula's thin wide blade on its thick narrow handle: their cross-section
-//!    areas are about the same.
+//! 2. **Hierarchy.** Otherwise the object is split by [`super::hierarchy`]: separate pieces,
+//!    then cuts where the cross-section profile along one of the piece's own principal axes
+//!    steps, each side split again in its own frame, so the number of parts comes from the
+//!    shape and a small end part (a tip, a cap) is found once its neighbour is cut off. Its
+//!    first level, along the object's first axis, is the single main-axis profile of earlier
+//!    versions (handle vs blade, head, bowl, shaft; a spatula's thin wide blade on its thick
+//!    narrow handle shows in the profile's aspect channel).
 //!
-//! Anything else is one body. The output is groups of points with a [`SegmentHint`] each.
+//! The parts are hinted as stretches along the object's first axis, in the order of their mean
+//! position, which the labeler's contiguity rule reads. The output is groups of points with a
+//! [`SegmentHint`] each, covering every point once.
 
+use super::hierarchy::{SplitOptions, connected_groups, split_parts};
 use super::{Segment, SegmentError, SegmentHint, SegmentRegion, Segmentation, Segmenter};
 use crate::{Object, PcaFrame, ViewImage};
 use nalgebra::{Matrix2, Matrix3, Point3, Vector2, Vector3};
-use std::collections::HashMap;
 
 /// Tuning of the geometric segmenter. The defaults are scale-free proportions, not per-object.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GeometricOptions {
-    /// Bins of the profile along the main axis.
-    pub profile_bins: usize,
-    /// Smallest piece of the main-axis profile, as a fraction of the object's length.
-    pub min_piece_fraction: f32,
-    /// Smallest step of the profile (natural log of the ratio of cross-section sizes) to split at.
-    pub min_step_log: f32,
-    /// Share of the profile's variance a split must explain.
-    pub min_explained: f32,
-    /// At most this many pieces along the main axis.
-    pub max_pieces: usize,
-    /// Elongation (ratio of the first two PCA standard deviations) above which the main-axis
-    /// profile is split.
+    /// The hierarchical splitter of shapes that are not a body of revolution with appendages or
+    /// open ends.
+    pub split: SplitOptions,
+    /// Elongation (ratio of the first two PCA standard deviations) of a body of revolution about
+    /// its main axis above which it is split by the hierarchy rather than as a round body.
     pub min_elongation: f32,
     /// Share of the normal lines that must meet a fitted axis for the body to count as round.
     pub min_roundness: f32,
@@ -57,11 +51,7 @@ pub struct GeometricOptions {
 impl Default for GeometricOptions {
     fn default() -> Self {
         Self {
-            profile_bins: 40,
-            min_piece_fraction: 0.12,
-            min_step_log: 0.5,
-            min_explained: 0.4,
-            max_pieces: 3,
+            split: SplitOptions::default(),
             min_elongation: 1.5,
             min_roundness: 0.7,
             appendage_margin: 0.08,
@@ -166,13 +156,11 @@ impl GeometricSegmenter {
                 return groups;
             }
         }
-        if elongation >= o.min_elongation {
-            let pieces = self.axial_pieces(points, diag);
-            if pieces.len() > 1 {
-                return pieces;
-            }
+        let parts = split_parts(points, (0..points.len() as u32).collect(), &o.split);
+        if parts.len() < 2 {
+            return vec![(SegmentHint::Body, (0..points.len() as u32).collect())];
         }
-        vec![(SegmentHint::Body, (0..points.len() as u32).collect())]
+        along_main_axis(points, parts)
     }
 
     /// Body, appendages and open ends of a round body; `None` when it has neither.
@@ -333,164 +321,7 @@ impl GeometricSegmenter {
         }
         Some(groups)
     }
-
-    /// Pieces along the first PCA axis, split where the cross-section profile steps.
-    fn axial_pieces(&self, points: &[Point3<f32>], diag: f32) -> Vec<(SegmentHint, Vec<u32>)> {
-        let o = &self.options;
-        let bins = o.profile_bins.max(4);
-        let x: Vec<f32> = points.iter().map(|p| p.x).collect();
-        let (x_lo, x_hi) = (percentile(&x, 0.01), percentile(&x, 0.99));
-        let length = (x_hi - x_lo).max(1e-6);
-        let bin_of = |xv: f32| {
-            (((xv - x_lo) / length * bins as f32) as isize).clamp(0, bins as isize - 1) as usize
-        };
-        let mut ys: Vec<Vec<f32>> = vec![Vec::new(); bins];
-        let mut zs: Vec<Vec<f32>> = vec![Vec::new(); bins];
-        for p in points {
-            let b = bin_of(p.x);
-            ys[b].push(p.y);
-            zs[b].push(p.z);
-        }
-        let floor = 1e-3 * diag.max(1e-6);
-        let extent = |v: &[f32]| (percentile(v, 0.95) - percentile(v, 0.05)).max(floor).ln();
-        // The cross-section's size and aspect: the logs of width times thickness and of width
-        // over thickness.
-        let measured: Vec<Option<[f32; 2]>> = (0..bins)
-            .map(|b| {
-                (ys[b].len() >= 8).then(|| {
-                    let (w, t) = (extent(&ys[b]), extent(&zs[b]));
-                    [w + t, w - t]
-                })
-            })
-            .collect();
-        if measured.iter().all(Option::is_none) {
-            return Vec::new();
-        }
-        let profile: Vec<[f32; 2]> = (0..bins)
-            .map(|b| {
-                (0..bins)
-                    .filter_map(|c| measured[c].map(|m| (b.abs_diff(c), m)))
-                    .min_by_key(|&(d, _)| d)
-                    .map_or([0.0; 2], |(_, m)| m)
-            })
-            .collect();
-        let min_bins = ((o.min_piece_fraction * bins as f32).ceil() as usize).max(1);
-        let mut cuts = best_cuts(
-            &profile,
-            min_bins,
-            o.min_step_log,
-            o.min_explained,
-            o.max_pieces,
-        );
-        cuts.sort_unstable();
-        let count = cuts.len() + 1;
-        tracing::debug!(?cuts, ?profile, "main-axis profile");
-        let mut pieces: Vec<Vec<u32>> = vec![Vec::new(); count];
-        for (i, p) in points.iter().enumerate() {
-            let b = bin_of(p.x);
-            pieces[cuts.partition_point(|&c| c <= b)].push(i as u32);
-        }
-        pieces
-            .into_iter()
-            .enumerate()
-            .map(|(index, g)| {
-                (
-                    SegmentHint::Axial {
-                        index: index as u16,
-                        count: count as u16,
-                    },
-                    g,
-                )
-            })
-            .filter(|(_, g)| !g.is_empty())
-            .collect()
-    }
 }
-
-/// Change points of the best piecewise-constant fit of the multi-channel `profile` (least
-/// squares summed over the channels) with 1, 2 or 3 pieces (at most `max_pieces`): two pieces
-/// when they explain at least `min_explained` of the variance, three when they explain clearly
-/// more than two (a middle stretch such as a neck); every piece at least `min_bins` long and
-/// every step at least `min_step`, summed over the channels (so a step of width and thickness
-/// together counts as a step of their product, and opposite steps do not cancel).
-fn best_cuts<const C: usize>(
-    profile: &[[f32; C]],
-    min_bins: usize,
-    min_step: f32,
-    min_explained: f32,
-    max_pieces: usize,
-) -> Vec<usize> {
-    let n = profile.len();
-    // Prefix sums per channel for O(1) piece costs.
-    let mut s1 = vec![[0.0f64; C]; n + 1];
-    let mut s2 = vec![[0.0f64; C]; n + 1];
-    for (i, v) in profile.iter().enumerate() {
-        for c in 0..C {
-            let x = f64::from(v[c]);
-            s1[i + 1][c] = s1[i][c] + x;
-            s2[i + 1][c] = s2[i][c] + x * x;
-        }
-    }
-    let sse = |a: usize, b: usize| {
-        let len = (b - a) as f64;
-        (0..C)
-            .map(|c| {
-                let sum = s1[b][c] - s1[a][c];
-                (s2[b][c] - s2[a][c]) - sum * sum / len
-            })
-            .sum::<f64>()
-    };
-    let mean = |a: usize, b: usize, c: usize| (s1[b][c] - s1[a][c]) / (b - a) as f64;
-    let total = sse(0, n);
-    if total <= 1e-12 || n < 2 * min_bins || max_pieces < 2 {
-        return Vec::new();
-    }
-    let steps_ok = |cuts: &[usize]| {
-        let mut bounds = vec![0];
-        bounds.extend_from_slice(cuts);
-        bounds.push(n);
-        bounds.windows(3).all(|w| {
-            let step: f64 = (0..C)
-                .map(|c| (mean(w[0], w[1], c) - mean(w[1], w[2], c)).abs())
-                .sum();
-            step >= f64::from(min_step)
-        })
-    };
-    let two = (min_bins..=n - min_bins)
-        .map(|k| (k, sse(0, k) + sse(k, n)))
-        .min_by(|a, b| a.1.total_cmp(&b.1));
-    let mut best: Vec<usize> = Vec::new();
-    let mut explained_best = 0.0;
-    if let Some((k, e)) = two {
-        let explained = 1.0 - e / total;
-        if explained >= f64::from(min_explained) && steps_ok(&[k]) {
-            best = vec![k];
-            explained_best = explained;
-        }
-    }
-    if max_pieces >= 3 && n >= 3 * min_bins {
-        let mut three: Option<([usize; 2], f64)> = None;
-        for k1 in min_bins..=n - 2 * min_bins {
-            for k2 in k1 + min_bins..=n - min_bins {
-                let e = sse(0, k1) + sse(k1, k2) + sse(k2, n);
-                if three.is_none_or(|(_, b)| e < b) {
-                    three = Some(([k1, k2], e));
-                }
-            }
-        }
-        if let Some((cuts, e)) = three {
-            let explained = 1.0 - e / total;
-            let needed = f64::from(min_explained).max(explained_best) + THIRD_PIECE_GAIN;
-            if explained >= needed && steps_ok(&cuts) {
-                best = cuts.to_vec();
-            }
-        }
-    }
-    best
-}
-
-/// A third piece must explain this much more of the variance than two pieces.
-const THIRD_PIECE_GAIN: f64 = 0.2;
 
 /// Fits an axis of symmetry starting from direction `start`: refines the direction from the
 /// normals of the cylinder-like points, then finds the line the normal lines meet (robust
@@ -595,53 +426,27 @@ fn reach(group: &[u32], r: &[f32], wall: impl Fn(usize) -> f32) -> f32 {
     percentile(&ratios, 0.95)
 }
 
-/// Groups of `ids` connected through a voxel grid of cell size `cell` (26-neighbourhood),
-/// each sorted, in order of their smallest id.
-fn connected_groups(points: &[Point3<f32>], ids: &[u32], cell: f32) -> Vec<Vec<u32>> {
-    let cell = cell.max(1e-6);
-    let key = |p: &Point3<f32>| {
-        [
-            (p.x / cell).floor() as i64,
-            (p.y / cell).floor() as i64,
-            (p.z / cell).floor() as i64,
-        ]
-    };
-    let mut voxels: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
-    for &i in ids {
-        voxels.entry(key(&points[i as usize])).or_default().push(i);
-    }
-    let mut keys: Vec<[i64; 3]> = voxels.keys().copied().collect();
-    keys.sort_unstable();
-    let mut group_of: HashMap<[i64; 3], usize> = HashMap::new();
-    let mut groups: Vec<Vec<u32>> = Vec::new();
-    for start in keys {
-        if group_of.contains_key(&start) {
-            continue;
-        }
-        let g = groups.len();
-        groups.push(Vec::new());
-        group_of.insert(start, g);
-        let mut stack = vec![start];
-        while let Some(k) = stack.pop() {
-            groups[g].extend_from_slice(&voxels[&k]);
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        let nk = [k[0] + dx, k[1] + dy, k[2] + dz];
-                        if voxels.contains_key(&nk) && !group_of.contains_key(&nk) {
-                            group_of.insert(nk, g);
-                            stack.push(nk);
-                        }
-                    }
-                }
-            }
-        }
-    }
-    for g in &mut groups {
-        g.sort_unstable();
-    }
-    groups.sort_by_key(|g| g[0]);
-    groups
+/// Parts ordered by their mean position along the first PCA axis, each hinted as a stretch
+/// along it (the order the labeler's contiguity rule reads).
+fn along_main_axis(points: &[Point3<f32>], parts: Vec<Vec<u32>>) -> Vec<(SegmentHint, Vec<u32>)> {
+    let mean_x =
+        |g: &[u32]| g.iter().map(|&i| points[i as usize].x).sum::<f32>() / g.len().max(1) as f32;
+    let mut parts: Vec<(f32, Vec<u32>)> = parts.into_iter().map(|g| (mean_x(&g), g)).collect();
+    parts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1[0].cmp(&b.1[0])));
+    let count = parts.len() as u16;
+    parts
+        .into_iter()
+        .enumerate()
+        .map(|(index, (_, g))| {
+            (
+                SegmentHint::Axial {
+                    index: index as u16,
+                    count,
+                },
+                g,
+            )
+        })
+        .collect()
 }
 
 /// Bounding-box diagonal of points.

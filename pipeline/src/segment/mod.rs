@@ -6,6 +6,7 @@
 
 pub mod amg;
 pub mod geometric;
+pub mod hierarchy;
 #[cfg(feature = "sam")]
 pub mod sam;
 

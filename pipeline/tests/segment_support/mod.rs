@@ -142,3 +142,56 @@ pub fn vocabulary_of(object: &Object) -> Vocabulary {
     );
     project(object, &views, &segmentation, &labels).unwrap()
 }
+
+/// One object of the development set: its gt name (used as the category), its points and its
+/// ground-truth parts.
+pub struct DevObject {
+    /// The gt name, e.g. `"medium_clamp"`.
+    pub name: String,
+    /// The mesh sampled into points (seed 7), as the CLI loads a mesh.
+    pub object: Object,
+    /// Its ground-truth parts.
+    pub gt: tagrasp_pipeline::eval::GtObject,
+}
+
+/// The twelve objects of the development set (`assets/gt/parts.json` and `extra-parts.json`),
+/// each loaded by its mesh path with its gt name as the category, sampled into `n` points.
+pub fn dev_set(n: usize) -> Vec<DevObject> {
+    let mut out = Vec::new();
+    for file in ["parts.json", "extra-parts.json"] {
+        let gt =
+            tagrasp_pipeline::eval::PartRegions::load(&repo_root().join("assets/gt").join(file))
+                .unwrap_or_else(|e| panic!("{file}: {e}"));
+        for (name, g) in gt.objects {
+            let path = repo_root().join("assets/ycb").join(&g.mesh);
+            let opts = LoadOptions {
+                num_points: n,
+                seed: 7,
+                ..LoadOptions::default()
+            };
+            let object = tagrasp_pipeline::input::load_object(&path, &name, &opts)
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+            out.push(DevObject {
+                name,
+                object,
+                gt: g,
+            });
+        }
+    }
+    out
+}
+
+/// Part IoU of every ground-truth part of `gt` for `vocabulary` on `object`'s points.
+pub fn dev_part_ious(
+    object: &Object,
+    gt: &tagrasp_pipeline::eval::GtObject,
+    vocabulary: &Vocabulary,
+) -> Vec<tagrasp_pipeline::eval::PartMatch> {
+    let names: Vec<String> = gt.parts.iter().map(|p| p.name.clone()).collect();
+    tagrasp_pipeline::eval::part_ious(
+        &names,
+        &gt.label_points(&object.points),
+        &vocabulary.labels,
+        &vocabulary.point_label,
+    )
+}

@@ -1,0 +1,557 @@
+//! Hierarchical splitting of a point set into parts, without a main-axis assumption.
+//!
+//! A set of points (in any frame) is split, recursively, where the geometry says so:
+//!
+//! 1. **Separate pieces.** Points that are not connected through a grid of a few point spacings
+//!    are different parts (a sprayer's separate shell, a cap with a gap).
+//! 2. **Changes of thickness along any of the set's own principal axes.** The cross-section of
+//!    the set is measured in bins along each of its three axes as two channels, its size (log of
+//!    width times thickness, robust extents) and its aspect (log of width over thickness); the
+//!    set is cut where one profile steps (the least-squares change point of a piecewise-constant
+//!    fit). A cut must explain a share of the profile's variance, step by a factor, and fit
+//!    clearly better than a straight line through the profile, so that a taper (a blade running
+//!    to its point, a tapered handle) is not cut where a step (a handle meeting a shaft, a shaft
+//!    meeting its tip, a body meeting its cap) is.
+//!
+//! Each side of a cut is split again in its own principal frame, so a part of about 1 % of the
+//! points (a 10 mm tip at the end of a shaft) is found once its neighbour has been cut off, and
+//! the number of parts comes from the shape. A branching shape (jaws and handles around a pivot)
+//! is cut at its junction by the same rule, and its branches come apart as separate pieces.
+//! The first level along the first axis is what the earlier single-profile segmenter did; the
+//! hierarchy makes it one case of a general rule.
+
+use nalgebra::{Matrix3, Point3, Vector3};
+use std::collections::HashMap;
+
+/// Tuning of the hierarchical splitter (scale-free proportions).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SplitOptions {
+    /// Bins of a profile.
+    pub bins: usize,
+    /// Smallest part, as a share of the whole object's points.
+    pub min_part_fraction: f32,
+    /// Smallest part in points, whatever the share.
+    pub min_part_points: usize,
+    /// Deepest level of the hierarchy.
+    pub max_depth: usize,
+    /// Smallest step of a profile (summed over its channels, natural log) to cut at.
+    pub min_step_log: f32,
+    /// Share of a profile's variance a cut must explain.
+    pub min_explained: f32,
+    /// A cut's residual must be at most this share of a straight line's.
+    pub max_residual_vs_line: f32,
+    /// Smallest piece of a profile, as a share of its length.
+    pub min_piece_fraction: f32,
+    /// Gap (in point spacings) that separates pieces.
+    pub gap_spacings: f32,
+}
+
+impl Default for SplitOptions {
+    fn default() -> Self {
+        Self {
+            bins: 48,
+            min_part_fraction: 0.006,
+            min_part_points: 30,
+            max_depth: 4,
+            min_step_log: 0.5,
+            min_explained: 0.4,
+            max_residual_vs_line: 0.75,
+            min_piece_fraction: 0.04,
+            gap_spacings: 3.0,
+        }
+    }
+}
+
+/// A cut of a point set: the plane `dot(p, axis) = offset`.
+#[derive(Clone, Copy, Debug)]
+struct Cut {
+    axis: Vector3<f32>,
+    offset: f32,
+    /// Share of the profile's variance explained.
+    explained: f32,
+}
+
+/// The parts of `ids` (indices into `points`): groups covering every id exactly once, each
+/// sorted, in order of their smallest id.
+pub fn split_parts(points: &[Point3<f32>], ids: Vec<u32>, options: &SplitOptions) -> Vec<Vec<u32>> {
+    let spacing = point_spacing(points, &ids);
+    let min_points =
+        ((options.min_part_fraction * ids.len() as f32) as usize).max(options.min_part_points);
+    let mut out = Vec::new();
+    split(points, ids, 0, options, spacing, min_points, &mut out);
+    for g in &mut out {
+        g.sort_unstable();
+    }
+    out.retain(|g| !g.is_empty());
+    out.sort_by_key(|g| g[0]);
+    out
+}
+
+fn split(
+    points: &[Point3<f32>],
+    ids: Vec<u32>,
+    depth: usize,
+    options: &SplitOptions,
+    spacing: f32,
+    min_points: usize,
+    out: &mut Vec<Vec<u32>>,
+) {
+    if depth >= options.max_depth || ids.len() < 2 * min_points {
+        out.push(ids);
+        return;
+    }
+    let pieces = pieces_of(points, &ids, options.gap_spacings * spacing, min_points);
+    if pieces.len() > 1 {
+        for p in pieces {
+            split(points, p, depth + 1, options, spacing, min_points, out);
+        }
+        return;
+    }
+    let Some(cut) = best_cut(
+        points,
+        &ids,
+        depth,
+        options,
+        min_points,
+        options.gap_spacings * spacing,
+    ) else {
+        out.push(ids);
+        return;
+    };
+    let (left, right): (Vec<u32>, Vec<u32>) = ids
+        .iter()
+        .partition(|&&i| points[i as usize].coords.dot(&cut.axis) < cut.offset);
+    tracing::trace!(
+        depth,
+        explained = cut.explained,
+        left = left.len(),
+        right = right.len(),
+        "cut"
+    );
+    if left.len() < min_points || right.len() < min_points {
+        out.push(ids);
+        return;
+    }
+    split(points, left, depth + 1, options, spacing, min_points, out);
+    split(points, right, depth + 1, options, spacing, min_points, out);
+}
+
+/// The connected pieces of `ids` (through a voxel grid of cell `gap`); pieces smaller than
+/// `min_points` join the piece nearest to them. One piece when the set is connected.
+fn pieces_of(points: &[Point3<f32>], ids: &[u32], gap: f32, min_points: usize) -> Vec<Vec<u32>> {
+    let groups = connected_groups(points, ids, gap);
+    if groups.len() < 2 {
+        return vec![ids.to_vec()];
+    }
+    let (mut big, small): (Vec<Vec<u32>>, Vec<Vec<u32>>) =
+        groups.into_iter().partition(|g| g.len() >= min_points);
+    if big.len() < 2 {
+        return vec![ids.to_vec()];
+    }
+    // Each small piece joins the big piece with the nearest point (centroid to points).
+    for g in small {
+        let c = centroid(points, &g);
+        let nearest = (0..big.len())
+            .min_by(|&a, &b| {
+                let d = |k: usize| {
+                    big[k]
+                        .iter()
+                        .map(|&i| (points[i as usize] - c).norm_squared())
+                        .fold(f32::MAX, f32::min)
+                };
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap_or(0);
+        big[nearest].extend(g);
+    }
+    big
+}
+
+/// The best cut of `ids` across one of its principal axes, if one is significant.
+fn best_cut(
+    points: &[Point3<f32>],
+    ids: &[u32],
+    depth: usize,
+    options: &SplitOptions,
+    min_points: usize,
+    gap: f32,
+) -> Option<Cut> {
+    let axes = principal_axes(points, ids)?;
+    let mut best: Option<Cut> = None;
+    // Below the first level only end parts are cut off, along the part's own length.
+    let axes_tried = if depth == 0 { 3 } else { 1 };
+    for k in 0..axes_tried {
+        let axis = axes[k];
+        let (u, v) = (axes[(k + 1) % 3], axes[(k + 2) % 3]);
+        if let Some(cut) = profile_cut(
+            points,
+            ids,
+            &axis,
+            &u,
+            &v,
+            options,
+            min_points,
+            gap,
+            k > 0,
+            depth > 0,
+        ) && best.is_none_or(|b| cut.explained > b.explained)
+        {
+            best = Some(cut);
+        }
+    }
+    best
+}
+
+/// The cut of `ids` across `axis` where its cross-section profile (across `u` and `v`) steps.
+fn profile_cut(
+    points: &[Point3<f32>],
+    ids: &[u32],
+    axis: &Vector3<f32>,
+    u: &Vector3<f32>,
+    v: &Vector3<f32>,
+    options: &SplitOptions,
+    min_points: usize,
+    gap: f32,
+    minor: bool,
+    end_only: bool,
+) -> Option<Cut> {
+    let bins = options.bins.max(8);
+    let h: Vec<f32> = ids
+        .iter()
+        .map(|&i| points[i as usize].coords.dot(axis))
+        .collect();
+    let (lo, hi) = (percentile(&h, 0.002), percentile(&h, 0.998));
+    let length = hi - lo;
+    if length.is_nan() || length <= 0.0 {
+        return None;
+    }
+    let bin_of =
+        |x: f32| (((x - lo) / length * bins as f32) as isize).clamp(0, bins as isize - 1) as usize;
+    let mut across: Vec<(Vec<f32>, Vec<f32>)> = vec![(Vec::new(), Vec::new()); bins];
+    for (&i, &hv) in ids.iter().zip(&h) {
+        let p = points[i as usize].coords;
+        let b = bin_of(hv);
+        across[b].0.push(p.dot(u));
+        across[b].1.push(p.dot(v));
+    }
+    let floor = 2e-3 * length.max(1e-6);
+    let extent = |x: &[f32]| (percentile(x, 0.95) - percentile(x, 0.05)).max(floor).ln();
+    let measured: Vec<Option<[f32; 3]>> = across
+        .iter()
+        .map(|(a, b)| {
+            (a.len() >= 4).then(|| {
+                let (w, t) = (extent(a), extent(b));
+                let (w, t) = if w >= t { (w, t) } else { (t, w) };
+                let branches = slice_components(a, b, gap, min_points / 8);
+                [w + t, w - t, BRANCH_STEP * branches.min(3) as f32]
+            })
+        })
+        .collect();
+    if measured.iter().filter(|m| m.is_some()).count() < bins / 3 {
+        return None;
+    }
+    let profile: Vec<[f32; 3]> = (0..bins)
+        .map(|b| {
+            (0..bins)
+                .filter_map(|c| measured[c].map(|m| (b.abs_diff(c), m)))
+                .min_by_key(|&(d, _)| d)
+                .map_or([0.0; 3], |(_, m)| m)
+        })
+        .collect();
+    // Pieces at least this many bins long and holding at least `min_points`.
+    let min_bins = ((options.min_piece_fraction * bins as f32).ceil() as usize).max(2);
+    let mut count_prefix = vec![0usize; bins + 1];
+    {
+        let mut counts = vec![0usize; bins];
+        for &hv in &h {
+            counts[bin_of(hv)] += 1;
+        }
+        for b in 0..bins {
+            count_prefix[b + 1] = count_prefix[b] + counts[b];
+        }
+    }
+    let end_part = (MAX_END_PART * ids.len() as f32) as usize;
+    let k = step_cut(&profile, min_bins, options, minor || end_only, |k| {
+        let (a, b) = (count_prefix[k], ids.len() - count_prefix[k]);
+        a >= min_points && b >= min_points && (!end_only || a.min(b) <= end_part)
+    })?;
+    if (minor || end_only) && !protrudes(&profile, k.0, &count_prefix, length / bins as f32, minor)
+    {
+        return None;
+    }
+    Some(Cut {
+        axis: *axis,
+        offset: lo + length * k.0 as f32 / bins as f32,
+        explained: k.1,
+    })
+}
+
+/// The change point of the best two-piece constant fit of `profile`, when it is significant:
+/// it explains `min_explained` of the variance, steps by `min_step_log` (summed over channels),
+/// and leaves at most `max_residual_vs_line` of a straight line's residual. Returns the bin of
+/// the cut and the share explained.
+fn step_cut<const C: usize>(
+    profile: &[[f32; C]],
+    min_bins: usize,
+    options: &SplitOptions,
+    minor: bool,
+    allowed: impl Fn(usize) -> bool,
+) -> Option<(usize, f32)> {
+    let n = profile.len();
+    if n < 2 * min_bins {
+        return None;
+    }
+    let mut s1 = vec![[0.0f64; C]; n + 1];
+    let mut s2 = vec![[0.0f64; C]; n + 1];
+    for (i, v) in profile.iter().enumerate() {
+        for c in 0..C {
+            let x = f64::from(v[c]);
+            s1[i + 1][c] = s1[i][c] + x;
+            s2[i + 1][c] = s2[i][c] + x * x;
+        }
+    }
+    let sse = |a: usize, b: usize| {
+        let len = (b - a) as f64;
+        (0..C)
+            .map(|c| {
+                let sum = s1[b][c] - s1[a][c];
+                (s2[b][c] - s2[a][c]) - sum * sum / len
+            })
+            .sum::<f64>()
+    };
+    let mean = |a: usize, b: usize, c: usize| (s1[b][c] - s1[a][c]) / (b - a) as f64;
+    let total = sse(0, n);
+    if total <= 1e-9 {
+        return None;
+    }
+    // Residual of a straight line per channel.
+    let line: f64 = (0..C)
+        .map(|c| {
+            let (mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0);
+            for (i, v) in profile.iter().enumerate() {
+                let (x, y) = (i as f64, f64::from(v[c]));
+                sx += x;
+                sy += y;
+                sxx += x * x;
+                sxy += x * y;
+            }
+            let m = n as f64;
+            let slope = (m * sxy - sx * sy) / (m * sxx - sx * sx);
+            let icpt = (sy - slope * sx) / m;
+            profile
+                .iter()
+                .enumerate()
+                .map(|(i, v)| {
+                    let r = f64::from(v[c]) - (icpt + slope * i as f64);
+                    r * r
+                })
+                .sum::<f64>()
+        })
+        .sum();
+    let (k, e) = (min_bins..=n - min_bins)
+        .filter(|&k| allowed(k))
+        .map(|k| (k, sse(0, k) + sse(k, n)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let explained = 1.0 - e / total;
+    let step: f64 = (0..C).map(|c| (mean(0, k, c) - mean(k, n, c)).abs()).sum();
+    // A step in the number of branches (the last channel of a three-channel profile) is a
+    // junction even where the size channel runs like a ramp (handles spreading from a pivot).
+    let junction = C == 3 && (mean(0, k, 2) - mean(k, n, 2)).abs() >= 0.8 * f64::from(BRANCH_STEP);
+    // A large step needs to explain less (a tapering handle before a wide bowl).
+    let needed = if !minor && step >= 3.0 * f64::from(options.min_step_log) {
+        0.75 * f64::from(options.min_explained)
+    } else {
+        f64::from(options.min_explained)
+    };
+    (explained >= needed
+        && step >= f64::from(options.min_step_log)
+        && (!minor || e <= f64::from(options.max_residual_vs_line) * line || junction))
+        .then_some((k, explained as f32))
+}
+
+/// Below the first level, the part cut off is at most this share of its set (a tip off a
+/// shaft, a cap off a neck).
+const MAX_END_PART: f32 = 0.3;
+
+/// A change of one in the number of branches a slice crosses weighs as a step of this much in
+/// the log of the cross-section (a junction: handles meeting at a pivot, a loop).
+const BRANCH_STEP: f32 = 0.6;
+
+/// The number of separate branches a slice crosses: connected groups of its points (plane
+/// coordinates `a`, `b`) on a grid of cell `gap`, counting those of at least `min_points`.
+fn slice_components(a: &[f32], b: &[f32], gap: f32, min_points: usize) -> usize {
+    let cell = gap.max(1e-6);
+    let mut cells: HashMap<(i32, i32), usize> = HashMap::new();
+    for (x, y) in a.iter().zip(b) {
+        *cells
+            .entry(((x / cell).floor() as i32, (y / cell).floor() as i32))
+            .or_default() += 1;
+    }
+    let mut keys: Vec<(i32, i32)> = cells.keys().copied().collect();
+    keys.sort_unstable();
+    let mut seen: std::collections::HashSet<(i32, i32)> = std::collections::HashSet::new();
+    let mut count = 0;
+    for start in keys {
+        if !seen.insert(start) {
+            continue;
+        }
+        let mut stack = vec![start];
+        let mut size = 0;
+        while let Some((x, y)) = stack.pop() {
+            size += cells[&(x, y)];
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    let k = (x + dx, y + dy);
+                    if cells.contains_key(&k) && seen.insert(k) {
+                        stack.push(k);
+                    }
+                }
+            }
+        }
+        if size >= min_points.max(3) {
+            count += 1;
+        }
+    }
+    count.max(1)
+}
+
+/// Whether the smaller side of a cut at bin `k` of `profile` is a protrusion: at least as long
+/// along the axis as half its own width (the rim slice of a disc is not), and, when `blunt`,
+/// its cross-section not shrinking towards its far end (a dome's or a curved sheet's end slice).
+/// Cuts across a set's minor axes must cut off a blunt protrusion (a knob on a lid), not the end
+/// of a curve (the bottom of a spoon's bowl); end parts below the first level must protrude (a
+/// tip off a shaft may taper).
+fn protrudes(
+    profile: &[[f32; 3]],
+    k: usize,
+    count_prefix: &[usize],
+    bin_length: f32,
+    blunt: bool,
+) -> bool {
+    let n = profile.len();
+    let total = count_prefix[n];
+    let (lo, hi, far) = if count_prefix[k] <= total - count_prefix[k] {
+        (0, k, 0)
+    } else {
+        (k, n, n - 1)
+    };
+    let length = (hi - lo) as f32 * bin_length;
+    // The widest extent of the small side, from the size and aspect channels' sum (2 ln w).
+    let width = profile[lo..hi]
+        .iter()
+        .map(|c| (0.5 * (c[0] + c[1])).exp())
+        .fold(0.0f32, f32::max);
+    let near = if far == 0 { hi - 1 } else { lo };
+    length >= 0.5 * width && (!blunt || profile[far][0] >= profile[near][0] - 0.5)
+}
+
+/// The principal axes of `ids` (by decreasing variance).
+fn principal_axes(points: &[Point3<f32>], ids: &[u32]) -> Option<[Vector3<f32>; 3]> {
+    if ids.len() < 4 {
+        return None;
+    }
+    let c = centroid(points, ids);
+    let mut m = Matrix3::<f32>::zeros();
+    for &i in ids {
+        let d = points[i as usize] - c;
+        m += d * d.transpose();
+    }
+    let eig = m.symmetric_eigen();
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let axis = |k: usize| eig.eigenvectors.column(order[k]).into_owned().normalize();
+    let (a0, a1) = (axis(0), axis(1));
+    Some([a0, a1, a0.cross(&a1)])
+}
+
+/// The centroid of `ids`.
+fn centroid(points: &[Point3<f32>], ids: &[u32]) -> Point3<f32> {
+    let sum = ids
+        .iter()
+        .fold(Vector3::zeros(), |acc, &i| acc + points[i as usize].coords);
+    Point3::from(sum / ids.len().max(1) as f32)
+}
+
+/// A typical distance between neighbouring points of `ids`: the square root of the area per
+/// point of the set's surface, estimated from a grid's occupied cells.
+pub fn point_spacing(points: &[Point3<f32>], ids: &[u32]) -> f32 {
+    let Some((lo, hi)) =
+        crate::object::bounds_of(&ids.iter().map(|&i| points[i as usize]).collect::<Vec<_>>())
+    else {
+        return 0.0;
+    };
+    let diag = (hi - lo).norm().max(1e-6);
+    // Occupied cells of a coarse grid approximate the surface area.
+    let cell = diag / 64.0;
+    let mut cells = std::collections::HashSet::new();
+    for &i in ids {
+        let p = points[i as usize];
+        cells.insert([
+            ((p.x - lo.x) / cell) as i32,
+            ((p.y - lo.y) / cell) as i32,
+            ((p.z - lo.z) / cell) as i32,
+        ]);
+    }
+    let area = cells.len() as f32 * cell * cell;
+    (area / ids.len().max(1) as f32).sqrt()
+}
+
+/// Groups of `ids` connected through a voxel grid of cell size `cell` (26-neighbourhood),
+/// each sorted, in order of their smallest id.
+pub fn connected_groups(points: &[Point3<f32>], ids: &[u32], cell: f32) -> Vec<Vec<u32>> {
+    let cell = cell.max(1e-6);
+    let key = |p: &Point3<f32>| {
+        [
+            (p.x / cell).floor() as i64,
+            (p.y / cell).floor() as i64,
+            (p.z / cell).floor() as i64,
+        ]
+    };
+    let mut voxels: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    for &i in ids {
+        voxels.entry(key(&points[i as usize])).or_default().push(i);
+    }
+    let mut keys: Vec<[i64; 3]> = voxels.keys().copied().collect();
+    keys.sort_unstable();
+    let mut group_of: HashMap<[i64; 3], usize> = HashMap::new();
+    let mut groups: Vec<Vec<u32>> = Vec::new();
+    for start in keys {
+        if group_of.contains_key(&start) {
+            continue;
+        }
+        let g = groups.len();
+        groups.push(Vec::new());
+        group_of.insert(start, g);
+        let mut stack = vec![start];
+        while let Some(k) = stack.pop() {
+            groups[g].extend_from_slice(&voxels[&k]);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let nk = [k[0] + dx, k[1] + dy, k[2] + dz];
+                        if voxels.contains_key(&nk) && !group_of.contains_key(&nk) {
+                            group_of.insert(nk, g);
+                            stack.push(nk);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for g in &mut groups {
+        g.sort_unstable();
+    }
+    groups.sort_by_key(|g| g[0]);
+    groups
+}
+
+/// The `q` quantile (0..1) of `values` (nearest rank); 0 for an empty slice.
+fn percentile(values: &[f32], q: f32) -> f32 {
+    if values.is_empty() {
+        return 0.0;
+    }
+    let mut v = values.to_vec();
+    let k = ((v.len() - 1) as f32 * q.clamp(0.0, 1.0)).round() as usize;
+    let (_, x, _) = v.select_nth_unstable_by(k, f32::total_cmp);
+    *x
+}
