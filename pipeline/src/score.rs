@@ -727,26 +727,34 @@ mod tests {
         }
     }
 
+    /// g*'s archive index with L_grasp "handle" and L_task "head" under `scoring`.
+    fn best_on_handle(
+        object: &Object,
+        vocabulary: &Vocabulary,
+        archive: &Archive,
+        scoring: Scoring,
+    ) -> usize {
+        score_archive(
+            object,
+            vocabulary,
+            archive,
+            "handle",
+            "head",
+            &ScoreConfig::with_scoring(scoring),
+        )
+        .unwrap()
+        .best()
+        .unwrap()
+        .archive_index
+    }
+
     #[test]
     fn the_paper_score_ignores_distance_where_force_saturates_and_the_others_do_not() {
         let (object, vocabulary) = rod();
         // Both on the handle and firm; the paper's score takes the 1 N stronger grasp next to
         // the head, the task-aware scorings the one 9 cm from it.
         let a = archive(vec![pad_grasp(0.095, 70.0), pad_grasp(0.01, 69.0)]);
-        let best = |scoring| {
-            score_archive(
-                &object,
-                &vocabulary,
-                &a,
-                "handle",
-                "head",
-                &ScoreConfig::with_scoring(scoring),
-            )
-            .unwrap()
-            .best()
-            .unwrap()
-            .archive_index
-        };
+        let best = |scoring| best_on_handle(&object, &vocabulary, &a, scoring);
         assert_eq!(best(Scoring::Paper), 0);
         assert_eq!(best(Scoring::Threshold), 1);
         assert_eq!(best(Scoring::Lexicographic), 1);
@@ -812,20 +820,7 @@ mod tests {
             }
         }
         let a = archive(vec![pad_grasp(0.005, 70.0), pad_grasp(0.03, 70.0)]);
-        let best = |scoring| {
-            score_archive(
-                &object2,
-                &vocabulary2,
-                &a,
-                "handle",
-                "head",
-                &ScoreConfig::with_scoring(scoring),
-            )
-            .unwrap()
-            .best()
-            .unwrap()
-            .archive_index
-        };
+        let best = |scoring| best_on_handle(&object2, &vocabulary2, &a, scoring);
         assert_eq!(best(Scoring::Threshold), 0);
         assert_eq!(best(Scoring::Clearance), 1);
     }
