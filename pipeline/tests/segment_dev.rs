@@ -52,8 +52,8 @@ fn dev_set_part_iou_and_names() {
         "the development set has twelve objects"
     );
     assert_eq!(original.len(), 4);
-    // Measured: 0.860 mean; every object at least 0.86 but the two spring clamps (0.48, 0.46),
-    // whose jaws and handles the hierarchy does not yet cut at the pivot. The aim (issue 26) is
+    // Measured: 0.881 mean; every object at least 0.86 but the two spring clamps (large 0.48,
+    // medium 0.70), whose jaws and handles the hierarchy does not yet cut at the pivot. The aim (issue 26) is
     // at least 0.75 each and 0.90 mean.
     for (name, iou) in &per_object {
         assert!(
@@ -61,7 +61,7 @@ fn dev_set_part_iou_and_names() {
             "{name}: part IoU {iou:.3} < {LEAST_OBJECT_IOU}"
         );
     }
-    assert!(mean >= 0.85, "mean part IoU {mean:.3} < 0.85");
+    assert!(mean >= 0.87, "mean part IoU {mean:.3} < 0.87");
     assert!(
         original_mean >= 0.90,
         "mean part IoU of parts.json's objects {original_mean:.3} < 0.90"
@@ -125,7 +125,7 @@ fn dev_set_mean_iou(
 fn dev_set_as_point_clouds_without_normals_segments_as_well_as_the_meshes() {
     // The meshes' sample points written as bare XYZ files, as sampled and with 0.5 mm of noise:
     // the loader estimates and orients the normals (a mug's inner wall must face inwards for its
-    // rim to be found). Measured: 0.860 as sampled, 0.861 with noise, meshes 0.860.
+    // rim to be found). Measured: 0.881 as sampled, 0.877 with noise, meshes 0.881.
     let dir = tempfile::tempdir().unwrap();
     let from_cloud = |object: &tagrasp_pipeline::Object, noise_m: f32| {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);

@@ -10,7 +10,7 @@ use tagrasp_pipeline::eval::part_ious;
 use tagrasp_pipeline::generate::{Family, GenerateOptions, Generated, generate};
 
 /// The least mean part IoU of a family. Measured: hammer 0.968, screwdriver 0.827, bottle
-/// 0.959, mug 0.787, knife 0.977, pliers 0.582, lid 0.592, spray bottle 0.714 (0.80 over all).
+/// 0.955, mug 0.787, knife 0.977, pliers 0.553, lid 0.753, spray bottle 0.714 (0.817 over all).
 /// The aim (issue 26) is 0.85 for every family: the pliers' pivot, a flat lid's knob on 6,000
 /// points and the sprayer's head split in three are not there yet.
 const LEAST_FAMILY_IOU: f64 = 0.55;

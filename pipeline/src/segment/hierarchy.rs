@@ -416,7 +416,7 @@ fn slice_components(a: &[f32], b: &[f32], gap: f32, min_points: usize) -> usize 
 }
 
 /// Whether the smaller side of a cut at bin `k` of `profile` is a protrusion: at least as long
-/// along the axis as half its own width (the rim slice of a disc is not), and, when `blunt`,
+/// along the axis as a quarter of its own width (the rim slice of a disc is not), and, when `blunt`,
 /// its cross-section not shrinking towards its far end (a dome's or a curved sheet's end slice).
 /// Cuts across a set's minor axes must cut off a blunt protrusion (a knob on a lid), not the end
 /// of a curve (the bottom of a spoon's bowl); end parts below the first level must protrude (a
@@ -442,7 +442,7 @@ fn protrudes(
         .map(|c| (0.5 * (c[0] + c[1])).exp())
         .fold(0.0f32, f32::max);
     let near = if far == 0 { hi - 1 } else { lo };
-    length >= 0.5 * width && (!blunt || profile[far][0] >= profile[near][0] - 0.5)
+    length >= 0.25 * width && (!blunt || profile[far][0] >= profile[near][0] - 0.5)
 }
 
 /// The principal axes of `ids` (by decreasing variance).
