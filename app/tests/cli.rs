@@ -46,13 +46,7 @@ fn files_in(dir: &Path) -> Vec<String> {
             if e.file_type().unwrap().is_dir() {
                 stack.push(e.path());
             } else {
-                out.push(
-                    e.path()
-                        .strip_prefix(dir)
-                        .unwrap()
-                        .display()
-                        .to_string(),
-                );
+                out.push(e.path().strip_prefix(dir).unwrap().display().to_string());
             }
         }
     }
@@ -138,8 +132,17 @@ fn the_labeler_and_the_reasoner_ask_the_configured_server_and_reuse_the_cache() 
     let cache = tmp.path().join("cache");
     let run_once = |out: &Path| {
         run(tagrasp()
-            .args(["run", "--object", "mug", "--task", "pour", "--until", "reason"])
-            .args(["--labeler", "openai", "--reasoner", "openai", "--view-size", "128"])
+            .args([
+                "run", "--object", "mug", "--task", "pour", "--until", "reason",
+            ])
+            .args([
+                "--labeler",
+                "openai",
+                "--reasoner",
+                "openai",
+                "--view-size",
+                "128",
+            ])
             .arg("--out")
             .arg(out)
             .env("TAGRASP_LLM_BASE_URL", &url)
@@ -186,7 +189,15 @@ fn a_missing_key_is_reported_once_before_any_stage() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
     let output = run(tagrasp()
-        .args(["run", "--object", "mug", "--task", "pour", "--reasoner", "openai"])
+        .args([
+            "run",
+            "--object",
+            "mug",
+            "--task",
+            "pour",
+            "--reasoner",
+            "openai",
+        ])
         .arg("--out")
         .arg(&out));
     assert_eq!(output.status.code(), Some(1), "{}", stderr(&output));
@@ -200,7 +211,10 @@ fn bad_inputs_fail_before_the_first_stage_with_one_short_line() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
     let long_task = "x".repeat(100_000);
-    for (task, needle) in [("", "the task is empty"), (long_task.as_str(), "longer than 200")] {
+    for (task, needle) in [
+        ("", "the task is empty"),
+        (long_task.as_str(), "longer than 200"),
+    ] {
         let started = Instant::now();
         let output = run(tagrasp()
             .args(["run", "--object", "mug", "--task", task, "--out"])
@@ -222,7 +236,10 @@ fn bad_inputs_fail_before_the_first_stage_with_one_short_line() {
         let output = run(tagrasp().args(args).arg("--out").arg(&file));
         assert_eq!(output.status.code(), Some(1), "{args:?}");
         let line = error_line(&output);
-        assert!(line.contains("not a folder") && line.contains("taken"), "{line}");
+        assert!(
+            line.contains("not a folder") && line.contains("taken"),
+            "{line}"
+        );
         assert!(started.elapsed() < Duration::from_secs(20), "{args:?}");
         assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
     }
@@ -265,7 +282,9 @@ fn an_archive_of_another_object_is_refused_unless_forced() {
     );
     // Forced, it is used.
     let output = run(tagrasp()
-        .args(["run", "--object", "knife", "--task", "cut", "--until", "score"])
+        .args([
+            "run", "--object", "knife", "--task", "cut", "--until", "score",
+        ])
         .args(["--view-size", "128", "--force-archive", "--archive"])
         .arg(&mug_archive)
         .arg("--out")
@@ -282,11 +301,16 @@ fn a_run_replaces_its_files_as_one_set_and_keeps_the_users_others() {
     std::fs::write(out.join("notes.txt"), "mine").unwrap();
     std::fs::write(out.join("task.json"), "stale").unwrap();
     let output = run(tagrasp()
-        .args(["run", "--object", "mug", "--task", "pour", "--until", "reason"])
+        .args([
+            "run", "--object", "mug", "--task", "pour", "--until", "reason",
+        ])
         .args(["--view-size", "128", "--out"])
         .arg(&out));
     assert!(output.status.success(), "{}", stderr(&output));
-    assert_eq!(std::fs::read_to_string(out.join("notes.txt")).unwrap(), "mine");
+    assert_eq!(
+        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "mine"
+    );
     let task = std::fs::read_to_string(out.join("task.json")).unwrap();
     assert!(task.contains("\"pour\""), "{task}");
     let beside: Vec<String> = std::fs::read_dir(tmp.path())
@@ -306,7 +330,15 @@ fn a_run_replaces_its_files_as_one_set_and_keeps_the_users_others() {
 /// interrupts it `presses` times.
 fn interrupted_qd(out: &Path, extra: &[&str], presses: usize) -> (Output, Duration) {
     let child = tagrasp()
-        .args(["qd", "--object", "mug", "--evals", "10000000", "--threads", "1"])
+        .args([
+            "qd",
+            "--object",
+            "mug",
+            "--evals",
+            "10000000",
+            "--threads",
+            "1",
+        ])
         .args(extra)
         .arg("--out")
         .arg(out)
@@ -340,7 +372,11 @@ fn ctrl_c_during_qd_exits_130_and_keeps_the_previous_archive() {
     }
     let (output, _) = interrupted_qd(&out, &[], 1);
     assert_eq!(output.status.code(), Some(130), "{}", stderr(&output));
-    assert!(error_line(&output).contains("previous files"), "{}", stderr(&output));
+    assert!(
+        error_line(&output).contains("previous files"),
+        "{}",
+        stderr(&output)
+    );
     for name in ["archive.json", "archive.npy", "archive.png"] {
         assert_eq!(std::fs::read_to_string(out.join(name)).unwrap(), "complete");
     }
@@ -375,7 +411,11 @@ fn units_that_do_not_fit_name_the_unit_applied() {
         .arg(tempfile::tempdir().unwrap().path()));
     // The bundled objects are in metres: --units is refused for them.
     assert_eq!(output.status.code(), Some(1));
-    assert!(error_line(&output).contains("--units mm"), "{}", error_line(&output));
+    assert!(
+        error_line(&output).contains("--units mm"),
+        "{}",
+        error_line(&output)
+    );
     let mesh = assets().join("ycb/025_mug.stl");
     let output = run(tagrasp()
         .args(["render", "--object", "mug", "--units", "mm", "--mesh"])
@@ -397,7 +437,11 @@ fn each_subcommand_runs_on_a_bundled_object_with_results_on_stdout() {
         .args(["render", "--object", "knife", "--size", "64", "--out"])
         .arg(tmp.path().join("render")));
     assert!(render.status.success(), "{}", stderr(&render));
-    assert!(files_in(&tmp.path().join("render")).iter().any(|f| f.ends_with(".png")));
+    assert!(
+        files_in(&tmp.path().join("render"))
+            .iter()
+            .any(|f| f.ends_with(".png"))
+    );
     let segment = run(tagrasp()
         .args(["segment", "--object", "knife", "--view-size", "64", "--out"])
         .arg(tmp.path().join("segment")));
@@ -416,7 +460,9 @@ fn each_subcommand_runs_on_a_bundled_object_with_results_on_stdout() {
         assert!(tmp.path().join("qd").join(f).is_file(), "{f}");
     }
     let planned = run(tagrasp()
-        .args(["run", "--object", "mug", "--task", "pour", "--plan", "--json"])
+        .args([
+            "run", "--object", "mug", "--task", "pour", "--plan", "--json",
+        ])
         .args(["--view-size", "128", "--archive"])
         .arg(assets().join("archives/mug.json"))
         .arg("--out")
@@ -446,14 +492,23 @@ fn each_subcommand_runs_on_a_bundled_object_with_results_on_stdout() {
 fn an_unknown_task_is_a_warning_that_names_the_known_ones() {
     let tmp = tempfile::tempdir().unwrap();
     let output = run(tagrasp()
-        .args(["run", "--object", "knife", "--task", "juggle", "--until", "reason"])
+        .args([
+            "run", "--object", "knife", "--task", "juggle", "--until", "reason",
+        ])
         .args(["--view-size", "128", "--json", "--out"])
         .arg(tmp.path().join("run")));
     assert!(output.status.success(), "{}", stderr(&output));
-    assert!(stderr(&output).contains("unknown task \"juggle\""), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("unknown task \"juggle\""),
+        "{}",
+        stderr(&output)
+    );
     let summary: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
     let warning = summary["warnings"][0].as_str().unwrap();
-    assert!(warning.contains("hand over") && warning.contains("cut"), "{warning}");
+    assert!(
+        warning.contains("hand over") && warning.contains("cut"),
+        "{warning}"
+    );
 }
 
 #[test]
@@ -476,17 +531,38 @@ fn help_texts_name_their_placeholders_and_defaults() {
         .args(["run", "--object", "spork", "--task", "eat", "--out"])
         .arg(tempfile::tempdir().unwrap().path().join("x")));
     assert_eq!(unknown.status.code(), Some(1));
-    assert!(error_line(&unknown).contains("spork"), "{}", error_line(&unknown));
+    assert!(
+        error_line(&unknown).contains("spork"),
+        "{}",
+        error_line(&unknown)
+    );
 }
 
 #[test]
 fn the_object_placement_takes_one_x_comma_y_value() {
-    for (value, needle) in [("1", "1 numbers"), ("0.4,x", "X,Y in metres"), ("nan,0", "finite")] {
+    for (value, needle) in [
+        ("1", "1 numbers"),
+        ("0.4,x", "X,Y in metres"),
+        ("nan,0", "finite"),
+    ] {
         let output = run(tagrasp()
-            .args(["run", "--object", "mug", "--task", "pour", "--plan", "--object-xy", value])
+            .args([
+                "run",
+                "--object",
+                "mug",
+                "--task",
+                "pour",
+                "--plan",
+                "--object-xy",
+                value,
+            ])
             .arg("--out")
             .arg(tempfile::tempdir().unwrap().path().join("x")));
         assert_eq!(output.status.code(), Some(2), "{value}");
-        assert!(stderr(&output).contains(needle), "{value}: {}", stderr(&output));
+        assert!(
+            stderr(&output).contains(needle),
+            "{value}: {}",
+            stderr(&output)
+        );
     }
 }

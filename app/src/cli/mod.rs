@@ -121,7 +121,11 @@ mod tests {
     fn a_long_error_line_is_cut() {
         let err = anyhow::anyhow!("task {:?} is bad", "x".repeat(100_000));
         let line = one_line(&err);
-        assert!(line.chars().count() < MAX_ERROR_CHARS + 40, "{}", line.len());
+        assert!(
+            line.chars().count() < MAX_ERROR_CHARS + 40,
+            "{}",
+            line.len()
+        );
         assert!(line.ends_with("characters in all)"), "{line}");
     }
 
