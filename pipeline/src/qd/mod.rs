@@ -7,10 +7,10 @@
 //! - [`search`]: the `contact_me_scs` genome of QD-Grasp-6DoF, ME-scs and a random baseline,
 //!   in deterministic parallel batches, then K noisy replays of every elite for its robustness.
 
-pub mod contact;
-pub mod convert;
+pub(crate) mod contact;
+pub(crate) mod convert;
 pub mod episode;
-pub mod frame;
+pub(crate) mod frame;
 mod map_elites;
 pub mod model;
 pub mod search;
