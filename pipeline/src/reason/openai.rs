@@ -58,18 +58,24 @@ pub fn answer_schema(labels: &[String]) -> JsonSchema {
     }
 }
 
-/// Parses and validates a reply text; returns (grasp_label, task_label, rationale) with the
-/// labels spelt as in `labels`.
-pub fn parse_answer(reply: &str, labels: &[String]) -> Result<(String, String, String), String> {
+/// A model's answer, its labels spelt as in the vocabulary.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ModelAnswer {
+    /// L_grasp.
+    pub grasp_label: String,
+    /// L_task.
+    pub task_label: String,
+    /// The model's one-sentence reason (empty when it gave none).
+    pub rationale: String,
+}
+
+/// Parses and validates a reply text, the labels spelt as in `labels`.
+pub fn parse_answer(reply: &str, labels: &[String]) -> Result<ModelAnswer, String> {
     validate_answer(&parse_json_answer(reply)?, labels)
 }
 
-/// Validates a JSON answer against the labels; returns (grasp_label, task_label, rationale) with
-/// the labels spelt as in `labels`.
-pub fn validate_answer(
-    value: &Value,
-    labels: &[String],
-) -> Result<(String, String, String), String> {
+/// Validates a JSON answer against the labels, the labels spelt as in `labels`.
+pub fn validate_answer(value: &Value, labels: &[String]) -> Result<ModelAnswer, String> {
     let field = |key: &str| -> Result<String, String> {
         value
             .get(key)
@@ -93,7 +99,11 @@ pub fn validate_answer(
     let grasp = find("grasp_label")?;
     let task = find("task_label")?;
     let rationale = field("rationale").unwrap_or_default();
-    Ok((grasp, task, rationale))
+    Ok(ModelAnswer {
+        grasp_label: grasp,
+        task_label: task,
+        rationale,
+    })
 }
 
 /// The reasoner over the shared [`LlmClient`].
@@ -125,7 +135,11 @@ impl Reasoner for OpenAiReasoner {
             ChatMessage::system(SYSTEM_PROMPT),
             ChatMessage::user(prompt(object_name, task, labels)),
         ];
-        let (grasp_label, task_label, rationale) = self
+        let ModelAnswer {
+            grasp_label,
+            task_label,
+            rationale,
+        } = self
             .client
             .chat_structured(&messages, Some(&answer_schema(labels)), &|v| {
                 validate_answer(v, labels)
@@ -147,5 +161,45 @@ impl Reasoner for OpenAiReasoner {
             rationale,
             reasoner: self.name(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn answers_are_parsed_into_the_vocabularys_spelling_or_refused() {
+        let labels = vec!["Handle".to_owned(), "body".to_owned()];
+        let answer = parse_answer(
+            "```json\n{\"grasp_label\": \" handle\", \"task_label\": \"BODY\", \"rationale\": \"r\"}\n```",
+            &labels,
+        )
+        .unwrap();
+        assert_eq!(
+            answer,
+            ModelAnswer {
+                grasp_label: "Handle".into(),
+                task_label: "body".into(),
+                rationale: "r".into(),
+            }
+        );
+        let no_rationale =
+            parse_answer(r#"{"grasp_label": "body", "task_label": "body"}"#, &labels).unwrap();
+        assert_eq!(no_rationale.rationale, "");
+        let unknown =
+            parse_answer(r#"{"grasp_label": "spout", "task_label": "body"}"#, &labels).unwrap_err();
+        assert!(
+            unknown.contains("\"spout\" is not one of the labels"),
+            "{unknown}"
+        );
+        let missing = parse_answer(r#"{"grasp_label": "body"}"#, &labels).unwrap_err();
+        assert!(missing.contains("task_label"), "{missing}");
+        assert!(parse_answer("the handle", &labels).is_err());
+        let schema = answer_schema(&labels).schema;
+        assert_eq!(
+            schema["properties"]["task_label"]["enum"],
+            serde_json::json!(["Handle", "body"])
+        );
     }
 }
