@@ -78,7 +78,7 @@ pub enum ArchiveMismatch {
     },
     /// Grasps lie away from the object's surface.
     #[error(
-        "{off} of {total} grasps have their contact point more than {:.0} mm from the object's surface (farthest {farthest:.3} m, grasp {worst}): the archive is for another object or in another frame",
+        "{off} of {total} grasps have their contact point more than half their opening plus {:.0} mm from the object's surface (farthest {farthest:.3} m, grasp {worst}): the archive is for another object or in another frame",
         limit * 1000.0
     )]
     OffSurface {
@@ -86,7 +86,7 @@ pub enum ArchiveMismatch {
         off: usize,
         /// Grasps in the archive.
         total: usize,
-        /// The largest distance (m).
+        /// The largest distance beyond half the grasp's opening (m).
         farthest: f32,
         /// The index of the farthest grasp.
         worst: usize,
@@ -98,8 +98,9 @@ pub enum ArchiveMismatch {
 impl Archive {
     /// Checks that the archive fits `object`: made for an object of the same name (compared
     /// without case, spaces, `_` or `-`), and every grasp's contact point within
-    /// [`MAX_CONTACT_OFFSET`] (or three point spacings of a sparse cloud) of the object's points:
-    /// it must lie on the surface it touched.
+    /// half the grasp's opening plus [`MAX_CONTACT_OFFSET`] (or three point spacings of a sparse
+    /// cloud) of the object's points: p_g is the mean of the two fingers' contacts, so it lies
+    /// between the pads, at most half the opening from the surface they touched.
     pub fn check_fits(&self, object: &crate::Object) -> Result<(), ArchiveMismatch> {
         let key = |s: &str| -> String {
             s.chars()
@@ -143,11 +144,14 @@ impl Archive {
                 .nearest_one::<kiddo::SquaredEuclidean>(&[c.x, c.y, c.z])
                 .distance
                 .sqrt();
-            if d > limit {
+            // p_g is the mean of both fingers' contacts: between the pads, up to half the
+            // opening inside a thick part.
+            if d > limit + 0.5 * g.width.max(0.0) {
                 off += 1;
             }
-            if d > farthest {
-                (farthest, worst) = (d, i);
+            let beyond = d - 0.5 * g.width.max(0.0);
+            if beyond > farthest {
+                (farthest, worst) = (beyond, i);
             }
         }
         if off > 0 {
@@ -271,5 +275,9 @@ mod fit_tests {
         assert!(e.to_string().contains("1 of 2 grasps"), "{e}");
         let inside = [Point3::new(0.0, 0.0, 0.0)];
         assert!(archive_with("ball", &inside).check_fits(&ball).is_err());
+        // A wide pinch: p_g between the pads, up to half the opening from the surface.
+        let mut pinch = archive_with("ball", &[Point3::new(0.02, 0.0, 0.0)]);
+        pinch.grasps[0].width = 0.06;
+        assert_eq!(pinch.check_fits(&ball), Ok(()));
     }
 }
