@@ -326,6 +326,41 @@ fn a_run_replaces_its_files_as_one_set_and_keeps_the_users_others() {
     );
 }
 
+#[test]
+fn run_until_qd_searches_the_archive_and_stops_before_the_score() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let output = run(tagrasp()
+        .args(["run", "--object", "knife", "--task", "cut", "--until", "qd"])
+        .args(["--evals", "100", "--view-size", "128", "--json", "--out"])
+        .arg(&out));
+    assert!(output.status.success(), "{}", stderr(&output));
+    let summary: serde_json::Value = serde_json::from_slice(&output.stdout)
+        .unwrap_or_else(|e| panic!("stdout is the JSON summary ({e})"));
+    assert_eq!(summary["until"], "qd");
+    let stages: Vec<&str> = summary["timings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["stage"].as_str().unwrap())
+        .collect();
+    assert_eq!(stages, ["render", "segment", "reason", "qd"]);
+    assert!(summary["best"].is_null(), "{summary}");
+    let files = files_in(&out);
+    for f in [
+        "archive.json",
+        "task.json",
+        "segmentation.ply",
+        "vocabulary.json",
+    ] {
+        assert!(files.iter().any(|x| x == f), "{f} missing from {files:?}");
+    }
+    assert!(!out.join("grasps.json").exists(), "{files:?}");
+    let archive = tagrasp_pipeline::archive::json::read(&out.join("archive.json")).unwrap();
+    assert_eq!(archive.evaluations, 100);
+    assert_eq!(summary["grasps"], archive.grasps.len());
+}
+
 /// Starts a long `tagrasp qd` on the mug into `out`, waits until its search has begun, and
 /// interrupts it `presses` times.
 fn interrupted_qd(out: &Path, extra: &[&str], presses: usize) -> (Output, Duration) {

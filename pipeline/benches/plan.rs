@@ -15,16 +15,10 @@ use std::path::{Path, PathBuf};
 use tagrasp_pipeline::Object;
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::input::LoadOptions;
-use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::plan::kinematics as kin;
 use tagrasp_pipeline::plan::{self, GraspCandidate, IkConfig, PlanConfig, PlanError, ik};
-use tagrasp_pipeline::project::segment_and_label;
-use tagrasp_pipeline::reason::offline::OfflineReasoner;
-use tagrasp_pipeline::run::{reason_stage, score_stage};
-use tagrasp_pipeline::score::ScoreConfig;
-use tagrasp_pipeline::segment::GeometricSegmenter;
-use tagrasp_pipeline::views::{ViewOptions, render_views};
-use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
+use tagrasp_pipeline::views::ViewOptions;
+use tagrasp_pipeline::{AdapterPreference, GpuRenderer, Pipeline, PipelineConfig};
 
 fn assets() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets")
@@ -100,8 +94,12 @@ fn reason(e: &PlanError) -> String {
 /// reasoner, score). Printed once.
 fn reachability_table() {
     let catalogue = Catalogue::bundled().expect("catalogue");
-    let context = create_headless_context(AdapterPreference::Cpu).expect("wgpu adapter");
-    let renderer = HeadlessRenderer::new(&context).expect("renderer");
+    let renderer = GpuRenderer::new(AdapterPreference::Cpu).expect("wgpu renderer");
+    let pipeline = Pipeline::offline(PipelineConfig {
+        views: ViewOptions::with_size(256),
+        control_group: 0,
+        ..PipelineConfig::default()
+    });
     let cfg = PlanConfig::default();
     println!("\nreachable share of the top 20 grasps per object and task (default table pose):");
     println!("| object | task | L_grasp | on L_grasp | top 20 reachable | ms/grasp | failures |");
@@ -116,30 +114,17 @@ fn reachability_table() {
             &assets().join("archives").join(format!("{name}.json")),
         )
         .expect("bundled archive");
-        let (frame, views) =
-            render_views(&object, &ViewOptions::with_size(256), &renderer).expect("views");
-        let segmented = segment_and_label(
-            &object,
-            &frame,
-            &views,
-            &GeometricSegmenter::default(),
-            &OfflineLabeler,
-        )
-        .expect("segmentation");
+        let rendered = pipeline.render(&renderer.renderer, &object).expect("views");
+        let segmented = pipeline.segment(&object, &rendered).expect("segmentation");
         let scene = plan::build_scene(&object, &cfg).expect("scene");
         for task in &entry.tasks {
-            let parts = reason_stage(&OfflineReasoner, &object, &segmented.vocabulary, task)
+            let parts = pipeline
+                .reason(&object, &segmented.vocabulary, task)
                 .expect("reason");
-            let (ranking, _) = score_stage(
-                &object,
-                &segmented.vocabulary,
-                &archive,
-                &parts,
-                &ScoreConfig::default(),
-                0,
-                0,
-            )
-            .expect("score");
+            let ranking = pipeline
+                .score(&object, &segmented.vocabulary, &archive, &parts)
+                .expect("score")
+                .ranking;
             let top: Vec<usize> = ranking
                 .entries
                 .iter()

@@ -4,7 +4,8 @@
 //! ([`views`]), segmented and labelled into a [`Vocabulary`] ([`segment`], [`label`], [`project`]),
 //! a [`reason`]er names the grasp and task parts ([`TaskParts`]), a Quality-Diversity [`qd`] archive
 //! of Panda-hand grasps ([`Archive`]) is ranked by the paper's score ([`score`]), and the best grasp
-//! is planned for the arm ([`plan`]). Every stage is a plain function from data to data.
+//! is planned for the arm ([`plan`]). Every stage is a plain function from data to data; [`Pipeline`]
+//! strings them together and [`Pipeline::export`] writes a run's files.
 
 pub mod archive;
 pub mod catalogue;
@@ -18,6 +19,7 @@ pub mod llm;
 pub mod object;
 pub mod output;
 pub mod pca;
+pub mod pipeline;
 pub mod plan;
 pub mod pose;
 pub mod project;
@@ -35,6 +37,10 @@ pub mod vocabulary;
 pub use archive::{Archive, Grasp, GripperSpec};
 pub use object::{Object, TriMesh};
 pub use pca::PcaFrame;
+pub use pipeline::{
+    AdapterPreference, GpuRenderer, HeadlessRenderer, Pipeline, PipelineConfig, PipelineError,
+    RunOutputs,
+};
 pub use pose::Pose;
 pub use task::TaskParts;
 pub use view::{OrthoCamera, ViewImage};

@@ -1,12 +1,11 @@
-//! `run_pipeline` with stand-in render/segment/archive stages: which files each `--until`
-//! writes, the summary, and that a failing stage is named.
+//! `Pipeline`'s reason and score stages on hand-built data, and which files `export` writes for
+//! the outputs of each `--until`.
 
 use nalgebra::Isometry3;
-use std::path::{Path, PathBuf};
-use tagrasp_pipeline::reason::offline::OfflineReasoner;
-use tagrasp_pipeline::run::{RunConfig, Stage, StageFns, run_pipeline};
+use tagrasp_pipeline::pipeline::ArchiveSource;
+use tagrasp_pipeline::run::{RunSummary, Stage};
 use tagrasp_pipeline::view::NO_POINT;
-use tagrasp_pipeline::{Archive, Object, OrthoCamera, ViewImage};
+use tagrasp_pipeline::{OrthoCamera, Pipeline, PipelineConfig, RunOutputs, ViewImage};
 
 mod reason_support;
 use reason_support::hammer;
@@ -28,81 +27,91 @@ fn view() -> ViewImage {
     }
 }
 
-#[test]
-fn until_selects_the_stages_and_their_files() {
-    let (object, vocabulary, archive) = hammer();
-    let render = |_: &Object| Ok(vec![view()]);
-    let segment =
-        |_: &Object, _: &[ViewImage], _: &Path| Ok((vocabulary.clone(), Vec::<PathBuf>::new()));
-    let load = |_: &Object, _: &Path| Ok((archive.clone(), Vec::<PathBuf>::new()));
-    let stages = StageFns {
-        render: &render,
-        segment: &segment,
-        archive: &load,
-        plan: None,
-    };
-
+/// The files `export` writes for `outputs`, relative to the folder, sorted.
+fn exported(pipeline: &Pipeline, outputs: &RunOutputs) -> Vec<String> {
+    let (object, _, _) = hammer();
     let dir = tempfile::tempdir().unwrap();
-    let mut config = RunConfig::new("hammer");
-    config.until = Stage::Reason;
-    let (out, summary) =
-        run_pipeline(&object, &OfflineReasoner, &stages, &config, dir.path()).unwrap();
-    assert_eq!(summary.until, Stage::Reason);
-    assert_eq!(summary.files, vec!["task.json"]);
-    assert!(out.ranking.is_none());
-    assert_eq!(
-        summary
-            .timings
-            .iter()
-            .map(|t| t.stage.as_str())
-            .collect::<Vec<_>>(),
-        vec!["render", "segment", "reason"]
-    );
-
-    let dir = tempfile::tempdir().unwrap();
-    let config = RunConfig::new("hammer");
-    let (out, summary) =
-        run_pipeline(&object, &OfflineReasoner, &stages, &config, dir.path()).unwrap();
-    assert_eq!(summary.until, Stage::Score);
-    assert_eq!(
-        summary.files,
-        vec!["grasps.json", "task.json", "views/front_grasps.png"]
-    );
-    assert_eq!(summary.best.as_ref().unwrap().archive_index, 6);
-    assert_eq!(out.control_group.len(), 3);
-    assert!(dir.path().join("views/front_grasps.png").is_file());
-    let json = serde_json::to_value(&summary).unwrap();
-    assert_eq!(json["format"], "tagrasp-run/1");
-    assert_eq!(json["until"], "score");
+    let files = pipeline.export(outputs, &object, dir.path()).unwrap();
+    let mut summary = RunSummary::new(&object.name, "hammer");
+    summary.add_files(dir.path(), &files);
+    for f in &summary.files {
+        assert!(dir.path().join(f).is_file(), "{f}");
+    }
+    summary.files
 }
 
 #[test]
-fn a_failing_stage_is_named() {
-    let (object, vocabulary, _) = hammer();
-    let render = |_: &Object| Ok(vec![view()]);
-    let segment =
-        |_: &Object, _: &[ViewImage], _: &Path| Ok((vocabulary.clone(), Vec::<PathBuf>::new()));
-    let load = |_: &Object, _: &Path| {
-        Err::<(Archive, Vec<PathBuf>), _>("archive.json: truncated".to_owned())
+fn export_writes_the_files_of_the_stages_run() {
+    let (object, vocabulary, archive) = hammer();
+    let pipeline = Pipeline::offline(PipelineConfig::default());
+    let parts = pipeline.reason(&object, &vocabulary, "hammer").unwrap();
+    assert_eq!(
+        (parts.grasp_label.as_str(), parts.task_label.as_str()),
+        ("handle", "head")
+    );
+    let scored = pipeline
+        .score(&object, &vocabulary, &archive, &parts)
+        .unwrap();
+    assert_eq!(scored.ranking.best().unwrap().archive_index, 6);
+    assert_eq!(scored.control_group.len(), 3);
+
+    let mut outputs = RunOutputs {
+        views: vec![view()],
+        vocabulary: Some(vocabulary),
+        ..RunOutputs::default()
     };
-    let stages = StageFns {
-        render: &render,
-        segment: &segment,
-        archive: &load,
-        plan: None,
+    outputs.summary.until = Stage::Segment;
+    assert_eq!(
+        exported(&pipeline, &outputs),
+        vec![
+            "segmentation.ply",
+            "views/front_segments.png",
+            "vocabulary.json"
+        ]
+    );
+    outputs.task_parts = Some(parts);
+    assert!(exported(&pipeline, &outputs).contains(&"task.json".to_owned()));
+    outputs.archive = Some(archive.clone());
+    outputs.archive_source = ArchiveSource::Given;
+    assert!(!exported(&pipeline, &outputs).contains(&"archive.json".to_owned()));
+    outputs.archive_source = ArchiveSource::Searched;
+    assert!(exported(&pipeline, &outputs).contains(&"archive.json".to_owned()));
+    outputs.ranking = Some(scored.ranking);
+    outputs.control_group = scored.control_group;
+    assert_eq!(
+        exported(&pipeline, &outputs),
+        vec![
+            "archive.json",
+            "grasps.json",
+            "segmentation.ply",
+            "task.json",
+            "views/front_grasps.png",
+            "views/front_segments.png",
+            "vocabulary.json"
+        ]
+    );
+}
+
+#[test]
+fn a_ranking_without_its_vocabulary_is_not_exported() {
+    let (object, vocabulary, archive) = hammer();
+    let pipeline = Pipeline::offline(PipelineConfig::default());
+    let parts = pipeline.reason(&object, &vocabulary, "hammer").unwrap();
+    let scored = pipeline
+        .score(&object, &vocabulary, &archive, &parts)
+        .unwrap();
+    let outputs = RunOutputs {
+        task_parts: Some(parts),
+        archive: Some(archive),
+        archive_source: ArchiveSource::Given,
+        ranking: Some(scored.ranking),
+        ..RunOutputs::default()
     };
     let dir = tempfile::tempdir().unwrap();
-    let err = run_pipeline(
-        &object,
-        &OfflineReasoner,
-        &stages,
-        &RunConfig::new("hammer"),
-        dir.path(),
-    )
-    .unwrap_err()
-    .to_string();
-    assert_eq!(err, "qd: archive.json: truncated");
-    // The reason stage had finished: its file is there, no ranking was written.
-    assert!(dir.path().join("task.json").is_file());
+    let err = pipeline
+        .export(&outputs, &object, dir.path())
+        .unwrap_err()
+        .to_string();
+    assert!(err.starts_with("export: "), "{err}");
     assert!(!dir.path().join("grasps.json").exists());
 }

@@ -1,24 +1,19 @@
 //! The arm plans the best reachable grasp of mug/pour (g* of knife/cut, the knife turned so
 //! that g* comes from the arm's side) from the bundled
 //! archives (`assets/archives/`, searched with the object on a table), through the offline
-//! pipeline: wgpu views, geometric segmenter, offline labeler and reasoner, C(g,T), then the
-//! plan stage.
+//! pipeline (`Pipeline::offline`): wgpu views, geometric segmenter, offline labeler and reasoner,
+//! the default scoring, then the plan stage and `plan.json`.
 
 use std::path::Path;
-use tagrasp_pipeline::Object;
 use tagrasp_pipeline::archive::Archive;
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::input::LoadOptions;
-use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::plan::{ObjectPlacement, PlanConfig, plan_grasp, read_plan};
-use tagrasp_pipeline::project::segment_and_label;
-use tagrasp_pipeline::reason::offline::OfflineReasoner;
 use tagrasp_pipeline::run::PlanSummary;
-use tagrasp_pipeline::run::{plan_stage, reason_stage, score_stage};
-use tagrasp_pipeline::score::ScoreConfig;
-use tagrasp_pipeline::segment::GeometricSegmenter;
-use tagrasp_pipeline::views::{ViewOptions, render_views};
-use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
+use tagrasp_pipeline::views::ViewOptions;
+use tagrasp_pipeline::{
+    AdapterPreference, GpuRenderer, Object, Pipeline, PipelineConfig, RunOutputs,
+};
 
 /// Plans the C(g,T) ranking of `name` for `task` with the object placed as `placement` says and
 /// returns the plan summary, after checking the parts the offline reasoner chose.
@@ -37,29 +32,24 @@ fn plan_ranked(
         .join("../assets/archives")
         .join(format!("{name}.json"));
     let archive = tagrasp_pipeline::archive::json::read(&archive_path).unwrap();
-    let context = create_headless_context(AdapterPreference::Cpu).unwrap();
-    let renderer = HeadlessRenderer::new(&context).unwrap();
-    let (frame, views) = render_views(&object, &ViewOptions::with_size(256), &renderer).unwrap();
-    let segmented = segment_and_label(
-        &object,
-        &frame,
-        &views,
-        &GeometricSegmenter::default(),
-        &OfflineLabeler,
-    )
-    .unwrap();
-    let parts = reason_stage(&OfflineReasoner, &object, &segmented.vocabulary, task).unwrap();
+    let renderer = GpuRenderer::new(AdapterPreference::Cpu).unwrap();
+    let pipeline = Pipeline::offline(PipelineConfig {
+        views: ViewOptions::with_size(256),
+        control_group: 0,
+        plan: PlanConfig {
+            placement,
+            ..PlanConfig::default()
+        },
+        ..PipelineConfig::default()
+    });
+    let rendered = pipeline.render(&renderer.renderer, &object).unwrap();
+    let vocabulary = pipeline.segment(&object, &rendered).unwrap().vocabulary;
+    let parts = pipeline.reason(&object, &vocabulary, task).unwrap();
     assert_eq!(parts.grasp_label, grasp_label, "{parts:?}");
-    let (ranking, _) = score_stage(
-        &object,
-        &segmented.vocabulary,
-        &archive,
-        &parts,
-        &ScoreConfig::default(),
-        0,
-        0,
-    )
-    .unwrap();
+    let ranking = pipeline
+        .score(&object, &vocabulary, &archive, &parts)
+        .unwrap()
+        .ranking;
     let best = ranking.best().expect("no grasp on L_grasp").archive_index;
     let ranked: Vec<usize> = ranking
         .entries
@@ -68,14 +58,16 @@ fn plan_ranked(
         .map(|e| e.archive_index)
         .take(10)
         .collect();
+    let ranked = reorder(&object, &archive, &pipeline.config().plan, ranked);
+    let planned = pipeline.plan_ranked(&object, &archive, &ranked).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let cfg = PlanConfig {
-        placement,
-        ..PlanConfig::default()
+    let plan_only = RunOutputs {
+        plan: planned.plan,
+        ..RunOutputs::default()
     };
-    let ranked = reorder(&object, &archive, &cfg, ranked);
-    let (summary, files) = plan_stage(&object, &archive, &ranked, &cfg, dir.path()).unwrap();
+    let files = pipeline.export(&plan_only, &object, dir.path()).unwrap();
     assert_eq!(files, vec![dir.path().join("plan.json")]);
+    let summary = planned.summary;
     (summary, best, archive, dir)
 }
 

@@ -1,23 +1,18 @@
-//! The full run on a bundled object: input, wgpu views (software adapter), default segmentation, offline reasoner,
-//! a small QD archive written to and read back from `archive.json`, score, the plan stage
-//! (`plan.json`) and every export file.
+//! The full run on a bundled object through [`Pipeline`]: input, wgpu views (software adapter),
+//! default segmentation, offline reasoner, a small QD archive written to and read back from
+//! `archive.json`, score, the plan stage (`plan.json`) and every export file.
 
-use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::export::run::{RankingFile, TaskFile};
-use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
 use tagrasp_pipeline::input::LoadOptions;
-use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::plan::{ObjectPlacement, PlanConfig, read_plan};
-use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::qd::{QdConfig, generate_archive};
-use tagrasp_pipeline::reason::offline::OfflineReasoner;
-use tagrasp_pipeline::run::{PlanSummary, RunConfig, Stage, StageFns, plan_stage, run_pipeline};
-use tagrasp_pipeline::segment::GeometricSegmenter;
-use tagrasp_pipeline::views::{ViewOptions, render_views};
-use tagrasp_pipeline::{Archive, Object, PcaFrame, ViewImage, Vocabulary};
-use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
+use tagrasp_pipeline::run::Stage;
+use tagrasp_pipeline::views::ViewOptions;
+use tagrasp_pipeline::{
+    AdapterPreference, GpuRenderer, PcaFrame, Pipeline, PipelineConfig, RunOutputs,
+};
 
 #[test]
 fn hammer_run_end_to_end_with_a_given_archive_and_a_plan() {
@@ -44,69 +39,37 @@ fn hammer_run_end_to_end_with_a_given_archive_and_a_plan() {
     );
     tagrasp_pipeline::archive::json::write(&archive, &archive_path).unwrap();
 
-    let context = create_headless_context(AdapterPreference::Cpu).unwrap();
-    let renderer = HeadlessRenderer::new(&context).unwrap();
-    let render = |o: &Object| {
-        render_views(o, &ViewOptions::with_size(256), &renderer)
-            .map(|(_, views)| views)
-            .map_err(|e| e.to_string())
-    };
-    let segment = |o: &Object,
-                   views: &[ViewImage],
-                   out: &Path|
-     -> Result<(Vocabulary, Vec<PathBuf>), String> {
-        let s = segment_and_label(
-            o,
-            &frame,
-            views,
-            &GeometricSegmenter::default(),
-            &OfflineLabeler,
-        )
-        .map_err(|e| e.to_string())?;
-        let files = write_annotated_segmentation(
-            out,
-            o,
-            &s.vocabulary,
-            views,
-            PlyEncoding::BinaryLittleEndian,
-        )
-        .map_err(|e| e.to_string())?;
-        Ok((s.vocabulary, files))
-    };
-    let load = |_: &Object, _: &Path| -> Result<(Archive, Vec<PathBuf>), String> {
-        Ok((
-            tagrasp_pipeline::archive::json::read(&archive_path).map_err(|e| e.to_string())?,
-            Vec::new(),
-        ))
-    };
+    let renderer = GpuRenderer::new(AdapterPreference::Cpu).unwrap();
     // The run's plan stage puts the hammer 1.5 m from the base, beyond the Panda's 0.855 m
     // reach, so that every grasp on the handle is unreachable whatever the search found.
-    let plan_config = PlanConfig {
-        placement: ObjectPlacement {
-            position_xy: [1.5, 0.0],
-            ..ObjectPlacement::default()
+    let config = PipelineConfig {
+        views: ViewOptions::with_size(256),
+        plan: PlanConfig {
+            placement: ObjectPlacement {
+                position_xy: [1.5, 0.0],
+                ..ObjectPlacement::default()
+            },
+            ..PlanConfig::default()
         },
-        ..PlanConfig::default()
+        ..PipelineConfig::default()
     };
-    let plan = |o: &Object,
-                a: &Archive,
-                ranked: &[usize],
-                out: &Path|
-     -> Result<(PlanSummary, Vec<PathBuf>), String> {
-        plan_stage(o, a, ranked, &plan_config, out).map_err(|e| e.to_string())
-    };
-    let stages = StageFns {
-        render: &render,
-        segment: &segment,
-        archive: &load,
-        plan: Some(&plan),
-    };
+    let pipeline = Pipeline::offline(config.clone());
+    let given = tagrasp_pipeline::archive::json::read(&archive_path).unwrap();
+    let mut outputs = pipeline
+        .run(
+            &renderer.renderer,
+            &object,
+            "hammer",
+            Some(given),
+            Stage::Plan,
+            &|_| {},
+            &AtomicBool::new(false),
+        )
+        .unwrap();
     let out = dir.path().join("run");
-    let mut config = RunConfig::new("hammer");
-    config.until = Stage::Plan;
-    config.plan = true;
-    let (outputs, summary) =
-        run_pipeline(&object, &OfflineReasoner, &stages, &config, &out).unwrap();
+    let files = pipeline.export(&outputs, &object, &out).unwrap();
+    outputs.summary.add_files(&out, &files);
+    let summary = outputs.summary.clone();
     assert_eq!(summary.until, Stage::Plan);
     assert_eq!(summary.labels, vec!["handle", "head"]);
     let parts = summary.task_parts.as_ref().unwrap();
@@ -145,6 +108,11 @@ fn hammer_run_end_to_end_with_a_given_archive_and_a_plan() {
     let plan_summary = summary.plan.as_ref().expect("no plan summary");
     let on_handle = ranking.ranking.iter().filter(|r| r.score > 0.0).count();
     assert_eq!(plan_summary.tried, on_handle.min(config.plan_tries));
+    assert!(outputs.plan.is_none());
+    assert!(
+        !summary.files.iter().any(|f| f == "archive.json"),
+        "a given archive is not exported"
+    );
     assert_eq!(plan_summary.planned_rank, None);
     assert_eq!(plan_summary.unreachable.len(), plan_summary.tried);
     for (i, u) in plan_summary.unreachable.iter().enumerate() {
@@ -193,20 +161,23 @@ fn hammer_run_end_to_end_with_a_given_archive_and_a_plan() {
     top_down.width = width_m;
     with_top_down.grasps.push(top_down);
     let top_down_index = with_top_down.grasps.len() - 1;
-    let plan_dir = dir.path().join("plan");
-    std::fs::create_dir_all(&plan_dir).unwrap();
-    let (plan_summary, files) = plan_stage(
-        &object,
-        &with_top_down,
-        &[best, top_down_index],
-        &PlanConfig::default(),
-        &plan_dir,
-    )
-    .unwrap();
+    let default_placement = Pipeline::offline(PipelineConfig::default());
+    let planned = default_placement
+        .plan_ranked(&object, &with_top_down, &[best, top_down_index])
+        .unwrap();
+    let plan_summary = &planned.summary;
     assert_eq!(plan_summary.planned_rank, Some(1), "{plan_summary:?}");
     assert_eq!(plan_summary.planned_archive_index, Some(top_down_index));
     assert_eq!(plan_summary.unreachable.len(), 1);
     assert_eq!(plan_summary.unreachable[0].archive_index, best);
+    let plan_dir = dir.path().join("plan");
+    let plan_only = RunOutputs {
+        plan: planned.plan.clone(),
+        ..RunOutputs::default()
+    };
+    let files = default_placement
+        .export(&plan_only, &object, &plan_dir)
+        .unwrap();
     assert_eq!(files, vec![plan_dir.join("plan.json")]);
     let plan = read_plan(&plan_dir.join("plan.json")).unwrap();
     assert_eq!(

@@ -1,4 +1,5 @@
-//! `tagrasp run`: render, segment, label, reason, QD (or a given archive), score, export.
+//! `tagrasp run`: the arguments, the input checks and the output folder around
+//! [`Pipeline::run`] and [`Pipeline::export`].
 
 use super::common::{
     Interrupted, LabelerKind, LlmArgs, ObjectArgs, ViewRenderer, cancel_on_ctrl_c,
@@ -6,16 +7,15 @@ use super::common::{
 use anyhow::Context as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
-use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
 use tagrasp_pipeline::output::OutputDir;
 use tagrasp_pipeline::plan::{ObjectPlacement, PlanConfig};
-use tagrasp_pipeline::project::segment_and_label;
 use tagrasp_pipeline::qd::QdConfig;
 use tagrasp_pipeline::reason::{ReasonerSpec, check_task};
-use tagrasp_pipeline::run::{PlanSummary, RunConfig, Stage, StageFns, plan_stage, run_pipeline};
+use tagrasp_pipeline::run::{PlanSummary, Stage};
 use tagrasp_pipeline::score::{ScoreConfig, Scoring};
 use tagrasp_pipeline::segment::GeometricSegmenter;
-use tagrasp_pipeline::{Archive, Object, PcaFrame, ViewImage, Vocabulary};
+use tagrasp_pipeline::views::ViewOptions;
+use tagrasp_pipeline::{Archive, Object, Pipeline, PipelineConfig};
 
 /// The last stage to run.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -26,8 +26,23 @@ pub enum Until {
     Segment,
     /// Up to L_grasp / L_task.
     Reason,
+    /// Up to the QD archive (searched, or --archive).
+    Qd,
     /// Up to the ranking and g*.
     Score,
+}
+
+impl Until {
+    /// The pipeline's stage.
+    fn stage(self) -> Stage {
+        match self {
+            Self::Render => Stage::Render,
+            Self::Segment => Stage::Segment,
+            Self::Reason => Stage::Reason,
+            Self::Qd => Stage::Qd,
+            Self::Score => Stage::Score,
+        }
+    }
 }
 
 /// Arguments of `tagrasp run`.
@@ -181,114 +196,70 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let labeler = args.labeler.build(&llm)?;
     let reasoner = ReasonerSpec::parse(&args.reasoner, &llm)?.build()?;
     let cancel = cancel_on_ctrl_c();
-    let frame = PcaFrame::from_points(&object.points).with_context(|| {
-        format!(
-            "object {:?}: its points have no principal axes",
-            object.name
-        )
-    })?;
-    let view_size = args.view_size;
     let renderer = ViewRenderer::new()?;
-    let render = |o: &Object| -> Result<Vec<ViewImage>, String> {
-        // The wgpu renderer's views along the principal axes (the same frame as `frame`).
-        let (_, views) = renderer.render(o, view_size).map_err(|e| e.to_string())?;
-        Ok(views)
-    };
-    let segment = |o: &Object,
-                   views: &[ViewImage],
-                   out: &Path|
-     -> Result<(Vocabulary, Vec<PathBuf>), String> {
-        let segmented = segment_and_label(
-            o,
-            &frame,
-            views,
-            &GeometricSegmenter::default(),
-            labeler.as_ref(),
-        )
-        .map_err(|e| e.to_string())?;
-        let files = write_annotated_segmentation(
-            out,
-            o,
-            &segmented.vocabulary,
-            views,
-            PlyEncoding::BinaryLittleEndian,
-        )
-        .map_err(|e| e.to_string())?;
-        Ok((segmented.vocabulary, files))
-    };
     let seed = args.object.seed;
-    let evals = args.evals;
-    let plan_on_table = args.plan;
-    let archive = |o: &Object, out: &Path| -> Result<(Archive, Vec<PathBuf>), String> {
-        if let Some(archive) = &given_archive {
-            return Ok((archive.clone(), Vec::new()));
-        }
-        let mut cfg = QdConfig {
-            evaluations: evals,
-            seed,
-            ..QdConfig::default()
-        };
-        // A plan puts the object on a table: search only grasps the arm can approach.
-        cfg.physics.table = plan_on_table;
-        let archive = tagrasp_pipeline::qd::search::generate_archive(o, &cfg, &|_| {}, cancel)
-            .map_err(|e| e.to_string())?;
-        if cancel.load(Ordering::Relaxed) {
-            return Err("interrupted by Ctrl-C".to_owned());
-        }
-        let path = out.join("archive.json");
-        tagrasp_pipeline::archive::json::write(&archive, &path).map_err(|e| e.to_string())?;
-        Ok((archive, vec![path]))
-    };
-    let plan_config = PlanConfig {
+    let mut qd = QdConfig {
+        evaluations: args.evals,
         seed,
-        placement: ObjectPlacement {
-            position_xy: [x, y],
-            yaw_rad: args.object_yaw_deg.to_radians(),
-            base_from_object: None,
+        ..QdConfig::default()
+    };
+    // A plan puts the object on a table: search only grasps the arm can approach.
+    qd.physics.table = args.plan;
+    let config = PipelineConfig {
+        views: ViewOptions::with_size(args.view_size),
+        qd,
+        score: ScoreConfig {
+            scoring: args.score,
+            k_force: args.k_force,
+            k_dist: args.k_dist,
+            normalized: args.normalize,
         },
-        ..PlanConfig::default()
+        seed,
+        plan: PlanConfig {
+            seed,
+            placement: ObjectPlacement {
+                position_xy: [x, y],
+                yaw_rad: args.object_yaw_deg.to_radians(),
+                base_from_object: None,
+            },
+            ..PlanConfig::default()
+        },
+        plan_tries: args.plan_tries,
+        ..PipelineConfig::default()
     };
-    let plan = |o: &Object,
-                archive: &Archive,
-                ranked: &[usize],
-                out: &Path|
-     -> Result<(PlanSummary, Vec<PathBuf>), String> {
-        plan_stage(o, archive, ranked, &plan_config, out).map_err(|e| e.to_string())
+    let pipeline = Pipeline::new(
+        Box::new(GeometricSegmenter::default()),
+        labeler,
+        reasoner,
+        config,
+    );
+    let until = if args.plan {
+        Stage::Plan
+    } else {
+        args.until.stage()
     };
-    let stages = StageFns {
-        render: &render,
-        segment: &segment,
-        archive: &archive,
-        plan: Some(&plan),
-    };
-    let mut config = RunConfig::new(&args.task);
-    config.until = match args.until {
-        Until::Render => Stage::Render,
-        Until::Segment => Stage::Segment,
-        Until::Reason => Stage::Reason,
-        Until::Score => Stage::Score,
-    };
-    if args.plan {
-        config.until = Stage::Plan;
-        config.plan = true;
-        config.plan_tries = args.plan_tries;
-    }
-    config.seed = seed;
-    config.score = ScoreConfig {
-        scoring: args.score,
-        k_force: args.k_force,
-        k_dist: args.k_dist,
-        normalized: args.normalize,
-    };
-    let outcome = run_pipeline(&object, reasoner.as_ref(), &stages, &config, output.dir());
+    let outcome = pipeline.run(
+        &renderer.renderer,
+        &object,
+        &args.task,
+        given_archive,
+        until,
+        &|_| {},
+        cancel,
+    );
     if cancel.load(Ordering::Relaxed) {
         return Err(Interrupted {
             detail: format!("; the previous files in {} were kept", args.out.display()),
         }
         .into());
     }
-    let (_, summary) = outcome.with_context(|| format!("run of {:?}", object.name))?;
+    let mut outputs = outcome.with_context(|| format!("run of {:?}", object.name))?;
+    let files = pipeline
+        .export(&outputs, &object, output.dir())
+        .with_context(|| format!("run of {:?}", object.name))?;
+    outputs.summary.add_files(output.dir(), &files);
     output.commit()?;
+    let summary = outputs.summary;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {

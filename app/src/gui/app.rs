@@ -283,13 +283,15 @@ impl GuiApp {
         self.document.task.clone_from(&task);
         self.panels.task_text.clone_from(&task);
         self.document.dirty = true;
-        let Some(vocabulary) = self.document.vocabulary.clone() else {
+        let (Some(object), Some(vocabulary)) = (
+            self.document.object.clone(),
+            self.document.vocabulary.clone(),
+        ) else {
             return;
         };
-        let object_name = self.document.object_name().to_owned();
         self.jobs
             .spawn(format!("reasoning about {task:?}"), move |_| {
-                let parts = pipeline_jobs::reason(&object_name, &task, &vocabulary)?;
+                let parts = pipeline_jobs::reason(&object, &task, &vocabulary)?;
                 Ok(JobOutput::Reasoned { task, parts })
             });
     }
@@ -504,19 +506,19 @@ impl GuiApp {
 
     /// Plans the arm (in the background) to the archive's grasp `archive_index`.
     pub fn plan_grasp(&mut self, archive_index: usize) {
-        let (Some(object), Some(grasp)) = (
+        let (Some(object), Some(archive)) = (
             self.document.object.clone(),
             self.document
                 .archive
-                .as_ref()
-                .and_then(|a| a.grasps.get(archive_index).cloned()),
+                .clone()
+                .filter(|a| archive_index < a.grasps.len()),
         ) else {
             self.error("no such grasp to plan");
             return;
         };
         self.jobs
             .spawn(format!("planning grasp {archive_index}"), move |_| {
-                let plan = pipeline_jobs::plan(&object, &grasp)?;
+                let plan = pipeline_jobs::plan(&object, &archive, archive_index)?;
                 Ok(JobOutput::Planned {
                     archive_index,
                     plan: Box::new(plan),

@@ -13,15 +13,15 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use tagrasp_pipeline::export::run::{RankingFile, TaskFile};
-use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
-use tagrasp_pipeline::label::offline::OfflineLabeler;
-use tagrasp_pipeline::plan::{Plan, PlanConfig, ShapeSpec};
-use tagrasp_pipeline::qd::{PhysicsConfig, QdConfig};
-use tagrasp_pipeline::reason::ReasonerSpec;
-use tagrasp_pipeline::score::{Ranking, ScoreConfig, score_archive};
-use tagrasp_pipeline::segment::GeometricSegmenter;
-use tagrasp_pipeline::{Archive, Object, PcaFrame, TaskParts, Vocabulary};
+use tagrasp_pipeline::pipeline::{ArchiveSource, Rendered, Scored};
+use tagrasp_pipeline::plan::{Plan, ShapeSpec};
+use tagrasp_pipeline::qd::QdConfig;
+use tagrasp_pipeline::score::ScoreConfig;
+use tagrasp_pipeline::views::ViewOptions;
+use tagrasp_pipeline::{
+    AdapterPreference, Archive, GpuRenderer, Object, Pipeline, PipelineConfig, RunOutputs,
+    TaskParts, Vocabulary,
+};
 
 /// The repository's `assets/` folder: `$TAGRASP_ASSETS`, else next to the workspace.
 pub fn assets_dir() -> PathBuf {
@@ -83,65 +83,63 @@ pub fn load_object(source: &ObjectSource) -> anyhow::Result<(Object, Vec<String>
 /// GUI's segmentation equals `tagrasp segment`'s).
 pub const VIEW_SIZE_PX: u32 = 512;
 
-/// The PCA views of the object, rendered offscreen by wgpu (the pipeline's render stage) on a
-/// device of the job's own, so that the GUI thread's device is never blocked.
-fn render_views(object: &Object) -> anyhow::Result<Vec<tagrasp_pipeline::ViewImage>> {
-    use tagrasp_render::adapter::{AdapterPreference, create_headless_context};
-    let context = create_headless_context(AdapterPreference::Gpu)
-        .context("the render stage needs a wgpu adapter")?;
-    let renderer = tagrasp_render::headless::HeadlessRenderer::new(&context)
-        .with_context(|| format!("cannot build the renderer on {}", context.info))?;
-    let (_frame, views) = tagrasp_pipeline::views::render_views(
-        object,
-        &tagrasp_pipeline::views::ViewOptions::with_size(VIEW_SIZE_PX),
-        &renderer,
-    )
-    .with_context(|| format!("cannot render the views of {:?}", object.name))?;
-    Ok(views)
+/// The GUI's pipeline configuration: [`VIEW_SIZE_PX`] views, the paper's score weighed by
+/// `gains` (the gains panel), a control group of [`CONTROL_GROUP_SIZE`] seeded by `seed`, and the
+/// object on the table in front of the robot for QD and the plan.
+fn config(gains: Gains, seed: u64) -> PipelineConfig {
+    let mut qd = QdConfig::default();
+    // Only grasps the arm can approach from above the table are searched (`tagrasp run --plan`
+    // does the same).
+    qd.physics.table = true;
+    PipelineConfig {
+        views: ViewOptions::with_size(VIEW_SIZE_PX),
+        qd,
+        score: score_config(gains),
+        control_group: CONTROL_GROUP_SIZE,
+        seed,
+        ..PipelineConfig::default()
+    }
 }
 
-/// Segments the object into a vocabulary with the pipeline's defaults: the geometric segmenter
-/// and the offline labeler, projected to the points (the segment stage of `tagrasp segment`).
+/// The GUI's pipeline: the offline backends with [`config`].
+fn pipeline(gains: Gains, seed: u64) -> Pipeline {
+    Pipeline::offline(config(gains, seed))
+}
+
+/// The pipeline's render stage on a wgpu device of the job's own, so that the GUI thread's
+/// device is never blocked.
+fn render(pipeline: &Pipeline, object: &Object) -> anyhow::Result<Rendered> {
+    let gpu = GpuRenderer::new(AdapterPreference::Gpu)
+        .context("the render stage needs a wgpu adapter")?;
+    pipeline
+        .render(&gpu.renderer, object)
+        .with_context(|| format!("cannot render the views of {:?}", object.name))
+}
+
+/// Segments the object into a vocabulary with the pipeline's render and segment stages (the
+/// geometric segmenter and the offline labeler, as `tagrasp segment` does by default).
 pub fn segment(object: &Object) -> anyhow::Result<Vocabulary> {
     if object.points.is_empty() {
         bail!("the object has no points");
     }
-    let frame = PcaFrame::from_points(&object.points).with_context(|| {
-        format!(
-            "object {:?}: its points have no principal axes",
-            object.name
-        )
-    })?;
-    let views = render_views(object)?;
-    let outcome = tagrasp_pipeline::project::segment_and_label(
-        object,
-        &frame,
-        &views,
-        &GeometricSegmenter::default(),
-        &OfflineLabeler,
-    )
-    .with_context(|| format!("cannot segment {:?}", object.name))?;
-    Ok(outcome.vocabulary)
+    let pipeline = pipeline(Gains::default(), 0);
+    let rendered = render(&pipeline, object)?;
+    let segmented = pipeline
+        .segment(object, &rendered)
+        .with_context(|| format!("cannot segment {:?}", object.name))?;
+    Ok(segmented.vocabulary)
 }
 
 /// Asks the offline reasoner for L_grasp and L_task (always `Some`; an error where the reasoner
 /// cannot answer, e.g. an empty vocabulary).
 pub fn reason(
-    object_name: &str,
+    object: &Object,
     task: &str,
     vocabulary: &Vocabulary,
 ) -> anyhow::Result<Option<TaskParts>> {
-    let reasoner = ReasonerSpec::Offline
-        .build()
-        .context("cannot build the offline reasoner")?;
-    let parts = reasoner
-        .reason_with_sizes(
-            object_name,
-            task,
-            &vocabulary.labels,
-            &vocabulary.points_per_label(),
-        )
-        .with_context(|| format!("the {} reasoner on {task:?}", reasoner.name()))?;
+    let parts = pipeline(Gains::default(), 0)
+        .reason(object, vocabulary, task)
+        .with_context(|| format!("the offline reasoner on {task:?}"))?;
     Ok(Some(parts))
 }
 
@@ -156,9 +154,9 @@ fn score_config(gains: Gains) -> ScoreConfig {
     }
 }
 
-/// Scores the document's archive with the pipeline's task score; `Ok(None)` when there is no
-/// archive, object, vocabulary or task parts yet.
-fn score(document: &Document) -> anyhow::Result<Option<Ranking>> {
+/// Scores the document's archive with the pipeline's score stage (the control group seeded by
+/// the archive's seed); `Ok(None)` when there is no archive, object, vocabulary or task parts yet.
+fn score(document: &Document) -> anyhow::Result<Option<Scored>> {
     let (Some(object), Some(vocabulary), Some(archive), Some(parts)) = (
         &document.object,
         &document.vocabulary,
@@ -167,22 +165,16 @@ fn score(document: &Document) -> anyhow::Result<Option<Ranking>> {
     ) else {
         return Ok(None);
     };
-    let ranking = score_archive(
-        object,
-        vocabulary,
-        archive,
-        &parts.grasp_label,
-        &parts.task_label,
-        &score_config(document.gains),
-    )
-    .context("cannot rank the archive")?;
-    Ok(Some(ranking))
+    let scored = pipeline(document.gains, archive.seed)
+        .score(object, vocabulary, archive, parts)
+        .context("cannot rank the archive")?;
+    Ok(Some(scored))
 }
 
 /// Ranks the document's archive for its task parts and gains, best first, with C(g, T) of the
 /// pipeline's score (empty when there is no archive, no vocabulary or no task parts).
 pub fn rank(document: &Document) -> anyhow::Result<Vec<RankedGrasp>> {
-    let Some(ranking) = score(document)? else {
+    let Some(Scored { ranking, .. }) = score(document)? else {
         return Ok(Vec::new());
     };
     let (Some(archive), Some(vocabulary)) = (&document.archive, &document.vocabulary) else {
@@ -218,10 +210,10 @@ pub struct QdProgress {
     pub budget: u64,
 }
 
-/// Runs the pipeline's QD generation (ME-SCS, on a table, `budget` evaluations, seeded)
-/// on the calling thread; reports progress through `report` (the pipeline reports no partial
-/// archive, so the archive argument is `None`), stops early when `cancel` is set and returns what
-/// was found by then.
+/// Runs the pipeline's QD stage (ME-SCS, on a table, `budget` evaluations, seeded) on the
+/// calling thread; reports progress through `report` (the pipeline reports no partial archive,
+/// so the archive argument is `None`), stops early when `cancel` is set and returns what was
+/// found by then.
 pub fn generate_archive(
     object: &Object,
     budget: u64,
@@ -229,17 +221,9 @@ pub fn generate_archive(
     report: &dyn Fn(QdProgress, Option<&Archive>),
     cancel: &AtomicBool,
 ) -> anyhow::Result<Archive> {
-    // The object stands on the table, as the GUI's plan puts it: only grasps the arm can
-    // approach from above the table are searched (`tagrasp run --plan` does the same).
-    let config = QdConfig {
-        evaluations: budget,
-        seed,
-        physics: PhysicsConfig {
-            table: true,
-            ..PhysicsConfig::default()
-        },
-        ..QdConfig::default()
-    };
+    let mut qd_config = config(Gains::default(), seed);
+    qd_config.qd.evaluations = budget;
+    qd_config.qd.seed = seed;
     let progress = |p: &tagrasp_pipeline::qd::QdProgress| {
         report(
             QdProgress {
@@ -251,20 +235,27 @@ pub fn generate_archive(
             None,
         );
     };
-    tagrasp_pipeline::qd::generate_archive(object, &config, &progress, cancel)
+    Pipeline::offline(qd_config)
+        .qd(object, &progress, cancel)
         .with_context(|| format!("QD generation on {:?}", object.name))
 }
 
-/// Plans the Panda arm to `grasp` of the object with the pipeline's default planner (the object
-/// on the table in front of the robot).
-pub fn plan(object: &Object, grasp: &tagrasp_pipeline::Grasp) -> anyhow::Result<Plan> {
-    tagrasp_pipeline::plan::plan_grasp(
-        object,
-        &grasp.object_from_hand,
-        grasp.width,
-        &PlanConfig::default(),
-    )
-    .with_context(|| format!("cannot plan the grasp on {:?}", object.name))
+/// Plans the Panda arm to the archive's grasp `archive_index` with the pipeline's plan stage
+/// (the default planner, the object on the table in front of the robot); an error that says why
+/// when the arm cannot reach it.
+pub fn plan(object: &Object, archive: &Archive, archive_index: usize) -> anyhow::Result<Plan> {
+    let planned = pipeline(Gains::default(), 0)
+        .plan_ranked(object, archive, &[archive_index])
+        .with_context(|| format!("cannot plan the grasp on {:?}", object.name))?;
+    match (planned.plan, planned.summary.unreachable.first()) {
+        (Some(plan), _) => Ok(plan),
+        (None, Some(unreachable)) => bail!(
+            "cannot plan the grasp on {:?}: {}",
+            object.name,
+            unreachable.reason
+        ),
+        (None, None) => bail!("cannot plan the grasp on {:?}", object.name),
+    }
 }
 
 /// The plan's duration (s).
@@ -544,7 +535,7 @@ impl Jobs {
 pub const CONTROL_GROUP_SIZE: usize = 5;
 
 /// Writes the annotated segmentation (`segmentation.ply`, `vocabulary.json` and the views'
-/// segment pictures) into `dir` with the pipeline's exporter; returns the files written.
+/// segment pictures) into `dir` with the pipeline's export; returns the files written.
 pub fn export_segmentation(
     dir: &Path,
     object: &Object,
@@ -553,43 +544,44 @@ pub fn export_segmentation(
     vocabulary
         .validate(object.points.len())
         .context("the vocabulary is not a partition of the object's points")?;
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let views = render_views(object)?;
-    let written = write_annotated_segmentation(
-        dir,
-        object,
-        vocabulary,
-        &views,
-        PlyEncoding::BinaryLittleEndian,
-    )
-    .with_context(|| format!("cannot write the segmentation into {}", dir.display()))?;
+    let pipeline = pipeline(Gains::default(), 0);
+    let outputs = RunOutputs {
+        views: render(&pipeline, object)?.views,
+        vocabulary: Some(vocabulary.clone()),
+        ..RunOutputs::default()
+    };
+    let written = pipeline
+        .export(&outputs, object, dir)
+        .with_context(|| format!("cannot write the segmentation into {}", dir.display()))?;
     Ok(list(&written))
 }
 
-/// Writes the task (`task.json`) and the ranking (`grasps.json`, with a seeded control group)
-/// into `dir` with the pipeline's run files; returns the files written.
+/// Writes the ranking with the pipeline's export into `dir`: `task.json`, `grasps.json` (with a
+/// seeded control group) and the vocabulary its labels refer to (`segmentation.ply`,
+/// `vocabulary.json`); returns the files written.
 pub fn export_ranking(dir: &Path, document: &Document) -> anyhow::Result<String> {
-    let Some(archive) = &document.archive else {
+    let (Some(object), Some(archive)) = (&document.object, &document.archive) else {
         bail!("nothing to export: no archive");
     };
     let Some(parts) = &document.task_parts else {
         bail!("nothing to export: no L_grasp and L_task (apply a task first)");
     };
-    let (Some(ranking), Some(vocabulary)) = (score(document)?, &document.vocabulary) else {
+    let (Some(scored), Some(vocabulary)) = (score(document)?, &document.vocabulary) else {
         bail!("nothing to export: the archive is not ranked");
     };
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let object = document.object_name();
-    let task_path = dir.join("task.json");
-    TaskFile::new(object, parts)
-        .write(&task_path)
-        .with_context(|| format!("writing {}", task_path.display()))?;
-    let control = ranking.control_group(archive, CONTROL_GROUP_SIZE, archive.seed);
-    let ranking_path = dir.join("grasps.json");
-    RankingFile::new(object, &parts.task, archive, vocabulary, &ranking, &control)?
-        .write(&ranking_path)
-        .with_context(|| format!("writing {}", ranking_path.display()))?;
-    Ok(list(&[task_path, ranking_path]))
+    let outputs = RunOutputs {
+        vocabulary: Some(vocabulary.clone()),
+        task_parts: Some(parts.clone()),
+        archive: Some(archive.clone()),
+        archive_source: ArchiveSource::Given,
+        ranking: Some(scored.ranking),
+        control_group: scored.control_group,
+        ..RunOutputs::default()
+    };
+    let written = pipeline(document.gains, archive.seed)
+        .export(&outputs, object, dir)
+        .with_context(|| format!("cannot write the ranking into {}", dir.display()))?;
+    Ok(list(&written))
 }
 
 fn list(paths: &[PathBuf]) -> String {
