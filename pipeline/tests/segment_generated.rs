@@ -10,7 +10,7 @@ use tagrasp_pipeline::eval::part_ious;
 use tagrasp_pipeline::generate::{Family, GenerateOptions, Generated, generate};
 
 /// The least mean part IoU of a family. Measured: hammer 0.968, screwdriver 0.827, bottle
-/// 0.955, mug 0.787, knife 0.977, pliers 0.553, lid 0.753, spray bottle 0.714 (0.817 over all).
+/// 0.955, mug 0.946, knife 0.977, pliers 0.553, lid 0.753, spray bottle 0.714 (0.836 over all).
 /// The aim (issue 26) is 0.85 for every family: the pliers' pivot, a flat lid's knob on 6,000
 /// points and the sprayer's head split in three are not there yet.
 const LEAST_FAMILY_IOU: f64 = 0.55;
@@ -85,7 +85,7 @@ fn generated_objects_segment_into_their_parts() {
     let mean = all.iter().sum::<f64>() / all.len() as f64;
     println!("all families: mean part IoU {mean:.3}");
     assert!(
-        mean >= 0.78,
-        "mean part IoU over the families {mean:.3} < 0.78"
+        mean >= 0.83,
+        "mean part IoU over the families {mean:.3} < 0.83"
     );
 }

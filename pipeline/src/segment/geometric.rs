@@ -134,8 +134,13 @@ impl GeometricSegmenter {
         let o = &self.options;
         let diag = diagonal(points);
         let mut best: Option<RoundAxis> = None;
-        for k in 0..3 {
-            if let Some(r) = fit_round_axis(points, normals, Vector3::ith(k, 1.0), diag)
+        // Starts: the principal axes, and the direction the normals are most across (the
+        // axis of a body of revolution whose height and width are alike, so that its
+        // principal axes are any two directions of a plane).
+        let mut starts: Vec<Vector3<f32>> = (0..3).map(|k| Vector3::ith(k, 1.0)).collect();
+        starts.extend(least_normal_direction(normals));
+        for start in starts {
+            if let Some(r) = fit_round_axis(points, normals, start, diag)
                 && best.is_none_or(|b| r.roundness > b.roundness)
             {
                 best = Some(r);
@@ -156,7 +161,12 @@ impl GeometricSegmenter {
                 return groups;
             }
         }
-        let parts = split_parts(points, (0..points.len() as u32).collect(), &o.split);
+        let parts = split_parts(
+            points,
+            normals,
+            (0..points.len() as u32).collect(),
+            &o.split,
+        );
         if parts.len() < 2 {
             return vec![(SegmentHint::Body, (0..points.len() as u32).collect())];
         }
@@ -400,6 +410,24 @@ fn fit_round_axis(
         centre: Point3::from(u * centre.x + v * centre.y),
         roundness,
     })
+}
+
+/// The unit direction the normals are most nearly perpendicular to (the least eigenvector of
+/// their scatter); `None` without normals.
+fn least_normal_direction(normals: &[Vector3<f32>]) -> Option<Vector3<f32>> {
+    if normals.is_empty() {
+        return None;
+    }
+    let m = normals
+        .iter()
+        .fold(Matrix3::<f32>::zeros(), |acc, nv| acc + nv * nv.transpose());
+    let eig = m.symmetric_eigen();
+    let k = eig.eigenvalues.imin();
+    let v: Vector3<f32> = eig.eigenvectors.column(k).into_owned();
+    let v = v.try_normalize(1e-9)?;
+    // A deterministic sign: the largest component positive.
+    let i = v.iamax();
+    Some(if v[i] < 0.0 { -v } else { v })
 }
 
 /// How much a group sticks out to one side of the axis: the length of the mean of its points'

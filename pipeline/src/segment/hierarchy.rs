@@ -4,7 +4,9 @@
 //!
 //! 1. **Separate pieces.** Points that are not connected through a grid of a few point spacings
 //!    are different parts (a sprayer's separate shell, a cap with a gap).
-//! 2. **Changes of thickness along any of the set's own principal axes.** The cross-section of
+//! 2. **Concave creases** (at the first level, off by default): where the surface folds inwards
+//!    and leaves large components between the folds ([`super::concavity`]).
+//! 3. **Changes of thickness along any of the set's own principal axes.** The cross-section of
 //!    the set is measured in bins along each of its three axes as two channels, its size (log of
 //!    width times thickness, robust extents) and its aspect (log of width over thickness); the
 //!    set is cut where one profile steps (the least-squares change point of a piecewise-constant
@@ -20,6 +22,7 @@
 //! The first level along the first axis is what the earlier single-profile segmenter did; the
 //! hierarchy makes it one case of a general rule.
 
+use super::concavity::{ConcavityOptions, concave_parts};
 use nalgebra::{Matrix3, Point3, Vector3};
 use std::collections::HashMap;
 
@@ -44,6 +47,8 @@ pub struct SplitOptions {
     pub min_piece_fraction: f32,
     /// Gap (in point spacings) that separates pieces.
     pub gap_spacings: f32,
+    /// The split at concave creases.
+    pub concavity: ConcavityOptions,
 }
 
 impl Default for SplitOptions {
@@ -58,6 +63,7 @@ impl Default for SplitOptions {
             max_residual_vs_line: 0.75,
             min_piece_fraction: 0.04,
             gap_spacings: 3.0,
+            concavity: ConcavityOptions::default(),
         }
     }
 }
@@ -71,14 +77,21 @@ struct Cut {
     explained: f32,
 }
 
-/// The parts of `ids` (indices into `points`): groups covering every id exactly once, each
+/// The parts of `ids` (indices into `points` and their unit `normals`): groups covering every id exactly once, each
 /// sorted, in order of their smallest id.
-pub fn split_parts(points: &[Point3<f32>], ids: Vec<u32>, options: &SplitOptions) -> Vec<Vec<u32>> {
+pub fn split_parts(
+    points: &[Point3<f32>],
+    normals: &[Vector3<f32>],
+    ids: Vec<u32>,
+    options: &SplitOptions,
+) -> Vec<Vec<u32>> {
     let spacing = point_spacing(points, &ids);
     let min_points =
         ((options.min_part_fraction * ids.len() as f32) as usize).max(options.min_part_points);
     let mut out = Vec::new();
-    split(points, ids, 0, options, spacing, min_points, &mut out);
+    split(
+        points, normals, ids, 0, options, spacing, min_points, &mut out,
+    );
     for g in &mut out {
         g.sort_unstable();
     }
@@ -89,6 +102,7 @@ pub fn split_parts(points: &[Point3<f32>], ids: Vec<u32>, options: &SplitOptions
 
 fn split(
     points: &[Point3<f32>],
+    normals: &[Vector3<f32>],
     ids: Vec<u32>,
     depth: usize,
     options: &SplitOptions,
@@ -103,7 +117,37 @@ fn split(
     let pieces = pieces_of(points, &ids, options.gap_spacings * spacing, min_points);
     if pieces.len() > 1 {
         for p in pieces {
-            split(points, p, depth + 1, options, spacing, min_points, out);
+            split(
+                points,
+                normals,
+                p,
+                depth + 1,
+                options,
+                spacing,
+                min_points,
+                out,
+            );
+        }
+        return;
+    }
+    // At the first level, when enabled, concave creases that separate large components come
+    // first (a hammer's head from its handle, a spoon's bowl from its neck).
+    if depth == 0
+        && options.concavity.enabled
+        && let Some(parts) = concave_parts(points, normals, &ids, min_points, &options.concavity)
+    {
+        tracing::trace!(depth, parts = parts.len(), "concave split");
+        for p in parts {
+            split(
+                points,
+                normals,
+                p,
+                depth + 1,
+                options,
+                spacing,
+                min_points,
+                out,
+            );
         }
         return;
     }
@@ -132,8 +176,26 @@ fn split(
         out.push(ids);
         return;
     }
-    split(points, left, depth + 1, options, spacing, min_points, out);
-    split(points, right, depth + 1, options, spacing, min_points, out);
+    split(
+        points,
+        normals,
+        left,
+        depth + 1,
+        options,
+        spacing,
+        min_points,
+        out,
+    );
+    split(
+        points,
+        normals,
+        right,
+        depth + 1,
+        options,
+        spacing,
+        min_points,
+        out,
+    );
 }
 
 /// The connected pieces of `ids` (through a voxel grid of cell `gap`); pieces smaller than

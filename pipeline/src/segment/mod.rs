@@ -5,6 +5,7 @@
 //! 3D the same way ([`crate::project`]).
 
 pub mod amg;
+pub mod concavity;
 pub mod geometric;
 pub mod hierarchy;
 #[cfg(feature = "sam")]
