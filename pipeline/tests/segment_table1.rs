@@ -4,8 +4,9 @@
 
 mod segment_support;
 
-use segment_support::{load_object, vocabulary_of};
+use segment_support::{load_object, point_views, vocabulary_of};
 use tagrasp_pipeline::PcaFrame;
+use tagrasp_pipeline::segment::{GeometricSegmenter, Segmenter};
 
 /// The Table I objects that the development set's ground truth does not cover.
 const OTHER_TABLE_I: [&str; 8] = [
@@ -55,7 +56,18 @@ fn other_table_i_objects_split_into_a_few_parts() {
                 100.0 * xs.len() as f32 / x.len() as f32
             ));
         }
-        println!("{name}: {}", parts.join("; "));
+        let views = point_views(&object, &frame, 160);
+        let start = std::time::Instant::now();
+        let segments = GeometricSegmenter::default()
+            .segment(&object, &frame, &views)
+            .unwrap()
+            .segments
+            .len();
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        println!(
+            "{name}: {} ({segments} segments in {ms:.0} ms, this profile)",
+            parts.join("; ")
+        );
         // Every Table I object has two to five parts (handle and working end at least).
         assert!(
             (2..=5).contains(&vocabulary.labels.len()),
