@@ -516,6 +516,14 @@ fn each_subcommand_runs_on_a_bundled_object_with_results_on_stdout() {
     assert!(eval.status.success(), "{}", stderr(&eval));
     let report: serde_json::Value = serde_json::from_slice(&eval.stdout).unwrap();
     assert_eq!(report["format"], "tagrasp-eval/1", "{report}");
+    // Every command's folder landed as one set: no staging folder is left beside them.
+    let mut beside: Vec<String> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    beside.sort();
+    assert_eq!(beside, ["qd", "render", "run", "segment"]);
     // Logs go to stderr without colour codes when it is not a terminal.
     for output in [&render, &segment, &qd, &planned, &eval] {
         assert!(!stderr(output).contains('\u{1b}'), "{}", stderr(output));

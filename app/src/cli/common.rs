@@ -3,15 +3,14 @@
 use anyhow::Context as _;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
+use tagrasp_pipeline::Object;
 use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::{LengthUnit, LoadOptions};
 use tagrasp_pipeline::label::Labeler;
 use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::label::openai::OpenAiLabeler;
 use tagrasp_pipeline::llm::{self, LlmClient, LlmConfig};
-use tagrasp_pipeline::views::{ViewError, ViewOptions, render_views};
-use tagrasp_pipeline::{Object, PcaFrame, ViewImage};
-use tagrasp_render::{AdapterPreference, GpuContext, HeadlessRenderer, create_headless_context};
+use tagrasp_pipeline::pipeline::{AdapterPreference, GpuRenderer};
 
 /// Which object to work on: a bundled one by name (`--object mug`), or any mesh or point cloud file
 /// (`--mesh PATH --object NAME`). Subcommands `#[command(flatten)]` it.
@@ -168,31 +167,8 @@ impl LlmArgs {
 /// The render stage's GPU: a wgpu context on the preferred adapter (a real GPU first, a software
 /// rasteriser such as lavapipe when there is nothing else; `WGPU_BACKEND` and `WGPU_ADAPTER_NAME`
 /// honoured) and the headless splat renderer on it. A clear error when no adapter exists.
-pub struct ViewRenderer {
-    /// The context the renderer's device comes from (kept alive with it).
-    pub context: GpuContext,
-    /// The renderer.
-    pub renderer: HeadlessRenderer,
-}
-
-impl ViewRenderer {
-    /// Creates the context and the renderer.
-    pub fn new() -> anyhow::Result<Self> {
-        let context = create_headless_context(AdapterPreference::Gpu)
-            .context("the render stage needs a wgpu adapter")?;
-        let renderer = HeadlessRenderer::new(&context)
-            .with_context(|| format!("cannot build the renderer on {}", context.info))?;
-        Ok(Self { context, renderer })
-    }
-
-    /// Renders the default PCA views ([`ViewOptions::with_size`]) of `object`.
-    pub fn render(
-        &self,
-        object: &Object,
-        size: u32,
-    ) -> Result<(PcaFrame, Vec<ViewImage>), ViewError> {
-        render_views(object, &ViewOptions::with_size(size), &self.renderer)
-    }
+pub fn gpu_renderer() -> anyhow::Result<GpuRenderer> {
+    GpuRenderer::new(AdapterPreference::Gpu).context("the render stage needs a wgpu adapter")
 }
 
 #[cfg(test)]

@@ -1,6 +1,6 @@
 //! `tagrasp eval`: the paper's evaluation against ground truth in the formats of `gt/README.md`.
 
-use super::common::ViewRenderer;
+use super::common::gpu_renderer;
 use anyhow::{Context as _, bail};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -8,11 +8,9 @@ use tagrasp_pipeline::archive::json;
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::eval::{self, Preferences};
 use tagrasp_pipeline::input::{LoadOptions, load_object};
-use tagrasp_pipeline::label::offline::OfflineLabeler;
-use tagrasp_pipeline::project::segment_and_label;
+use tagrasp_pipeline::pipeline::{GpuRenderer, Pipeline, PipelineConfig};
 use tagrasp_pipeline::reason::ReasonerSpec;
 use tagrasp_pipeline::score::Scoring;
-use tagrasp_pipeline::segment::GeometricSegmenter;
 use tagrasp_pipeline::{Object, Vocabulary};
 
 /// Which segmentation the predicted grasp regions come from.
@@ -97,18 +95,16 @@ pub fn gt_dir(given: Option<&Path>) -> anyhow::Result<PathBuf> {
         .with_context(|| format!("no ground truth found (looked in {candidates:?}); give --gt DIR"))
 }
 
-/// The default segment stage on the wgpu renderer's views.
-fn segment_default(object: &Object, renderer: &ViewRenderer) -> Result<Vocabulary, String> {
-    let (frame, views) = renderer.render(object, 512).map_err(|e| e.to_string())?;
-    segment_and_label(
-        object,
-        &frame,
-        &views,
-        &GeometricSegmenter::default(),
-        &OfflineLabeler,
-    )
-    .map(|s| s.vocabulary)
-    .map_err(|e| e.to_string())
+/// The offline pipeline's render and segment stages on the wgpu renderer's views.
+fn segment_default(object: &Object, renderer: &GpuRenderer) -> Result<Vocabulary, String> {
+    let pipeline = Pipeline::offline(PipelineConfig::default());
+    let rendered = pipeline
+        .render(&renderer.renderer, object)
+        .map_err(|e| e.to_string())?;
+    pipeline
+        .segment(object, &rendered)
+        .map(|s| s.vocabulary)
+        .map_err(|e| e.to_string())
 }
 
 /// Runs `tagrasp eval`.
@@ -136,7 +132,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let renderer = match args.segmentation {
         SegmentationSource::Gt => None,
-        SegmentationSource::Pipeline => Some(ViewRenderer::new()?),
+        SegmentationSource::Pipeline => Some(gpu_renderer()?),
     };
     let mut prepared: BTreeMap<String, (Object, Vocabulary)> = BTreeMap::new();
     let mut report = eval::run_eval(

@@ -8,13 +8,13 @@
 //! - `DIR/views.json` (`tagrasp-views/1`): image size, the PCA frame, each view's camera
 //!   (`camera_from_object` pose, half extents, near/far) and the adapter that rendered them.
 //!
-//! Every file is written atomically, `views.json` last.
+//! The files land as one set (a reader sees the previous views or these).
 
-use super::common::ObjectArgs;
+use super::common::{ObjectArgs, gpu_renderer};
 use anyhow::Context as _;
 use std::path::PathBuf;
+use tagrasp_pipeline::output::OutputDir;
 use tagrasp_pipeline::views::{ViewKind, ViewOptions, render_views, write_views_dir};
-use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
 
 /// Arguments of `tagrasp render`.
 #[derive(clap::Args, Debug)]
@@ -35,20 +35,21 @@ pub struct Args {
 
 /// Runs `tagrasp render`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let output = OutputDir::begin(&args.out)?;
     let object = args.object.load()?;
-    let context = create_headless_context(AdapterPreference::Gpu)
-        .context("setting up the GPU for rendering")?;
-    let renderer = HeadlessRenderer::new(&context).context("building the renderer")?;
+    let gpu = gpu_renderer()?;
+    let (context, renderer) = (&gpu.context, &gpu.renderer);
     let opts = ViewOptions {
         size: args.size,
         views: dedup_views(&args.views),
     };
     let started = std::time::Instant::now();
-    let (frame, views) = render_views(&object, &opts, &renderer)
+    let (frame, views) = render_views(&object, &opts, renderer)
         .with_context(|| format!("rendering the views of {:?}", object.name))?;
     let render_s = started.elapsed().as_secs_f64();
-    let file = write_views_dir(&args.out, &object, &frame, &views, &context.info)
+    let file = write_views_dir(output.dir(), &object, &frame, &views, &context.info)
         .with_context(|| format!("writing the views to {}", args.out.display()))?;
+    output.commit()?;
     tracing::info!(
         object = %object.name,
         points = object.points.len(),

@@ -2,7 +2,7 @@
 //! [`Pipeline::run`] and [`Pipeline::export`].
 
 use super::common::{
-    Interrupted, LabelerKind, LlmArgs, ObjectArgs, ViewRenderer, cancel_on_ctrl_c,
+    Interrupted, LabelerKind, LlmArgs, ObjectArgs, cancel_on_ctrl_c, gpu_renderer,
 };
 use anyhow::Context as _;
 use std::path::{Path, PathBuf};
@@ -196,7 +196,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let labeler = args.labeler.build(&llm)?;
     let reasoner = ReasonerSpec::parse(&args.reasoner, &llm)?.build()?;
     let cancel = cancel_on_ctrl_c();
-    let renderer = ViewRenderer::new()?;
+    let renderer = gpu_renderer()?;
     let seed = args.object.seed;
     let mut qd = QdConfig {
         evaluations: args.evals,

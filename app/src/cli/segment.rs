@@ -1,12 +1,16 @@
 //! `tagrasp segment`: segment an object into labelled subparts and export the annotated
-//! segmentation (`segmentation.ply`, `vocabulary.json`, `views/<view>_segments.png`).
+//! segmentation (`segmentation.ply`, `vocabulary.json`, `views/<view>_segments.png`), written
+//! as one set like every output folder.
 
-use super::common::{LabelerKind, LlmArgs, ObjectArgs, ViewRenderer};
+use super::common::{LabelerKind, LlmArgs, ObjectArgs, gpu_renderer};
 use anyhow::Context as _;
 use std::path::PathBuf;
 use tagrasp_pipeline::export::segmentation::{PlyEncoding, write_annotated_segmentation};
-use tagrasp_pipeline::project::segment_and_label;
+use tagrasp_pipeline::output::OutputDir;
+use tagrasp_pipeline::pipeline::{Pipeline, PipelineConfig};
+use tagrasp_pipeline::reason::offline::OfflineReasoner;
 use tagrasp_pipeline::segment::{GeometricSegmenter, Segmenter};
+use tagrasp_pipeline::views::ViewOptions;
 
 /// Which segmenter to use.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -103,29 +107,42 @@ fn sam_segmenter(
 pub fn run(args: Args) -> anyhow::Result<()> {
     let segmenter = segmenter(&args)?;
     let labeler = args.labeler.build(&args.llm.config()?)?;
+    let output = OutputDir::begin(&args.out)?;
     let object = args.object.load()?;
-    let renderer = ViewRenderer::new()?;
-    let (frame, views) = renderer
-        .render(&object, args.view_size)
+    let renderer = gpu_renderer()?;
+    let pipeline = Pipeline::new(
+        segmenter,
+        labeler,
+        Box::new(OfflineReasoner),
+        PipelineConfig {
+            views: ViewOptions::with_size(args.view_size),
+            ..PipelineConfig::default()
+        },
+    );
+    let rendered = pipeline
+        .render(&renderer.renderer, &object)
         .with_context(|| format!("cannot render the views of {:?}", object.name))?;
-    let outcome = segment_and_label(
-        &object,
-        &frame,
-        &views,
-        segmenter.as_ref(),
-        labeler.as_ref(),
-    )
-    .with_context(|| format!("cannot segment {:?}", object.name))?;
+    let outcome = pipeline
+        .segment(&object, &rendered)
+        .with_context(|| format!("cannot segment {:?}", object.name))?;
     let encoding = if args.ascii {
         PlyEncoding::Ascii
     } else {
         PlyEncoding::BinaryLittleEndian
     };
-    let written =
-        write_annotated_segmentation(&args.out, &object, &outcome.vocabulary, &views, encoding)
-            .with_context(|| {
-                format!("cannot write the segmentation into {}", args.out.display())
-            })?;
+    let written = write_annotated_segmentation(
+        output.dir(),
+        &object,
+        &outcome.vocabulary,
+        &rendered.views,
+        encoding,
+    )
+    .with_context(|| format!("cannot write the segmentation into {}", args.out.display()))?;
+    let written: Vec<PathBuf> = written
+        .iter()
+        .map(|p| args.out.join(p.strip_prefix(output.dir()).unwrap_or(p)))
+        .collect();
+    output.commit()?;
     println!("views rendered on {}", renderer.context.info);
     let counts = outcome.vocabulary.points_per_label();
     for (label, count) in outcome.vocabulary.labels.iter().zip(&counts) {
