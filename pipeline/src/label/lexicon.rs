@@ -75,10 +75,12 @@ const SHAFT: &[(Feature, f32)] = &[(Narrow, 2.0), (Long, 1.0)];
 const TIP: &[(Feature, f32)] = &[(Narrow, 1.0), (End, 1.0), (Short, 1.0)];
 const BODY: &[(Feature, f32)] = &[(Body, 3.0), (Big, 1.0)];
 const RIM: &[(Feature, f32)] = &[(OpenEnd, 3.0)];
-const CAP: &[(Feature, f32)] = &[(End, 1.0), (Short, 1.0), (Wide, 0.5), (OnAxis, 1.0)];
+/// A cap closes a neck: short, on the axis and narrower than the body it closes.
+const CAP: &[(Feature, f32)] = &[(End, 1.0), (Short, 1.0), (Narrow, 0.5), (OnAxis, 1.0)];
 const SPOUT: &[(Feature, f32)] = &[(Appendage, 1.0), (Short, 1.0)];
-/// A cap that sticks out to one side of the body's axis (a trigger sprayer's nozzle).
-const SPRAYER: &[(Feature, f32)] = &[(End, 1.0), (Short, 0.5), (OffAxis, 2.0)];
+/// A head that sticks out to one side of the body's axis (a trigger sprayer's nozzle): lopsided,
+/// flat across the axis where a screw cap is round.
+const SPRAYER: &[(Feature, f32)] = &[(End, 1.0), (Short, 0.5), (OffAxis, 2.0), (Flat, 2.0)];
 
 /// Every part name the lexicon knows.
 pub const PARTS: &[PartWord] = &[

@@ -433,6 +433,37 @@ mod tests {
         points
     }
 
+    /// A bottle's segment along its axis: share of the points, extents (m), off-axis offset.
+    fn axial(index: u16, size: f32, extents: [f32; 3], off_axis: f32) -> SegmentFeatures {
+        SegmentFeatures {
+            size,
+            position: f32::from(index) * 0.1,
+            length: extents[0],
+            width: extents[1],
+            thickness: extents[2],
+            loops: 0.0,
+            off_axis,
+            hint: Some(SegmentHint::Axial { index, count: 2 }),
+        }
+    }
+
+    #[test]
+    fn a_round_narrow_end_is_a_cap_and_a_lopsided_head_a_sprayer() {
+        let bottle = lexicon::category_of("bottle");
+        let candidates: Vec<String> = ["cap", "body", "sprayer"].map(String::from).to_vec();
+        let body = axial(0, 0.9, [0.15, 0.09, 0.05], 0.0);
+        let screw_cap = axial(1, 0.1, [0.03, 0.038, 0.038], 0.0);
+        let trigger_head = axial(1, 0.22, [0.06, 0.08, 0.03], 0.12);
+        let name = |features: &[SegmentFeatures]| -> Vec<&str> {
+            assign(bottle, &candidates, features)
+                .into_iter()
+                .map(|k| candidates[k].as_str())
+                .collect()
+        };
+        assert_eq!(name(&[body.clone(), screw_cap]), ["body", "cap"]);
+        assert_eq!(name(&[body, trigger_head]), ["body", "sprayer"]);
+    }
+
     #[test]
     fn only_finger_sized_holes_have_rims() {
         assert!(!hole_rims(&plate(0.0)).contains(&true), "a solid plate");
