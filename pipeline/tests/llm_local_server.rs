@@ -36,7 +36,7 @@ fn a_local_model_server_answers_every_development_combination_with_vocabulary_la
     };
     let reasoner = OpenAiReasoner::new(LlmClient::with_key(config, "local".to_owned()).unwrap());
     let gt = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/gt");
-    let (parts, tasks) = eval::load_dir(&gt).expect("the development set");
+    let eval::GroundTruth { parts, tasks } = eval::load_dir(&gt).expect("the development set");
     let (mut valid, mut refused, mut total) = (0, 0, 0);
     for (object, by_task) in &tasks.objects {
         let labels: Vec<String> = parts.objects[object]

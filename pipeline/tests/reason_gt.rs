@@ -68,7 +68,7 @@ fn sample_stl(path: &std::path::Path, n: usize) -> Vec<Point3<f32>> {
 #[test]
 fn offline_reasoner_on_the_dev_set_with_gt_parts() {
     let gt = gt_dir();
-    let (parts, tasks) = eval::load_dir(&gt).unwrap();
+    let eval::GroundTruth { parts, tasks } = eval::load_dir(&gt).unwrap();
     let report = eval::run_eval(
         &parts,
         &tasks,
@@ -183,7 +183,7 @@ fn offline_reasoner_on_the_dev_set_with_gt_parts() {
 #[test]
 fn g_star_lies_in_the_grasp_region_with_the_default_scoring() {
     let gt = gt_dir();
-    let (parts, tasks) = eval::load_dir(&gt).unwrap();
+    let eval::GroundTruth { parts, tasks } = eval::load_dir(&gt).unwrap();
     let opts = LoadOptions::default();
     let report = eval::run_grasp_eval(
         &parts,

@@ -70,7 +70,11 @@ fn vocabulary_json_round_trips() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("vocabulary.json");
     write_vocabulary(&path, &object.name, &vocabulary).unwrap();
-    let (name, labels, counts) = read_vocabulary(&path).unwrap();
+    let tagrasp_pipeline::export::segmentation::VocabularySummary {
+        object: name,
+        labels,
+        points_per_label: counts,
+    } = read_vocabulary(&path).unwrap();
     assert_eq!(name, "mug");
     assert_eq!(labels, vocabulary.labels);
     assert_eq!(counts, vocabulary.points_per_label());

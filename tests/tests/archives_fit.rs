@@ -10,7 +10,7 @@ use tagrasp_pipeline::input::LoadOptions;
 #[test]
 fn every_bundled_archive_fits_its_object_and_no_other() {
     let assets = Catalogue::assets_dir().unwrap();
-    let (parts, _) = eval::load_dir(&assets.join("gt")).unwrap();
+    let eval::GroundTruth { parts, .. } = eval::load_dir(&assets.join("gt")).unwrap();
     let opts = LoadOptions {
         num_points: 20_000,
         ..LoadOptions::default()

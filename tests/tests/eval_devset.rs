@@ -25,7 +25,7 @@ fn gt_dir() -> PathBuf {
 #[test]
 fn dev_set_with_gt_parts_and_offline_reasoner() {
     let gt = gt_dir();
-    let (parts, tasks) = eval::load_dir(&gt).unwrap();
+    let eval::GroundTruth { parts, tasks } = eval::load_dir(&gt).unwrap();
     let meshes = Catalogue::assets_dir().unwrap().join("ycb");
     let opts = LoadOptions {
         num_points: 10_000,
@@ -90,7 +90,7 @@ fn dev_set_with_the_default_pipeline_reaches_the_target() {
     let context = create_headless_context(AdapterPreference::Cpu).unwrap();
     let renderer = HeadlessRenderer::new(&context).unwrap();
     let gt = gt_dir();
-    let (parts, tasks) = eval::load_dir(&gt).unwrap();
+    let eval::GroundTruth { parts, tasks } = eval::load_dir(&gt).unwrap();
     let meshes = Catalogue::assets_dir().unwrap().join("ycb");
     let opts = LoadOptions::default();
     let report = eval::run_eval(

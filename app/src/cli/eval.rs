@@ -110,7 +110,7 @@ fn segment_default(object: &Object, renderer: &GpuRenderer) -> Result<Vocabulary
 /// Runs `tagrasp eval`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let gt = gt_dir(args.gt.as_deref())?;
-    let (parts, tasks) = eval::load_dir(&gt)?;
+    let eval::GroundTruth { parts, tasks } = eval::load_dir(&gt)?;
     let mut llm = tagrasp_pipeline::llm::LlmConfig::from_env()?;
     if let Some(cache) = &args.cache {
         llm.cache_dir = Some(cache.clone());

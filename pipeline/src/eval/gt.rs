@@ -339,10 +339,19 @@ impl TaskRegions {
     }
 }
 
+/// A ground-truth folder's parts and tasks, as [`load_dir`] reads them.
+#[derive(Clone, Debug)]
+pub struct GroundTruth {
+    /// The part regions of every object.
+    pub parts: PartRegions,
+    /// The task regions of every object.
+    pub tasks: TaskRegions,
+}
+
 /// Reads a ground-truth folder: `parts.json` and `tasks.json`, merged with every
 /// `<prefix>-parts.json` and its `<prefix>-tasks.json` beside them (the development set's
 /// `extra-*.json`), in file-name order. An object named by two files is an error naming both.
-pub fn load_dir(dir: &Path) -> Result<(PartRegions, TaskRegions), GtError> {
+pub fn load_dir(dir: &Path) -> Result<GroundTruth, GtError> {
     let mut parts = PartRegions::load(&dir.join("parts.json"))?;
     let mut tasks = TaskRegions::load(&dir.join("tasks.json"))?;
     let mut extra: Vec<String> = std::fs::read_dir(dir)
@@ -380,7 +389,7 @@ pub fn load_dir(dir: &Path) -> Result<(PartRegions, TaskRegions), GtError> {
         }
     }
     tasks.check_against(&parts, &dir.display().to_string())?;
-    Ok((parts, tasks))
+    Ok(GroundTruth { parts, tasks })
 }
 
 #[cfg(test)]
@@ -438,7 +447,7 @@ mod tests {
             r#"{"format": "task-regions/1", "objects": {"knife": {"cut": {"handle": 1.0}}}}"#,
         )
         .unwrap();
-        let (p, t) = load_dir(dir.path()).unwrap();
+        let GroundTruth { parts: p, tasks: t } = load_dir(dir.path()).unwrap();
         assert_eq!(p.objects.len(), 1);
         assert_eq!(t.objects.len(), 1);
         std::fs::write(
@@ -451,7 +460,7 @@ mod tests {
             r#"{"format": "task-regions/1", "objects": {"saw": {"cut": {"handle": 1.0}}}}"#,
         )
         .unwrap();
-        let (p, t) = load_dir(dir.path()).unwrap();
+        let GroundTruth { parts: p, tasks: t } = load_dir(dir.path()).unwrap();
         assert_eq!(p.objects.keys().collect::<Vec<_>>(), ["knife", "saw"]);
         assert_eq!(t.objects.keys().collect::<Vec<_>>(), ["knife", "saw"]);
         // The same object twice is an error naming the file.

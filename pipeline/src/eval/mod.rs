@@ -12,7 +12,7 @@ pub mod gt;
 pub mod metrics;
 
 pub use grasp::{BestGraspResult, GraspReport, ScoringSummary, run_grasp_eval};
-pub use gt::{GtError, GtObject, PartRegions, TaskRegions, load_dir};
+pub use gt::{GroundTruth, GtError, GtObject, PartRegions, TaskRegions, load_dir};
 pub use metrics::{PartMatch, RegionMetrics, binomial_p_value, part_ious, weighted_region_metrics};
 
 use crate::reason::{Reasoner, reason_runs};

@@ -252,8 +252,19 @@ pub fn write_vocabulary(
     })
 }
 
-/// Reads `vocabulary.json`: the object name, labels and points per label.
-pub fn read_vocabulary(path: &Path) -> Result<(String, Vec<String>, Vec<usize>), ExportError> {
+/// What `vocabulary.json` says: the object, its labels and the points of each.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct VocabularySummary {
+    /// The object's name.
+    pub object: String,
+    /// The labels, in vocabulary order.
+    pub labels: Vec<String>,
+    /// Points per label (same order).
+    pub points_per_label: Vec<usize>,
+}
+
+/// Reads `vocabulary.json`.
+pub fn read_vocabulary(path: &Path) -> Result<VocabularySummary, ExportError> {
     let bad = |reason: String| ExportError::Format {
         path: path.display().to_string(),
         reason,
@@ -284,7 +295,11 @@ pub fn read_vocabulary(path: &Path) -> Result<(String, Vec<String>, Vec<usize>),
             labels.len()
         )));
     }
-    Ok((object, labels, counts))
+    Ok(VocabularySummary {
+        object,
+        labels,
+        points_per_label: counts,
+    })
 }
 
 /// Writes the annotated segmentation into `dir`: `segmentation.ply`, `vocabulary.json` and
