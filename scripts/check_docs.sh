@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The docs are a reference, not a lab notebook. Fails (exit 1), printing file:line and the text,
 # where README.md, ARCHITECTURE.md, BENCHMARKS.md or a Rust file under app/, pipeline/, render/
-# or tests/ tells dated narrative: "session 12", "sessions 2-3", "until session ...", "this
-# hour", "a slow hour", "the previous code". How a figure was reached goes in CHANGELOG.md
+# or tests/ tells dated narrative: a numbered working session, "until session ...", "this
+# hour", "a slow hour", "the previous code" (the patterns below). How a figure was reached goes in CHANGELOG.md
 # (exempt) or a commit message. Run from anywhere: `bash scripts/check_docs.sh`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
