@@ -126,19 +126,11 @@ impl OutputDir {
             self.committed = true;
             return Ok(());
         }
+        if holds_working_dir(&self.target) {
+            return self.replace_one_by_one("holds the working directory");
+        }
         link_missing(&self.target, &self.staging)
             .map_err(io(&self.target, "keeping the folder's other files"))?;
-        if holds_working_dir(&self.target) {
-            tracing::warn!(
-                folder = %self.target.display(),
-                "the output folder holds the working directory: its files are replaced one by one, not as one set"
-            );
-            move_into(&self.staging, &self.target)
-                .map_err(io(&self.target, "moving the new files into place"))?;
-            let _ = std::fs::remove_dir_all(&self.staging);
-            self.committed = true;
-            return Ok(());
-        }
         match exchange(&self.staging, &self.target) {
             Ok(()) => {}
             Err(e) => {
@@ -159,16 +151,27 @@ impl OutputDir {
                     // The staging path now names nothing; the old folder goes below.
                     let _ = std::fs::rename(&old, &self.staging);
                 } else {
-                    tracing::warn!(
-                        folder = %self.target.display(),
-                        "the output folder cannot be renamed: its files are replaced one by one, not as one set"
-                    );
-                    move_into(&self.staging, &self.target)
-                        .map_err(io(&self.target, "moving the new files into place"))?;
+                    return self.replace_one_by_one("cannot be renamed");
                 }
             }
         }
         // After the exchange the staging path holds the old folder.
+        let _ = std::fs::remove_dir_all(&self.staging);
+        self.committed = true;
+        Ok(())
+    }
+
+    /// Where the target cannot be swapped (`why`): each new file moved in by its own rename.
+    fn replace_one_by_one(mut self, why: &str) -> Result<(), OutputError> {
+        tracing::warn!(
+            folder = %self.target.display(),
+            "the output folder {why}: its files are replaced one by one, not as one set"
+        );
+        move_into(&self.staging, &self.target).map_err(|source| OutputError::Io {
+            path: self.target.clone(),
+            what: "moving the new files into place",
+            source,
+        })?;
         let _ = std::fs::remove_dir_all(&self.staging);
         self.committed = true;
         Ok(())

@@ -155,10 +155,10 @@ impl LlmArgs {
     pub fn config(&self) -> anyhow::Result<LlmConfig> {
         let mut config = LlmConfig::from_env()?;
         if let Some(s) = self.llm_timeout_s {
-            config.timeout = llm::seconds("--llm-timeout-s", &s.to_string())?;
+            config.timeout = llm::seconds_value("--llm-timeout-s", s)?;
         }
         if let Some(s) = self.llm_deadline_s {
-            config.deadline = llm::seconds("--llm-deadline-s", &s.to_string())?;
+            config.deadline = llm::seconds_value("--llm-deadline-s", s)?;
         }
         Ok(config)
     }

@@ -194,19 +194,31 @@ impl LlmConfig {
     }
 }
 
-/// A positive, finite number of seconds, or an error naming `what`.
+/// A positive, finite number of seconds given as text, or an error naming `what`.
 pub fn seconds(what: &str, text: &str) -> Result<Duration, LlmError> {
+    let shown: String = text.chars().take(40).collect();
     text.trim()
         .parse::<f64>()
         .ok()
-        .filter(|s| s.is_finite() && *s > 0.0 && *s < 1e7)
-        .map(Duration::from_secs_f64)
+        .and_then(positive_seconds)
         .ok_or_else(|| {
             LlmError::Config(format!(
-                "{what} = {:?} is not a positive number of seconds",
-                text.chars().take(40).collect::<String>()
+                "{what} = {shown:?} is not a positive number of seconds"
             ))
         })
+}
+
+/// A positive, finite number of seconds (under about four months), or an error naming `what`.
+pub fn seconds_value(what: &str, value: f64) -> Result<Duration, LlmError> {
+    positive_seconds(value).ok_or_else(|| {
+        LlmError::Config(format!(
+            "{what} = {value} is not a positive number of seconds"
+        ))
+    })
+}
+
+fn positive_seconds(value: f64) -> Option<Duration> {
+    (value.is_finite() && value > 0.0 && value < 1e7).then(|| Duration::from_secs_f64(value))
 }
 
 /// One part of a message.

@@ -485,7 +485,7 @@ fn diagonal(points: &[Point3<f32>]) -> f32 {
 }
 
 /// The `q` quantile (0..1) of `values` (nearest rank); 0 for an empty slice.
-fn percentile(values: &[f32], q: f32) -> f32 {
+pub(super) fn percentile(values: &[f32], q: f32) -> f32 {
     if values.is_empty() {
         return 0.0;
     }

@@ -23,6 +23,7 @@
 //! hierarchy makes it one case of a general rule.
 
 use super::concavity::{ConcavityOptions, concave_parts};
+use super::geometric::percentile;
 use nalgebra::{Matrix3, Point3, Vector3};
 use std::collections::HashMap;
 
@@ -115,28 +116,21 @@ fn split(
         return;
     }
     let pieces = pieces_of(points, &ids, options.gap_spacings * spacing, min_points);
-    if pieces.len() > 1 {
-        for p in pieces {
-            split(
-                points,
-                normals,
-                p,
-                depth + 1,
-                options,
-                spacing,
-                min_points,
-                out,
-            );
-        }
-        return;
-    }
-    // At the first level, when enabled, concave creases that separate large components come
-    // first (a hammer's head from its handle, a spoon's bowl from its neck).
-    if depth == 0
-        && options.concavity.enabled
-        && let Some(parts) = concave_parts(points, normals, &ids, min_points, &options.concavity)
-    {
-        tracing::trace!(depth, parts = parts.len(), "concave split");
+    // Disconnected pieces first; then, at the first level when enabled, concave creases that
+    // separate large components (a hammer's head from its handle, a spoon's bowl from its neck).
+    let parts = if pieces.len() > 1 {
+        Some(pieces)
+    } else if depth == 0 && options.concavity.enabled {
+        concave_parts(points, normals, &ids, min_points, &options.concavity)
+    } else {
+        None
+    };
+    if let Some(parts) = parts {
+        tracing::trace!(
+            depth,
+            parts = parts.len(),
+            "split into pieces or at concave creases"
+        );
         for p in parts {
             split(
                 points,
@@ -605,15 +599,4 @@ pub fn connected_groups(points: &[Point3<f32>], ids: &[u32], cell: f32) -> Vec<V
     }
     groups.sort_by_key(|g| g[0]);
     groups
-}
-
-/// The `q` quantile (0..1) of `values` (nearest rank); 0 for an empty slice.
-fn percentile(values: &[f32], q: f32) -> f32 {
-    if values.is_empty() {
-        return 0.0;
-    }
-    let mut v = values.to_vec();
-    let k = ((v.len() - 1) as f32 * q.clamp(0.0, 1.0)).round() as usize;
-    let (_, x, _) = v.select_nth_unstable_by(k, f32::total_cmp);
-    *x
 }
