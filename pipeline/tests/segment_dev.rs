@@ -8,7 +8,7 @@ use segment_support::*;
 use tagrasp_pipeline::label::lexicon::same_part;
 
 /// The least part IoU of any development object (see `dev_set_part_iou_and_names`).
-const LEAST_OBJECT_IOU: f64 = 0.45;
+const LEAST_OBJECT_IOU: f64 = 0.85;
 
 /// Mean part IoU of one object's ground-truth parts.
 fn object_iou(matches: &[tagrasp_pipeline::eval::PartMatch]) -> f64 {
@@ -52,22 +52,22 @@ fn dev_set_part_iou_and_names() {
         "the development set has twelve objects"
     );
     assert_eq!(original.len(), 4);
-    // Measured: 0.881 mean; every object at least 0.86 but the two spring clamps (large 0.48,
-    // medium 0.70), whose jaws and handles the hierarchy does not yet cut at the pivot. The aim (issue 26) is
-    // at least 0.75 each and 0.90 mean.
+    // Measured: 0.936 mean, every object at least 0.86 (the phillips screwdriver, whose 10 mm
+    // tip is cut 4 mm short); the spring clamps 0.93 and 0.92, cut at their pivot's hub. The
+    // aim (issue 26) is at least 0.75 each and 0.90 mean.
     for (name, iou) in &per_object {
         assert!(
             *iou >= LEAST_OBJECT_IOU,
             "{name}: part IoU {iou:.3} < {LEAST_OBJECT_IOU}"
         );
     }
-    assert!(mean >= 0.87, "mean part IoU {mean:.3} < 0.87");
+    assert!(mean >= 0.93, "mean part IoU {mean:.3} < 0.93");
     assert!(
         original_mean >= 0.90,
         "mean part IoU of parts.json's objects {original_mean:.3} < 0.90"
     );
     assert!(
-        named_share >= 0.80,
+        named_share >= 0.95,
         "only {named_share:.2} of the parts named as the ground truth"
     );
 }
@@ -125,7 +125,7 @@ fn dev_set_mean_iou(
 fn dev_set_as_point_clouds_without_normals_segments_as_well_as_the_meshes() {
     // The meshes' sample points written as bare XYZ files, as sampled and with 0.5 mm of noise:
     // the loader estimates and orients the normals (a mug's inner wall must face inwards for its
-    // rim to be found). Measured: 0.881 as sampled, 0.877 with noise, meshes 0.881.
+    // rim to be found). Measured: 0.936 as sampled, with noise and as meshes.
     let dir = tempfile::tempdir().unwrap();
     let from_cloud = |object: &tagrasp_pipeline::Object, noise_m: f32| {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
@@ -138,8 +138,8 @@ fn dev_set_as_point_clouds_without_normals_segments_as_well_as_the_meshes() {
         "mean part IoU: point clouds {cloud:.3}, with 0.5 mm noise {noisy:.3}, meshes {mesh:.3}"
     );
     assert!(
-        noisy >= 0.85,
-        "point clouds with 0.5 mm noise: {noisy:.3} < 0.85"
+        noisy >= 0.92,
+        "point clouds with 0.5 mm noise: {noisy:.3} < 0.92"
     );
     assert!(
         cloud >= mesh - 0.05,

@@ -128,4 +128,6 @@ fn dev_set_with_the_default_pipeline_reaches_the_target() {
     assert_eq!(table_i.len(), 22);
     let table_i_iou = table_i.iter().map(|c| c.metrics.iou).sum::<f64>() / table_i.len() as f64;
     assert!(table_i_iou >= 0.80, "{}", report.table());
+    // Measured: 0.920 over the 41 combinations (the aim of issue 26 is 0.90).
+    assert!(report.mean.iou >= 0.91, "{}", report.table());
 }

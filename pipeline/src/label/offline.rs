@@ -42,6 +42,11 @@ pub struct SegmentFeatures {
     /// Distance of its centre from the object's first PCA axis over half the object's width
     /// (clamped to 1).
     pub off_axis: f32,
+    /// How much its cross-section narrows towards its outer end (the end away from the object's
+    /// centre along the first axis): 1 minus the ratio of the outer quarter's diameter to the
+    /// inner quarter's, clamped to [0, 1] (jaws closing to their tip; 0 for handles spreading
+    /// from a pivot).
+    pub taper: f32,
     /// The segmenter's hint.
     pub hint: Option<SegmentHint>,
 }
@@ -106,6 +111,7 @@ pub fn segment_features(input: &LabelInput<'_>) -> Vec<SegmentFeatures> {
             };
             let position = mean(&c[0]);
             let off_axis = (mean(&c[1]).hypot(mean(&c[2])) / half_width).min(1.0);
+            let taper = taper_towards_outer_end(c, position);
             SegmentFeatures {
                 size: c[0].len() as f32 / n.max(1) as f32,
                 position,
@@ -114,10 +120,39 @@ pub fn segment_features(input: &LabelInput<'_>) -> Vec<SegmentFeatures> {
                 thickness: extent(&mut c[2]),
                 loops: rim as f32 / most_on_rims as f32,
                 off_axis,
+                taper,
                 hint: seg.hint,
             }
         })
         .collect()
+}
+
+/// [`SegmentFeatures::taper`] of a segment from its points' coordinates in the PCA frame (`c`,
+/// one list per axis, in the same point order) and its mean position along the first axis.
+fn taper_towards_outer_end(c: &[Vec<f32>; 3], position: f32) -> f32 {
+    let n = c[0].len();
+    if n < 40 {
+        return 0.0;
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| c[0][a].total_cmp(&c[0][b]));
+    // The outer end lies on the side of the object's centre (the origin) away from it.
+    if position < 0.0 {
+        order.reverse();
+    }
+    let quarter = n / 4;
+    let diameter = |ids: &[usize]| {
+        let extent = |k: usize| {
+            let mut v: Vec<f32> = ids.iter().map(|&i| c[k][i]).collect();
+            v.sort_by(f32::total_cmp);
+            let q = |f: f32| v[((v.len() - 1) as f32 * f) as usize];
+            q(0.95) - q(0.05)
+        };
+        extent(1).hypot(extent(2))
+    };
+    let inner = diameter(&order[..quarter]);
+    let outer = diameter(&order[n - quarter..]);
+    (1.0 - outer / inner.max(1e-9)).clamp(0.0, 1.0)
 }
 
 /// Smallest through-hole a finger goes in (m^2): about 10 x 10 mm, measured inside the closed
@@ -245,6 +280,7 @@ fn feature_value(feature: Feature, i: usize, all: &[SegmentFeatures]) -> f32 {
         Feature::Loop => f.loops,
         Feature::OffAxis => f.off_axis,
         Feature::OnAxis => 1.0 - f.off_axis,
+        Feature::Tapered => f.taper,
     }
 }
 
@@ -443,6 +479,7 @@ mod tests {
             thickness: extents[2],
             loops: 0.0,
             off_axis,
+            taper: 0.0,
             hint: Some(SegmentHint::Axial { index, count: 2 }),
         }
     }
@@ -462,6 +499,46 @@ mod tests {
         };
         assert_eq!(name(&[body.clone(), screw_cap]), ["body", "cap"]);
         assert_eq!(name(&[body, trigger_head]), ["body", "sprayer"]);
+    }
+
+    #[test]
+    fn of_a_pivot_tool_the_end_that_closes_to_a_tip_is_the_jaws() {
+        // The handles spread (wider, no taper) and are shorter than the narrower jaws: without
+        // the taper, the narrow long stretch would be the handle.
+        let mut handles = axial(0, 0.51, [0.032, 0.070, 0.016], 0.0);
+        let mut jaws = axial(1, 0.49, [0.040, 0.034, 0.019], 0.0);
+        handles.taper = 0.0;
+        jaws.taper = 0.34;
+        let category = lexicon::category_of("clamp");
+        let candidates = vec!["handle".to_owned(), "jaws".to_owned()];
+        assert_eq!(assign(category, &candidates, &[handles, jaws]), vec![0, 1]);
+    }
+
+    #[test]
+    fn a_segment_narrowing_to_its_outer_end_tapers() {
+        // A wedge along x from near the centre outwards, its far end a fifth as wide as its near
+        // end (`closing`) or five times as wide.
+        let wedge = |closing: bool| {
+            let mut c: [Vec<f32>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+            for i in 0..400 {
+                let t = i as f32 / 400.0;
+                let half = 0.02
+                    * if closing {
+                        1.0 - 0.8 * t
+                    } else {
+                        0.2 + 0.8 * t
+                    };
+                for s in [-1.0, 1.0] {
+                    c[0].push(0.01 + 0.1 * t);
+                    c[1].push(s * half);
+                    c[2].push(0.0);
+                }
+            }
+            taper_towards_outer_end(&c, 0.06)
+        };
+        let closing = wedge(true);
+        assert!((0.6..0.8).contains(&closing), "{closing}");
+        assert_eq!(wedge(false), 0.0);
     }
 
     #[test]

@@ -17,8 +17,10 @@
 //!
 //! Each side of a cut is split again in its own principal frame, so a part of about 1 % of the
 //! points (a 10 mm tip at the end of a shaft) is found once its neighbour has been cut off, and
-//! the number of parts comes from the shape. A branching shape (jaws and handles around a pivot)
-//! is cut at its junction by the same rule, and its branches come apart as separate pieces.
+//! the number of parts comes from the shape. A branching shape is cut at its junction: where the
+//! number of branches a slice crosses steps (handles spreading from a pivot), or in the middle of
+//! a hub, a short one-branch stretch between two stretches of several branches (the pivot of a
+//! clamp between its jaws' loop and its handles).
 //! The first level along the first axis is what the earlier single-profile segmenter did; the
 //! hierarchy makes it one case of a general rule.
 
@@ -292,13 +294,17 @@ fn profile_cut(
     }
     let floor = 2e-3 * length.max(1e-6);
     let extent = |x: &[f32]| (percentile(x, 0.95) - percentile(x, 0.05)).max(floor).ln();
+    let branch_counts: Vec<Option<usize>> = across
+        .iter()
+        .map(|(a, b)| (a.len() >= 4).then(|| slice_components(a, b, gap, min_points / 8)))
+        .collect();
     let measured: Vec<Option<[f32; 3]>> = across
         .iter()
-        .map(|(a, b)| {
-            (a.len() >= 4).then(|| {
+        .zip(&branch_counts)
+        .map(|((a, b), branches)| {
+            branches.map(|branches| {
                 let (w, t) = (extent(a), extent(b));
                 let (w, t) = if w >= t { (w, t) } else { (t, w) };
-                let branches = slice_components(a, b, gap, min_points / 8);
                 [w + t, w - t, BRANCH_STEP * branches.min(3) as f32]
             })
         })
@@ -327,6 +333,19 @@ fn profile_cut(
         }
     }
     let end_part = (MAX_END_PART * ids.len() as f32) as usize;
+    if !minor && !end_only {
+        let enough = |k: usize| {
+            let (a, b) = (count_prefix[k], ids.len() - count_prefix[k]);
+            a >= min_points && b >= min_points
+        };
+        if let Some(k) = hub_cut(&branch_counts, min_bins, enough) {
+            return Some(Cut {
+                axis: *axis,
+                offset: lo + length * k as f32 / bins as f32,
+                explained: 1.0,
+            });
+        }
+    }
     let k = step_cut(&profile, min_bins, options, minor || end_only, |k| {
         let (a, b) = (count_prefix[k], ids.len() - count_prefix[k]);
         a >= min_points && b >= min_points && (!end_only || a.min(b) <= end_part)
@@ -424,6 +443,62 @@ fn step_cut<const C: usize>(
         && (!minor || e <= f64::from(options.max_residual_vs_line) * line || junction))
         .then_some((k, explained as f32))
 }
+
+/// The bin at the middle of a hub: a short stretch where the slices cross one branch, between
+/// two longer stretches where they cross several (the pivot of a clamp, pliers or scissors
+/// between its jaws and its handles; a loop on one side counts as two branches). The rule of a
+/// curve skeleton's junction, read off the profile: the parts meet at the hub, so the cut is
+/// its middle. `allowed` says whether a cut at a bin leaves enough points on both sides.
+fn hub_cut(
+    branch_counts: &[Option<usize>],
+    min_bins: usize,
+    allowed: impl Fn(usize) -> bool,
+) -> Option<usize> {
+    let n = branch_counts.len();
+    // Bins without points take their nearest measured neighbour's count; then a median of three
+    // removes one-bin flickers of the count.
+    let filled: Vec<usize> = (0..n)
+        .map(|b| {
+            (0..n)
+                .filter_map(|c| branch_counts[c].map(|m| (b.abs_diff(c), m)))
+                .min_by_key(|&(d, _)| d)
+                .map_or(1, |(_, m)| m)
+        })
+        .collect();
+    let multi: Vec<bool> = (0..n)
+        .map(|b| {
+            let mut w = [
+                filled[b.saturating_sub(1)],
+                filled[b],
+                filled[(b + 1).min(n - 1)],
+            ];
+            w.sort_unstable();
+            w[1] >= 2
+        })
+        .collect();
+    // Runs of equal `multi`: (start, end, multi).
+    let mut runs: Vec<(usize, usize, bool)> = Vec::new();
+    for (b, &m) in multi.iter().enumerate() {
+        match runs.last_mut() {
+            Some(run) if run.2 == m => run.1 = b + 1,
+            _ => runs.push((b, b + 1, m)),
+        }
+    }
+    runs.windows(3)
+        .filter(|w| w[0].2 && !w[1].2 && w[2].2)
+        .filter_map(|w| {
+            let hub = w[1].1 - w[1].0;
+            let flank = (w[0].1 - w[0].0).min(w[2].1 - w[2].0);
+            let k = (w[1].0 + w[1].1) / 2;
+            (hub as f32 <= MAX_HUB_FRACTION * n as f32 && flank >= min_bins.max(hub) && allowed(k))
+                .then_some((k, flank))
+        })
+        .max_by_key(|&(_, flank)| flank)
+        .map(|(k, _)| k)
+}
+
+/// A hub is at most this share of the profile's length.
+const MAX_HUB_FRACTION: f32 = 0.3;
 
 /// Below the first level, the part cut off is at most this share of its set (a tip off a
 /// shaft, a cap off a neck).
@@ -599,4 +674,44 @@ pub fn connected_groups(points: &[Point3<f32>], ids: &[u32], cell: f32) -> Vec<V
     }
     groups.sort_by_key(|g| g[0]);
     groups
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn counts(runs: &[(usize, usize)]) -> Vec<Option<usize>> {
+        runs.iter()
+            .flat_map(|&(branches, bins)| std::iter::repeat_n(Some(branches), bins))
+            .collect()
+    }
+
+    #[test]
+    fn a_short_hub_between_branching_stretches_is_cut_in_its_middle() {
+        // A jaw loop (two walls), the pivot, two handles: 14 + 7 + 27 bins.
+        let profile = counts(&[(2, 14), (1, 7), (2, 27)]);
+        assert_eq!(hub_cut(&profile, 2, |_| true), Some(17));
+        // A one-bin flicker of the count inside the hub changes nothing.
+        let mut flicker = profile.clone();
+        flicker[16] = Some(2);
+        assert_eq!(hub_cut(&flicker, 2, |_| true), Some(17));
+        // Not where the cut would leave too few points.
+        assert_eq!(hub_cut(&profile, 2, |k| k != 17), None);
+    }
+
+    #[test]
+    fn a_long_single_branch_or_a_plain_step_is_no_hub() {
+        // A wrench: open jaws, a long handle, a hanging hole.
+        assert_eq!(
+            hub_cut(&counts(&[(2, 8), (1, 32), (2, 8)]), 2, |_| true),
+            None
+        );
+        // Handles spreading from a pivot with closed jaws: a step, not a hub.
+        assert_eq!(hub_cut(&counts(&[(1, 20), (2, 28)]), 2, |_| true), None);
+        // Flanks shorter than the hub.
+        assert_eq!(
+            hub_cut(&counts(&[(2, 5), (1, 12), (2, 31)]), 2, |_| true),
+            None
+        );
+    }
 }
