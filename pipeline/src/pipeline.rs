@@ -8,7 +8,8 @@
 //! new gains: [`Pipeline::score`] on a pipeline with those gains).
 
 use crate::export::ExportError;
-use crate::export::run::{RankingFile, RunFileError, TaskFile, write_grasp_views};
+use crate::export::figure::{self, GraspScene};
+use crate::export::run::{RankingFile, RunFileError, TaskFile};
 use crate::export::segmentation::{PlyEncoding, write_annotated_segmentation};
 use crate::label::Labeler;
 use crate::label::offline::OfflineLabeler;
@@ -541,7 +542,8 @@ impl Pipeline {
     /// Writes the files of what `outputs` holds into `dir` and returns their paths:
     /// `segmentation.ply`, `vocabulary.json` and `views/<view>_segments.png` (with a vocabulary),
     /// `task.json` (with task parts), `archive.json` (with a searched archive), `grasps.json` and
-    /// `views/<view>_grasps.png` (with a ranking), `plan.json` (with a plan). Each file is
+    /// `views/<view>_grasps.png` of the views that show enough of the object and `summary.png`
+    /// (with a ranking), `plan.json` (with a plan). Each file is
     /// written atomically; the caller makes them one set (`crate::output::OutputDir`).
     pub fn export(
         &self,
@@ -589,12 +591,19 @@ impl Pipeline {
             )?
             .write(&path)?;
             files.push(path);
-            files.extend(write_grasp_views(
-                dir,
-                &outputs.views,
+            let scene = GraspScene {
+                vocabulary,
+                parts,
                 archive,
                 ranking,
-                self.config.top_n_drawn,
+                top_n: self.config.top_n_drawn,
+            };
+            files.extend(figure::write_grasp_views(dir, &outputs.views, &scene)?);
+            files.extend(figure::write_summary(
+                dir,
+                &outputs.views,
+                &scene,
+                &object.name,
             )?);
         }
         if let Some(plan) = &outputs.plan {

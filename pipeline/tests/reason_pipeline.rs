@@ -84,6 +84,7 @@ fn export_writes_the_files_of_the_stages_run() {
             "archive.json",
             "grasps.json",
             "segmentation.ply",
+            "summary.png",
             "task.json",
             "views/front_grasps.png",
             "views/front_segments.png",

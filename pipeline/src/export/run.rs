@@ -1,10 +1,8 @@
-//! The files of a run that come from reasoning and scoring: `task.json`, `grasps.json` and
-//! `views/<view>_grasps.png` (the top grasps drawn on the render, g* highlighted).
+//! The files of a run that come from reasoning and scoring: `task.json` and `grasps.json` (the
+//! pictures of the ranking are drawn by [`super::figure`]).
 
 use crate::score::Ranking;
-use crate::{Archive, Pose, TaskParts, ViewImage, Vocabulary};
-use image::{Rgba, RgbaImage};
-use nalgebra::{Isometry3, Point3};
+use crate::{Archive, Pose, TaskParts, Vocabulary};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -288,163 +286,13 @@ fn read_json<T: serde::de::DeserializeOwned>(
     Ok(file)
 }
 
-/// Length of a Panda finger drawn in the grasp glyphs (m).
-const FINGER_LENGTH_M: f32 = 0.045;
-
-/// Colour of the grasp at `rank` of `shown`: g* green, the others from yellow (2nd) to red.
-fn rank_colour(rank: usize, shown: usize) -> Rgba<u8> {
-    if rank == 0 {
-        return Rgba([20, 200, 60, 255]);
-    }
-    let t = if shown > 2 {
-        (rank - 1) as f32 / (shown - 2) as f32
-    } else {
-        0.0
-    };
-    Rgba([255, (220.0 * (1.0 - t)) as u8, 30, 230])
-}
-
-fn blend(img: &mut RgbaImage, x: i64, y: i64, c: Rgba<u8>) {
-    if x < 0 || y < 0 || x >= i64::from(img.width()) || y >= i64::from(img.height()) {
-        return;
-    }
-    let p = img.get_pixel_mut(x as u32, y as u32);
-    let a = f32::from(c.0[3]) / 255.0;
-    for k in 0..3 {
-        p.0[k] = (f32::from(c.0[k]) * a + f32::from(p.0[k]) * (1.0 - a)).round() as u8;
-    }
-    p.0[3] = 255;
-}
-
-fn disc(img: &mut RgbaImage, cx: f32, cy: f32, radius: f32, c: Rgba<u8>) {
-    let r = radius.max(0.5);
-    let (x0, x1) = ((cx - r).floor() as i64, (cx + r).ceil() as i64);
-    let (y0, y1) = ((cy - r).floor() as i64, (cy + r).ceil() as i64);
-    for y in y0..=y1 {
-        for x in x0..=x1 {
-            let (dx, dy) = (x as f32 + 0.5 - cx, y as f32 + 0.5 - cy);
-            if dx * dx + dy * dy <= r * r {
-                blend(img, x, y, c);
-            }
-        }
-    }
-}
-
-fn line(img: &mut RgbaImage, a: (f32, f32), b: (f32, f32), radius: f32, c: Rgba<u8>) {
-    let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
-    if !len.is_finite() || len > 1e5 {
-        return;
-    }
-    let steps = (len / 0.5).ceil().max(1.0) as usize;
-    // Each pixel is blended once per line, so translucent lines stay even.
-    let mut done = std::collections::BTreeSet::new();
-    let r = radius.max(0.5);
-    for i in 0..=steps {
-        let t = i as f32 / steps as f32;
-        let (cx, cy) = (a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t);
-        for y in (cy - r).floor() as i64..=(cy + r).ceil() as i64 {
-            for x in (cx - r).floor() as i64..=(cx + r).ceil() as i64 {
-                let (dx, dy) = (x as f32 + 0.5 - cx, y as f32 + 0.5 - cy);
-                if dx * dx + dy * dy <= r * r && done.insert((x, y)) {
-                    blend(img, x, y, c);
-                }
-            }
-        }
-    }
-}
-
-/// The segments of a Panda-hand glyph in the object frame: two fingers along the approach axis,
-/// the palm between them, and the wrist back to the flange.
-pub fn hand_glyph(
-    object_from_hand: &Isometry3<f32>,
-    width: f32,
-    flange_to_tcp: f32,
-) -> Vec<(Point3<f32>, Point3<f32>)> {
-    let half = (width * 0.5).max(0.005);
-    let p = |y: f32, z: f32| object_from_hand * Point3::new(0.0, y, z);
-    let palm_z = -FINGER_LENGTH_M;
-    let flange_z = -flange_to_tcp.max(FINGER_LENGTH_M + 0.01);
-    vec![
-        (p(half, 0.0), p(half, palm_z)),
-        (p(-half, 0.0), p(-half, palm_z)),
-        (p(half, palm_z), p(-half, palm_z)),
-        (p(0.0, palm_z), p(0.0, flange_z)),
-    ]
-}
-
-/// The render of `view` with the best `top_n` grasps of `ranking` drawn on it (hand glyphs and
-/// contact points; worse grasps first so that g* is on top, g* green and thicker).
-pub fn draw_grasps(
-    view: &ViewImage,
-    archive: &Archive,
-    ranking: &Ranking,
-    top_n: usize,
-) -> RgbaImage {
-    let (w, h) = (view.width(), view.height());
-    let mut img = RgbaImage::from_raw(w, h, view.rgba.clone())
-        .unwrap_or_else(|| RgbaImage::from_pixel(w, h, Rgba([255, 255, 255, 255])));
-    let shown: Vec<_> = ranking
-        .entries
-        .iter()
-        .take(top_n)
-        .filter(|e| e.score > 0.0)
-        .collect();
-    let scale = (w.min(h) as f32 / 512.0).max(1.0);
-    for (rank, e) in shown.iter().enumerate().rev() {
-        let Some(g) = archive.grasps.get(e.archive_index) else {
-            continue;
-        };
-        let colour = rank_colour(rank, shown.len());
-        let radius = if rank == 0 { 2.0 * scale } else { 1.0 * scale };
-        let project = |p: &Point3<f32>| {
-            let (u, v, _) = view.camera.project(p);
-            (u, v)
-        };
-        for (a, b) in hand_glyph(&g.object_from_hand, g.width, archive.gripper.flange_to_tcp) {
-            line(&mut img, project(&a), project(&b), radius, colour);
-        }
-        let (cx, cy) = project(&g.contact);
-        disc(&mut img, cx, cy, radius + 1.5 * scale, colour);
-    }
-    img
-}
-
-/// Writes `views/<view>_grasps.png` for every view.
-pub fn write_grasp_views(
-    dir: &Path,
-    views: &[ViewImage],
-    archive: &Archive,
-    ranking: &Ranking,
-    top_n: usize,
-) -> Result<Vec<std::path::PathBuf>, RunFileError> {
-    let mut written = Vec::new();
-    for view in views {
-        let path = dir.join("views").join(format!("{}_grasps.png", view.name));
-        let img = draw_grasps(view, archive, ranking, top_n);
-        let mut bytes = Vec::new();
-        img.write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .map_err(|e| RunFileError::Write {
-            path: path.display().to_string(),
-            cause: std::io::Error::other(e),
-        })?;
-        crate::write_atomic(&path, &bytes).map_err(|cause| RunFileError::Write {
-            path: path.display().to_string(),
-            cause,
-        })?;
-        written.push(path);
-    }
-    Ok(written)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::score::{ScoreConfig, score_archive};
-    use crate::{Grasp, GripperSpec, Object, OrthoCamera};
+    use crate::{Grasp, GripperSpec, Object};
     use nalgebra::Vector3;
+    use nalgebra::{Isometry3, Point3};
 
     fn setup() -> (Object, Vocabulary, Archive) {
         let points: Vec<Point3<f32>> = (0..=100)
@@ -527,47 +375,5 @@ mod tests {
         std::fs::write(&path, "{\"format\": \"tagrasp-ranking/1\"}").unwrap();
         let e = RankingFile::read(&path).unwrap_err().to_string();
         assert!(e.contains("grasps.json"), "{e}");
-    }
-
-    #[test]
-    fn grasps_are_drawn_where_they_project() {
-        let (object, vocabulary, archive) = setup();
-        let ranking = score_archive(
-            &object,
-            &vocabulary,
-            &archive,
-            "handle",
-            "head",
-            &ScoreConfig::default(),
-        )
-        .unwrap();
-        // Looking down -z at the rod, 0.25 m wide image.
-        let camera = OrthoCamera {
-            camera_from_object: Isometry3::translation(-0.1, 0.0, -1.0),
-            half_extent_m: [0.125, 0.125],
-            near_m: 0.1,
-            far_m: 2.0,
-            width: 128,
-            height: 128,
-        };
-        let view = ViewImage {
-            name: "front".into(),
-            camera,
-            rgba: vec![255; 128 * 128 * 4],
-            depth: vec![f32::INFINITY; 128 * 128],
-            point_id: vec![crate::view::NO_POINT; 128 * 128],
-        };
-        let img = draw_grasps(&view, &archive, &ranking, 10);
-        let best = archive.grasps[ranking.best().unwrap().archive_index].contact;
-        let (u, v) = view.camera.pixel_of(&best).unwrap();
-        assert_eq!(img.get_pixel(u, v).0, [20, 200, 60, 255]);
-        // The grasp on the head scores 0 and is not drawn.
-        let (u, v) = view.camera.pixel_of(&archive.grasps[2].contact).unwrap();
-        assert_eq!(img.get_pixel(u, v).0, [255, 255, 255, 255]);
-        let dir = tempfile::tempdir().unwrap();
-        let files = write_grasp_views(dir.path(), &[view], &archive, &ranking, 10).unwrap();
-        assert!(files[0].ends_with("views/front_grasps.png"));
-        let read = image::open(&files[0]).unwrap().to_rgba8();
-        assert_eq!(read, img);
     }
 }
