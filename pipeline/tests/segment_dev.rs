@@ -209,3 +209,40 @@ fn segmentation_is_deterministic() {
     let object = load_object("mug", 5_000);
     assert_eq!(vocabulary_of(&object), vocabulary_of(&object));
 }
+
+#[test]
+fn the_dev_set_segments_alike_whatever_the_sampling() {
+    // Six samplings of each mesh (10k to 40k points, other seeds than the other tests').
+    // Measured: the least object-sampling 0.801 (the large clamp, 0.80-0.93: where its hub is
+    // cut decides whether its loop's rear walls come off as slivers), mean 0.931.
+    let samplings = [
+        (10_000, 1),
+        (20_000, 2),
+        (20_000, 3),
+        (40_000, 4),
+        (15_000, 5),
+        (20_000, 0),
+    ];
+    let mut all = Vec::new();
+    for d in dev_set(1_000) {
+        let path = repo_root().join("assets/ycb").join(&d.gt.mesh);
+        for (num_points, seed) in samplings {
+            let opts = tagrasp_pipeline::input::LoadOptions {
+                num_points,
+                seed,
+                ..tagrasp_pipeline::input::LoadOptions::default()
+            };
+            let object = tagrasp_pipeline::input::load_object(&path, &d.name, &opts).unwrap();
+            let iou = object_iou(&dev_part_ious(&object, &d.gt, &vocabulary_of(&object)));
+            assert!(
+                iou >= 0.78,
+                "{} with {num_points} points, seed {seed}: part IoU {iou:.3} < 0.78",
+                d.name
+            );
+            all.push(iou);
+        }
+    }
+    let mean = all.iter().sum::<f64>() / all.len() as f64;
+    println!("mean part IoU over six samplings of each object: {mean:.3}");
+    assert!(mean >= 0.92, "mean part IoU {mean:.3} < 0.92");
+}

@@ -10,11 +10,10 @@ use tagrasp_pipeline::eval::part_ious;
 use tagrasp_pipeline::generate::{Family, GenerateOptions, Generated, generate};
 
 /// The least mean part IoU of a family. Measured: hammer 0.968, screwdriver 0.827, bottle
-/// 0.954, mug 0.946, knife 0.977, pliers 0.612, lid 0.753, spray bottle 0.714 (0.844 over all).
-/// The aim (issue 26) is 0.85 for every family: the pliers' pivot (their handles touch past it,
-/// so the hub is cut in the handles), a flat lid's knob on 6,000 points and the sprayer's head
-/// split in three are not there yet.
-const LEAST_FAMILY_IOU: f64 = 0.6;
+/// 0.953, mug 0.946, knife 0.977, pliers 0.901, lid 0.753, spray bottle 0.733 (0.882 over all).
+/// The aim (issue 26) is 0.85 for every family: a flat lid's knob on 6,000 points, the
+/// sprayer's head split in three and the screwdriver's short tip are not there yet.
+const LEAST_FAMILY_IOU: f64 = 0.72;
 
 /// Objects per family: 8 families, 200 objects.
 const PER_FAMILY: u64 = 25;
@@ -86,7 +85,7 @@ fn generated_objects_segment_into_their_parts() {
     let mean = all.iter().sum::<f64>() / all.len() as f64;
     println!("all families: mean part IoU {mean:.3}");
     assert!(
-        mean >= 0.84,
-        "mean part IoU over the families {mean:.3} < 0.84"
+        mean >= 0.87,
+        "mean part IoU over the families {mean:.3} < 0.87"
     );
 }

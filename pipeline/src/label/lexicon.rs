@@ -75,8 +75,8 @@ const WIDE_END: &[(Feature, f32)] = &[(Wide, 2.0), (End, 1.0), (Thick, 0.3)];
 const TINES: &[(Feature, f32)] = &[(Wide, 1.5), (Flat, 0.5), (End, 1.0)];
 const SHAFT: &[(Feature, f32)] = &[(Narrow, 2.0), (Long, 1.0)];
 const TIP: &[(Feature, f32)] = &[(Narrow, 1.0), (End, 1.0), (Short, 1.0)];
-/// Jaws close towards their tip beyond a pivot, where handles spread from it.
-const JAWS: &[(Feature, f32)] = &[(Tapered, 2.0), (End, 1.0), (Narrow, 0.5)];
+/// Jaws close towards their tip on the tool's axis beyond a pivot, where handles spread from it.
+const JAWS: &[(Feature, f32)] = &[(Tapered, 2.0), (End, 1.0), (Narrow, 0.5), (OnAxis, 1.0)];
 const BODY: &[(Feature, f32)] = &[(Body, 3.0), (Big, 1.0)];
 const RIM: &[(Feature, f32)] = &[(OpenEnd, 3.0)];
 /// A cap closes a neck: short, on the axis and narrower than the body it closes.

@@ -264,9 +264,24 @@ fn feature_value(feature: Feature, i: usize, all: &[SegmentFeatures]) -> f32 {
             Some(SegmentHint::Axial { .. }) | None => f32::from(u8::from(largest == Some(i))),
             Some(_) => 0.0,
         },
+        // How near an end of the main axis: 1 for the first and last stretch, falling to 0 as
+        // the points of the stretches beyond it (towards the nearer end) reach `END_SHARE` (a
+        // sliver cut off the end of a part leaves the part at the end).
         Feature::End => match f.hint {
-            Some(SegmentHint::Axial { index, count }) => {
-                f32::from(u8::from(index == 0 || index + 1 == count))
+            Some(SegmentHint::Axial { index, .. }) => {
+                let beyond = |towards_start: bool| {
+                    all.iter()
+                        .filter_map(|s| match s.hint {
+                            Some(SegmentHint::Axial { index: other, .. })
+                                if (other < index) == towards_start && other != index =>
+                            {
+                                Some(s.size)
+                            }
+                            _ => None,
+                        })
+                        .sum::<f32>()
+                };
+                (1.0 - beyond(true).min(beyond(false)) / END_SHARE).clamp(0.0, 1.0)
             }
             _ => 0.5,
         },
@@ -283,6 +298,10 @@ fn feature_value(feature: Feature, i: usize, all: &[SegmentFeatures]) -> f32 {
         Feature::Tapered => f.taper,
     }
 }
+
+/// A stretch with at least this share of the points beyond it along the main axis is not at an
+/// end.
+const END_SHARE: f32 = 0.1;
 
 /// How well segment `i` matches part `label` of an object of `category` (the lexicon's
 /// prototype; 0 for unknown words).

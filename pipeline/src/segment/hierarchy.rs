@@ -17,10 +17,12 @@
 //!
 //! Each side of a cut is split again in its own principal frame, so a part of about 1 % of the
 //! points (a 10 mm tip at the end of a shaft) is found once its neighbour has been cut off, and
-//! the number of parts comes from the shape. A branching shape is cut at its junction: where the
-//! number of branches a slice crosses steps (handles spreading from a pivot), or in the middle of
-//! a hub, a short one-branch stretch between two stretches of several branches (the pivot of a
-//! clamp between its jaws' loop and its handles).
+//! the number of parts comes from the shape. A branching shape is cut at its junction: where two
+//! branches converging towards a one-branch stretch meet (handles spreading from the pivot of
+//! pliers, found by running their centres' separation to zero), or in the middle of a hub, a
+//! short one-branch stretch between two stretches of several branches (the pivot of a clamp
+//! between its jaws' loop and its handles). Below the first level a branch that ends before
+//! its neighbour is not cut off.
 //! The first level along the first axis is what the earlier single-profile segmenter did; the
 //! hierarchy makes it one case of a general rule.
 
@@ -294,15 +296,21 @@ fn profile_cut(
     }
     let floor = 2e-3 * length.max(1e-6);
     let extent = |x: &[f32]| (percentile(x, 0.95) - percentile(x, 0.05)).max(floor).ln();
-    let branch_counts: Vec<Option<usize>> = across
+    let branches: Vec<Option<Branches>> = across
         .iter()
-        .map(|(a, b)| (a.len() >= 4).then(|| slice_components(a, b, gap, min_points / 8)))
+        .map(|(a, b)| (a.len() >= 4).then(|| slice_branches(a, b, gap, min_points / 8)))
+        .collect();
+    // Junctions are where parts meet on the first level; below it, a branch that ends before
+    // its neighbour (one arm of a pair longer than the other) is no end part.
+    let branch_counts: Vec<Option<usize>> = branches
+        .iter()
+        .map(|b| b.map(|b| if end_only { 1 } else { b.count }))
         .collect();
     let measured: Vec<Option<[f32; 3]>> = across
         .iter()
         .zip(&branch_counts)
-        .map(|((a, b), branches)| {
-            branches.map(|branches| {
+        .map(|((a, b), count)| {
+            count.map(|branches| {
                 let (w, t) = (extent(a), extent(b));
                 let (w, t) = if w >= t { (w, t) } else { (t, w) };
                 [w + t, w - t, BRANCH_STEP * branches.min(3) as f32]
@@ -346,10 +354,17 @@ fn profile_cut(
             });
         }
     }
-    let k = step_cut(&profile, min_bins, options, minor || end_only, |k| {
+    let allowed = |k: usize| {
         let (a, b) = (count_prefix[k], ids.len() - count_prefix[k]);
         a >= min_points && b >= min_points && (!end_only || a.min(b) <= end_part)
-    })?;
+    };
+    let mut k = step_cut(&profile, min_bins, options, minor || end_only, allowed)?;
+    // Where the slices go from two branches to one once along the whole profile, the parts meet
+    // where the two branches do, wherever the size profile steps most.
+    let from = single_step(&branch_counts).unwrap_or(k.0);
+    if let Some(junction) = meeting_bin(&branches, from).filter(|&j| allowed(j)) {
+        k.0 = junction;
+    }
     if (minor || end_only) && !protrudes(&profile, k.0, &count_prefix, length / bins as f32, minor)
     {
         return None;
@@ -497,6 +512,108 @@ fn hub_cut(
         .map(|(k, _)| k)
 }
 
+/// Where a step in the number of branches at bin `cut` really is, when two branches on one side
+/// converge towards it (handles spreading from a pivot, seen as one branch where they come
+/// closer than the slices' grid resolves): their centres' separation, fitted as a straight
+/// line over the bins nearest the cut, runs to zero at the junction, which lies on the
+/// one-branch side, at most half of that side's stretch of single slices away. `None` where
+/// the branches keep their distance (jaws side by side, a fork's tines) or the step is no
+/// junction.
+fn meeting_bin(branches: &[Option<Branches>], cut: usize) -> Option<usize> {
+    let n = branches.len();
+    let count = |b: usize| branches[b].map_or(0, |s| s.count);
+    let single = |b: usize| count(b) == 1;
+    let multi_before = (cut.saturating_sub(3)..cut)
+        .filter(|&b| count(b) >= 2)
+        .count()
+        >= 2;
+    let multi_after = (cut..(cut + 3).min(n)).filter(|&b| count(b) >= 2).count() >= 2;
+    if multi_before == multi_after {
+        return None;
+    }
+    // The multi-branch side's bins nearest the cut, and the single side's stretch.
+    let (near, single_run): (Vec<usize>, usize) = if multi_before {
+        (
+            (0..cut).rev().take(MEETING_FIT_BINS).collect(),
+            (cut..n).take_while(|&b| single(b)).count(),
+        )
+    } else {
+        (
+            (cut..n).take(MEETING_FIT_BINS).collect(),
+            (0..cut).rev().take_while(|&b| single(b)).count(),
+        )
+    };
+    let fit: Vec<(f32, f32)> = near
+        .into_iter()
+        .filter_map(|b| {
+            branches[b]
+                .and_then(|s| s.separation)
+                .map(|d| (b as f32 + 0.5, d))
+        })
+        .collect();
+    if fit.len() < 4 {
+        return None;
+    }
+    let m = fit.len() as f32;
+    let (mx, my) = fit
+        .iter()
+        .fold((0.0, 0.0), |(x, y), p| (x + p.0 / m, y + p.1 / m));
+    let (sxx, sxy) = fit.iter().fold((0.0, 0.0), |(sxx, sxy), p| {
+        (sxx + (p.0 - mx).powi(2), sxy + (p.0 - mx) * (p.1 - my))
+    });
+    let slope = sxy / sxx.max(1e-9);
+    let span = fit.iter().map(|p| p.0).fold(f32::MIN, f32::max)
+        - fit.iter().map(|p| p.0).fold(f32::MAX, f32::min);
+    // Converging: the separation falls towards the cut by a clear share across the fit.
+    let towards_cut = if multi_before { -slope } else { slope };
+    if my <= 0.0 || towards_cut * span < MIN_CONVERGENCE * my {
+        return None;
+    }
+    let meets = mx - my / slope;
+    let reach = 0.5 * single_run as f32;
+    let (lo, hi) = if multi_before {
+        (cut as f32, cut as f32 + reach)
+    } else {
+        (cut as f32 - reach, cut as f32)
+    };
+    Some(meets.clamp(lo, hi).round() as usize)
+}
+
+/// The bin where the slices go from several branches to one (or back), when the profile has
+/// exactly one such change (one-bin flickers of the count ignored).
+fn single_step(branch_counts: &[Option<usize>]) -> Option<usize> {
+    let n = branch_counts.len();
+    let measured: Vec<(usize, bool)> = branch_counts
+        .iter()
+        .enumerate()
+        .filter_map(|(b, c)| c.map(|c| (b, c >= 2)))
+        .collect();
+    let multi: Vec<(usize, bool)> = (0..measured.len())
+        .map(|i| {
+            let around = [
+                measured[i.saturating_sub(1)].1,
+                measured[i].1,
+                measured[(i + 1).min(measured.len() - 1)].1,
+            ];
+            (measured[i].0, around.iter().filter(|&&m| m).count() >= 2)
+        })
+        .collect();
+    let changes: Vec<usize> = multi
+        .windows(2)
+        .filter(|w| w[0].1 != w[1].1)
+        .map(|w| w[1].0)
+        .collect();
+    (changes.len() == 1 && n > 0).then(|| changes[0])
+}
+
+/// Bins of the branching side, nearest a junction, over which the branches' separation is
+/// fitted.
+const MEETING_FIT_BINS: usize = 10;
+
+/// Branches converge when their separation falls by at least this share of its mean across the
+/// fitted bins.
+const MIN_CONVERGENCE: f32 = 0.15;
+
 /// A hub is at most this share of the profile's length.
 const MAX_HUB_FRACTION: f32 = 0.3;
 
@@ -508,28 +625,40 @@ const MAX_END_PART: f32 = 0.3;
 /// the log of the cross-section (a junction: handles meeting at a pivot, a loop).
 const BRANCH_STEP: f32 = 0.6;
 
-/// The number of separate branches a slice crosses: connected groups of its points (plane
-/// coordinates `a`, `b`) on a grid of cell `gap`, counting those of at least `min_points`.
-fn slice_components(a: &[f32], b: &[f32], gap: f32, min_points: usize) -> usize {
+/// The branches a slice crosses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Branches {
+    /// How many (at least one).
+    count: usize,
+    /// The distance between the centres of the two branches, when there are exactly two.
+    separation: Option<f32>,
+}
+
+/// The separate branches a slice crosses: connected groups of its points (plane coordinates
+/// `a`, `b`) on a grid of cell `gap`, counting those of at least `min_points`.
+fn slice_branches(a: &[f32], b: &[f32], gap: f32, min_points: usize) -> Branches {
     let cell = gap.max(1e-6);
-    let mut cells: HashMap<(i32, i32), usize> = HashMap::new();
-    for (x, y) in a.iter().zip(b) {
-        *cells
+    // Per occupied cell: point count and coordinate sums.
+    let mut cells: HashMap<(i32, i32), (usize, f32, f32)> = HashMap::new();
+    for (&x, &y) in a.iter().zip(b) {
+        let c = cells
             .entry(((x / cell).floor() as i32, (y / cell).floor() as i32))
-            .or_default() += 1;
+            .or_default();
+        *c = (c.0 + 1, c.1 + x, c.2 + y);
     }
     let mut keys: Vec<(i32, i32)> = cells.keys().copied().collect();
     keys.sort_unstable();
     let mut seen: std::collections::HashSet<(i32, i32)> = std::collections::HashSet::new();
-    let mut count = 0;
+    let mut centres: Vec<(f32, f32)> = Vec::new();
     for start in keys {
         if !seen.insert(start) {
             continue;
         }
         let mut stack = vec![start];
-        let mut size = 0;
+        let (mut size, mut sx, mut sy) = (0usize, 0.0f32, 0.0f32);
         while let Some((x, y)) = stack.pop() {
-            size += cells[&(x, y)];
+            let c = cells[&(x, y)];
+            (size, sx, sy) = (size + c.0, sx + c.1, sy + c.2);
             for dx in -1..=1 {
                 for dy in -1..=1 {
                     let k = (x + dx, y + dy);
@@ -540,10 +669,14 @@ fn slice_components(a: &[f32], b: &[f32], gap: f32, min_points: usize) -> usize 
             }
         }
         if size >= min_points.max(3) {
-            count += 1;
+            centres.push((sx / size as f32, sy / size as f32));
         }
     }
-    count.max(1)
+    Branches {
+        count: centres.len().max(1),
+        separation: (centres.len() == 2)
+            .then(|| (centres[0].0 - centres[1].0).hypot(centres[0].1 - centres[1].1)),
+    }
 }
 
 /// Whether the smaller side of a cut at bin `k` of `profile` is a protrusion: at least as long
