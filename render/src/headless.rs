@@ -1,15 +1,27 @@
 //! Offscreen rendering of a point cloud into RGBA, depth and point-id images.
 //!
-//! Each point is drawn as a round, screen-aligned splat at its own depth
-//! (`shaders/splat_points.wgsl`) into three targets at once: shaded colour (RGBA8), point id
-//! (R32Uint, id + 1 so that 0 is empty) and depth in metres (the f32 bits in an R32Uint target), with one depth test for
-//! all three, so the id and depth at a pixel belong to the splat nearest to the camera there.
+//! Two methods draw the same picture, [`SplatMethod`]:
 //!
-//! The pipeline is built once per [`HeadlessRenderer`]; render targets and readback buffers are
+//! - [`SplatMethod::PointsThenFill`] (the default), on the CPU (`fill.rs`): a visibility pass
+//!   keeps, per pixel, the nearest point that falls in it (a 1-pixel point with a depth test),
+//!   then a screen-space fill gives each pixel the nearest of those within a square window of the
+//!   splat's area, and shades it. This is a render of flat square splats with one depth test, at
+//!   a cost that does not grow with the splat size. On lavapipe the same visibility pass as GPU
+//!   point primitives, with its readback, alone takes longer than this whole method.
+//! - [`SplatMethod::RoundSplats`]: each point is drawn as a round, screen-aligned splat at its own
+//!   depth (`shaders/splat_points.wgsl`) into three targets at once: shaded colour (RGBA8), point
+//!   id (R32Uint, id + 1 so that 0 is empty) and depth in metres (the f32 bits in an R32Uint
+//!   target), with one depth test for all three. On a software GPU its fragment work (each pixel
+//!   covered by about 30 splats per surface layer) makes it about ten times slower.
+//!
+//! Either way the id and depth at a pixel belong to the splat nearest to the camera there.
+//!
+//! The pipelines are built once per [`HeadlessRenderer`]; render targets and readback buffers are
 //! cached per image size, the point buffers grow as needed and are uploaded once per call.
 //! [`HeadlessRenderer::render_many`] draws several cameras of one cloud in one submission.
 
 use crate::adapter::{GpuContext, RenderError};
+use crate::fill;
 use std::sync::Mutex;
 
 /// Point id of a pixel where no point is visible.
@@ -22,6 +34,16 @@ pub const DEFAULT_POINT_RGBA: [u8; 4] = [214, 208, 198, 255];
 /// Colour of pixels where no point is visible (RGBA8, opaque white).
 pub const BACKGROUND_RGBA: [u8; 4] = [255, 255, 255, 255];
 
+/// How [`HeadlessRenderer`] draws the splats (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SplatMethod {
+    /// One-pixel points on the GPU, then a square min-depth fill on the CPU.
+    #[default]
+    PointsThenFill,
+    /// Round splats with a discarding fragment shader, all on the GPU.
+    RoundSplats,
+}
+
 /// A point cloud to render: plain slices in the object frame (metres). The id of a point is its
 /// index in `positions`.
 #[derive(Clone, Copy, Debug)]
@@ -32,7 +54,9 @@ pub struct SplatCloud<'a> {
     pub normals: &'a [[f32; 3]],
     /// RGBA8 colours, one per point; [`DEFAULT_POINT_RGBA`] when `None`.
     pub colors: Option<&'a [[u8; 4]]>,
-    /// Splat radius in metres, e.g. from [`splat_radius_for`]; never drawn smaller than 0.75 px.
+    /// Splat radius in metres, e.g. from [`splat_radius_for`]. Round splats are never drawn
+    /// smaller than 0.75 px; [`SplatMethod::PointsThenFill`] draws squares of the same area, in
+    /// whole pixels (a radius under 0.56 px covers each point's own pixel only).
     pub splat_radius_m: f32,
     /// Whether the normals are outward (e.g. sampled from a consistently wound mesh): splats that
     /// clearly face away from the camera (cosine below -0.25) are then skipped, which halves the
@@ -251,6 +275,7 @@ struct Cache {
 pub struct HeadlessRenderer {
     device: wgpu::Device,
     queue: wgpu::Queue,
+    method: SplatMethod,
     pipeline: wgpu::RenderPipeline,
     bind_group_layout: wgpu::BindGroupLayout,
     uniform_stride: u64,
@@ -261,6 +286,7 @@ pub struct HeadlessRenderer {
 impl std::fmt::Debug for HeadlessRenderer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("HeadlessRenderer")
+            .field("method", &self.method)
             .field("max_size", &self.max_size)
             .finish_non_exhaustive()
     }
@@ -270,8 +296,14 @@ impl std::fmt::Debug for HeadlessRenderer {
 pub const SPLAT_SHADER_WGSL: &str = include_str!("../../shaders/splat_points.wgsl");
 
 impl HeadlessRenderer {
-    /// Builds the shader and pipeline on the context's device.
+    /// Builds the shaders and pipelines on the context's device; draws with the default
+    /// [`SplatMethod`].
     pub fn new(context: &GpuContext) -> Result<Self, RenderError> {
+        Self::with_method(context, SplatMethod::default())
+    }
+
+    /// As [`Self::new`], drawing with `method`.
+    pub fn with_method(context: &GpuContext, method: SplatMethod) -> Result<Self, RenderError> {
         let device = context.device.clone();
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -368,11 +400,17 @@ impl HeadlessRenderer {
             max_size: limits.max_texture_dimension_2d,
             device,
             queue: context.queue.clone(),
+            method,
             pipeline,
             bind_group_layout,
             uniform_stride,
             cache: Mutex::new(Cache::default()),
         })
+    }
+
+    /// How this renderer draws.
+    pub fn method(&self) -> SplatMethod {
+        self.method
     }
 
     /// The largest image side this device can render.
@@ -407,6 +445,9 @@ impl HeadlessRenderer {
         if cameras.is_empty() {
             return Ok(Vec::new());
         }
+        if self.method == SplatMethod::PointsThenFill {
+            return Ok(fill::render_views(cloud, cameras, width, height));
+        }
         let mut cache = self
             .cache
             .lock()
@@ -434,7 +475,16 @@ impl HeadlessRenderer {
             height,
             depth_or_array_layers: 1,
         };
-        for (slot, _) in cameras.iter().enumerate() {
+        for slot in 0..cameras.len() {
+            let offset = (slot as u64 * self.uniform_stride) as u32;
+            let depth_attachment = Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &targets.depth_test,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            });
             {
                 let [br, bg, bb, ba] = BACKGROUND_RGBA.map(|c| f64::from(c) / 255.0);
                 let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -452,20 +502,12 @@ impl HeadlessRenderer {
                         clear(&targets.id, wgpu::Color::TRANSPARENT),
                         clear(&targets.depth_m, wgpu::Color::TRANSPARENT),
                     ],
-                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                        view: &targets.depth_test,
-                        depth_ops: Some(wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(1.0),
-                            store: wgpu::StoreOp::Discard,
-                        }),
-                        stencil_ops: None,
-                    }),
+                    depth_stencil_attachment: depth_attachment,
                     timestamp_writes: None,
                     occlusion_query_set: None,
                     multiview_mask: None,
                 });
                 pass.set_pipeline(&self.pipeline);
-                let offset = (slot as u64 * self.uniform_stride) as u32;
                 pass.set_bind_group(0, &uniforms.bind_group, &[offset]);
                 if n > 0 {
                     let bytes3 = n as u64 * 12;

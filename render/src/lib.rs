@@ -6,6 +6,7 @@
 //! place where a GPU adapter is chosen. Inputs are plain slices and column-major matrices.
 
 pub mod adapter;
+mod fill;
 pub mod headless;
 pub mod viewport;
 
@@ -14,5 +15,6 @@ pub use adapter::{
     create_headless_context,
 };
 pub use headless::{
-    HeadlessRenderer, NO_POINT, RenderedImage, SplatCamera, SplatCloud, splat_radius_for,
+    HeadlessRenderer, NO_POINT, RenderedImage, SplatCamera, SplatCloud, SplatMethod,
+    splat_radius_for,
 };

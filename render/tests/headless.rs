@@ -1,10 +1,12 @@
 //! The headless renderer on a software rasteriser (`AdapterPreference::Cpu`): point ids are exact
-//! against a CPU reference, depth matches the ids, colours and errors behave.
+//! against a CPU reference for both methods (square splats for the default
+//! `SplatMethod::PointsThenFill`, round ones for `SplatMethod::RoundSplats`), depth matches the
+//! ids, colours and errors behave.
 
 use std::sync::OnceLock;
 use tagrasp_render::{
     AdapterPreference, AdapterRequest, GpuContext, HeadlessRenderer, NO_POINT, RenderError,
-    RenderedImage, SplatCamera, SplatCloud, create_context, create_headless_context,
+    RenderedImage, SplatCamera, SplatCloud, SplatMethod, create_context, create_headless_context,
     headless::BACKGROUND_RGBA,
 };
 
@@ -14,6 +16,13 @@ fn renderer() -> &'static (GpuContext, HeadlessRenderer) {
         let context = create_headless_context(AdapterPreference::Cpu).expect("an adapter");
         let renderer = HeadlessRenderer::new(&context).expect("renderer");
         (context, renderer)
+    })
+}
+
+fn round_renderer() -> &'static HeadlessRenderer {
+    static R: OnceLock<HeadlessRenderer> = OnceLock::new();
+    R.get_or_init(|| {
+        HeadlessRenderer::with_method(&renderer().0, SplatMethod::RoundSplats).expect("renderer")
     })
 }
 
@@ -109,10 +118,10 @@ fn two_spheres(n: usize) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
     (positions, normals)
 }
 
-/// Checks every pixel against a CPU reference of the same splats: the id at a pixel is a point
-/// whose splat covers the pixel centre and which is the nearest of those; empty only where no
-/// splat covers it; depth equals the point's depth.
-fn assert_ids_exact(image: &RenderedImage, cloud: &SplatCloud<'_>, camera: &TestCamera) {
+/// Checks every pixel against a CPU reference of the same round splats: the id at a pixel is a
+/// point whose splat covers the pixel centre and which is the nearest of those; empty only where
+/// no splat covers it; depth equals the point's depth.
+fn assert_ids_exact_discs(image: &RenderedImage, cloud: &SplatCloud<'_>, camera: &TestCamera) {
     let size = camera.size as usize;
     let mpp = 2.0 * camera.half_extent_m / camera.size as f32;
     let r_px = cloud.splat_radius_m.max(0.75 * mpp) / mpp;
@@ -179,9 +188,147 @@ fn assert_ids_exact(image: &RenderedImage, cloud: &SplatCloud<'_>, camera: &Test
     );
 }
 
+/// Checks every pixel against a CPU reference of square splats of half-side `r` pixels centred on
+/// the pixel that each point falls in: the id at a pixel is a point whose square covers it and
+/// which is the nearest of those; empty only where no square covers it; depth equals the point's
+/// depth and the colour is the background where empty.
+fn assert_ids_exact_squares(
+    image: &RenderedImage,
+    positions: &[[f32; 3]],
+    camera: &TestCamera,
+    r: i64,
+) {
+    let size = camera.size as i64;
+    // A point this close to a pixel edge may fall in either pixel (float rounding).
+    let tol = 0.01;
+    let n = (size * size) as usize;
+    let mut min_definite = vec![f32::INFINITY; n];
+    let mut min_any = vec![f32::INFINITY; n];
+    let projected: Vec<(f32, f32, f32)> = positions.iter().map(|p| camera.project(*p)).collect();
+    // The pixel range a point may fall in, per axis.
+    let cells = |u: f32| ((u - tol).floor() as i64, (u + tol).floor() as i64);
+    for &(u, v, d) in &projected {
+        let ((x_lo, x_hi), (y_lo, y_hi)) = (cells(u), cells(v));
+        for y in (y_lo - r).max(0)..=(y_hi + r).min(size - 1) {
+            for x in (x_lo - r).max(0)..=(x_hi + r).min(size - 1) {
+                let i = (y * size + x) as usize;
+                min_any[i] = min_any[i].min(d);
+                if x >= x_hi - r && x <= x_lo + r && y >= y_hi - r && y <= y_lo + r {
+                    min_definite[i] = min_definite[i].min(d);
+                }
+            }
+        }
+    }
+    let mut covered = 0;
+    for y in 0..size {
+        for x in 0..size {
+            let i = (y * size + x) as usize;
+            let id = image.point_id[i];
+            if id == NO_POINT {
+                assert!(
+                    min_definite[i].is_infinite(),
+                    "pixel ({x}, {y}) is covered but empty"
+                );
+                assert!(image.depth_m[i].is_infinite());
+                assert_eq!(image.rgba[i * 4..i * 4 + 4], BACKGROUND_RGBA);
+                continue;
+            }
+            covered += 1;
+            let (u, v, d) = projected[id as usize];
+            let ((x_lo, x_hi), (y_lo, y_hi)) = (cells(u), cells(v));
+            assert!(
+                x >= x_lo - r && x <= x_hi + r && y >= y_lo - r && y <= y_hi + r,
+                "pixel ({x}, {y}): point {id} at ({u}, {v}) is outside its square"
+            );
+            assert!(
+                d <= min_definite[i] + 1e-5 && d >= min_any[i] - 1e-5,
+                "pixel ({x}, {y}): point {id} at depth {d}, nearest covering {}",
+                min_definite[i]
+            );
+            assert!(
+                (image.depth_m[i] - d).abs() < 1e-6,
+                "depth {} vs {d}",
+                image.depth_m[i]
+            );
+        }
+    }
+    assert!(
+        covered > (size * size / 10) as usize,
+        "the spheres cover the image: {covered}"
+    );
+}
+
+/// Culling back-facing splats (outward normals) keeps the picture: the same ids almost
+/// everywhere, and never a point that faces away.
+fn assert_culling_keeps_the_picture(
+    renderer: &HeadlessRenderer,
+    cloud: &SplatCloud<'_>,
+    camera: &TestCamera,
+    image: &RenderedImage,
+) {
+    let culled = SplatCloud {
+        cull_back_facing: true,
+        ..*cloud
+    };
+    let size = camera.size;
+    let culled_image = renderer
+        .render(&culled, &camera.splat_camera(), size, size)
+        .expect("render");
+    let same = image
+        .point_id
+        .iter()
+        .zip(&culled_image.point_id)
+        .filter(|(a, b)| a == b)
+        .count();
+    assert!(same as f32 > 0.99 * image.point_id.len() as f32, "{same}");
+    for &id in culled_image.point_id.iter().filter(|&&id| id != NO_POINT) {
+        let n = cloud.normals[id as usize];
+        let m = &camera.camera_from_object;
+        let n_cam_z = m[0][2] * n[0] + m[1][2] * n[1] + m[2][2] * n[2];
+        assert!(
+            n_cam_z >= -0.26,
+            "point {id} faces away ({n_cam_z}) but was drawn"
+        );
+    }
+}
+
 #[test]
-fn point_ids_are_exact_against_a_cpu_reference() {
+fn point_ids_are_exact_against_a_cpu_reference_of_square_splats() {
     let (_, renderer) = renderer();
+    assert_eq!(renderer.method(), SplatMethod::PointsThenFill);
+    let (positions, normals) = two_spheres(6000);
+    let spacing_radius = tagrasp_render::splat_radius_for(&positions);
+    for (yaw, size, radius_m) in [
+        (0.0, 128, spacing_radius),
+        (0.7, 100, spacing_radius),
+        (2.5, 97, spacing_radius),
+        (1.2, 111, 0.0),
+        (0.3, 90, 0.5 * spacing_radius),
+    ] {
+        let cloud = SplatCloud {
+            positions: &positions,
+            normals: &normals,
+            colors: None,
+            splat_radius_m: radius_m,
+            cull_back_facing: false,
+        };
+        let camera = TestCamera::new(yaw, 1.0, 0.07, size);
+        let image = renderer
+            .render(&cloud, &camera.splat_camera(), size, size)
+            .expect("render");
+        assert_eq!(image.rgba.len(), (size * size * 4) as usize);
+        let mpp = 2.0 * camera.half_extent_m / size as f32;
+        let r = (radius_m / mpp * std::f32::consts::PI.sqrt() * 0.5).round() as i64;
+        assert_ids_exact_squares(&image, &positions, &camera, r);
+        if radius_m == spacing_radius {
+            assert_culling_keeps_the_picture(renderer, &cloud, &camera, &image);
+        }
+    }
+}
+
+#[test]
+fn round_splat_ids_are_exact_against_a_cpu_reference() {
+    let renderer = round_renderer();
     let (positions, normals) = two_spheres(6000);
     let cloud = SplatCloud {
         positions: &positions,
@@ -196,38 +343,19 @@ fn point_ids_are_exact_against_a_cpu_reference() {
             .render(&cloud, &camera.splat_camera(), size, size)
             .expect("render");
         assert_eq!(image.rgba.len(), (size * size * 4) as usize);
-        assert_ids_exact(&image, &cloud, &camera);
-        // With outward normals, culling back-facing splats keeps the picture: the same ids
-        // almost everywhere, and never a point that faces away.
-        let culled = SplatCloud {
-            cull_back_facing: true,
-            ..cloud
-        };
-        let culled_image = renderer
-            .render(&culled, &camera.splat_camera(), size, size)
-            .expect("render");
-        let same = image
-            .point_id
-            .iter()
-            .zip(&culled_image.point_id)
-            .filter(|(a, b)| a == b)
-            .count();
-        assert!(same as f32 > 0.99 * image.point_id.len() as f32, "{same}");
-        for &id in culled_image.point_id.iter().filter(|&&id| id != NO_POINT) {
-            let n = normals[id as usize];
-            let m = &camera.camera_from_object;
-            let n_cam_z = m[0][2] * n[0] + m[1][2] * n[1] + m[2][2] * n[2];
-            assert!(
-                n_cam_z >= -0.26,
-                "point {id} faces away ({n_cam_z}) but was drawn"
-            );
-        }
+        assert_ids_exact_discs(&image, &cloud, &camera);
+        assert_culling_keeps_the_picture(renderer, &cloud, &camera, &image);
     }
 }
 
 #[test]
 fn render_many_equals_single_renders() {
-    let (_, renderer) = renderer();
+    for renderer in [&renderer().1, round_renderer()] {
+        render_many_equals_single_renders_with(renderer);
+    }
+}
+
+fn render_many_equals_single_renders_with(renderer: &HeadlessRenderer) {
     let (positions, normals) = two_spheres(3000);
     let cloud = SplatCloud {
         positions: &positions,
@@ -352,4 +480,44 @@ fn bad_input_is_an_error_not_a_panic() {
         .expect("empty render");
     assert!(image.point_id.iter().all(|&id| id == NO_POINT));
     assert!(image.depth_m.iter().all(|d| d.is_infinite()));
+}
+
+#[test]
+fn both_methods_shade_a_point_alike() {
+    // The fill's CPU shading is the splat shader's: where both methods show the same point, the
+    // colours agree to within rounding.
+    let (positions, normals) = two_spheres(4000);
+    let colours: Vec<[u8; 4]> = (0..positions.len())
+        .map(|i| [(i * 7 % 256) as u8, (i * 13 % 256) as u8, 200, 255])
+        .collect();
+    for colors in [None, Some(colours.as_slice())] {
+        let cloud = SplatCloud {
+            positions: &positions,
+            normals: &normals,
+            colors,
+            splat_radius_m: tagrasp_render::splat_radius_for(&positions),
+            cull_back_facing: false,
+        };
+        let camera = TestCamera::new(0.4, 1.0, 0.07, 96).splat_camera();
+        let fill = renderer()
+            .1
+            .render(&cloud, &camera, 96, 96)
+            .expect("render");
+        let round = round_renderer()
+            .render(&cloud, &camera, 96, 96)
+            .expect("render");
+        let mut same = 0;
+        for (i, (a, b)) in fill.point_id.iter().zip(&round.point_id).enumerate() {
+            if a == b && *a != NO_POINT {
+                same += 1;
+                let (p, q) = (&fill.rgba[i * 4..i * 4 + 4], &round.rgba[i * 4..i * 4 + 4]);
+                assert!(
+                    p.iter().zip(q).all(|(x, y)| x.abs_diff(*y) <= 1),
+                    "pixel {i}: point {a}: {p:?} vs {q:?}"
+                );
+                assert!((fill.depth_m[i] - round.depth_m[i]).abs() < 1e-6);
+            }
+        }
+        assert!(same > 300, "{same} pixels show the same point");
+    }
 }
