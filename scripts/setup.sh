@@ -26,3 +26,6 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 
 command -v cargo >/dev/null || { echo "setup: cargo not found: install Rust with rustup first" >&2; exit 1; }
+
+# The Python MCAP reader that app/tests/mcap.rs reads tagrasp's MCAP files back with.
+python3 -c 'import mcap' 2>/dev/null || python3 -m pip install --user --quiet mcap 2>/dev/null || python3 -m pip install --user --quiet --break-system-packages mcap

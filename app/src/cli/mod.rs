@@ -2,6 +2,7 @@
 
 mod common;
 mod eval;
+mod export;
 mod gui;
 mod qd;
 mod render;
@@ -35,6 +36,8 @@ pub enum Command {
     Run(run::Args),
     /// Evaluate against ground truth (part IoU, weighted IoU/precision/recall).
     Eval(eval::Args),
+    /// Export an existing run folder to another format (MCAP with Foxglove schemas).
+    Export(export::Args),
     /// Open the operator GUI.
     Gui(gui::Args),
 }
@@ -48,6 +51,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Qd(a)) => qd::run(a),
         Some(Command::Run(a)) => run::run(a),
         Some(Command::Eval(a)) => eval::run(a),
+        Some(Command::Export(a)) => export::run(a),
         Some(Command::Gui(a)) => gui::run(a),
     }
 }

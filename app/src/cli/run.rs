@@ -7,6 +7,7 @@ use super::common::{
 use anyhow::Context as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
+use tagrasp_pipeline::export::mcap;
 use tagrasp_pipeline::output::OutputDir;
 use tagrasp_pipeline::plan::{ObjectPlacement, PlanConfig};
 use tagrasp_pipeline::qd::QdConfig;
@@ -122,6 +123,11 @@ pub struct Args {
     /// Print the run summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Also write the run as one MCAP file (Foxglove schemas: the labelled points, the parts,
+    /// the ranked grasps, g*'s hand and the plan over time) at this path; needs the segment
+    /// stage.
+    #[arg(long, value_name = "PATH")]
+    pub mcap: Option<PathBuf>,
 }
 
 /// `--object-xy`'s value: two finite numbers `X,Y` (metres).
@@ -185,6 +191,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let [x, y] = args.object_xy;
     if !args.object_yaw_deg.is_finite() {
         anyhow::bail!("--object-yaw-deg must be a finite number");
+    }
+    if let Some(path) = &args.mcap {
+        if args.until == Until::Render {
+            anyhow::bail!("--mcap needs the segment stage (drop --until render)");
+        }
+        mcap::check_output_path(path).context("--mcap")?;
     }
     let output = OutputDir::begin(&args.out)?;
     let object = args.object.load()?;
@@ -259,6 +271,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .with_context(|| format!("run of {:?}", object.name))?;
     outputs.summary.add_files(output.dir(), &files);
     output.commit()?;
+    if let Some(path) = &args.mcap {
+        mcap::write_run_mcap(path, &outputs, &object)
+            .with_context(|| format!("run of {:?}: --mcap", object.name))?;
+        if !args.json {
+            eprintln!("wrote {}", path.display());
+        }
+    }
     let summary = outputs.summary;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&summary)?);
