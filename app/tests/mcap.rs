@@ -118,11 +118,25 @@ fn a_run_and_its_export_read_back_by_the_python_mcap_reader() {
     assert!(export.status.success(), "{}", stderr(&export));
     let report = check_mcap(&exported, &out);
     assert!(report.contains("check_mcap: OK"), "{report}");
-    let from_run = std::fs::metadata(&file).unwrap().len();
-    let from_folder = std::fs::metadata(&exported).unwrap().len();
+    let from_run = std::fs::read(&file).unwrap();
+    let from_folder = std::fs::read(&exported).unwrap();
     assert!(
-        from_folder < from_run,
-        "the run's file has the mesh ({from_run} bytes), the folder's has none ({from_folder})"
+        from_folder.len() < from_run.len(),
+        "the run's file has the mesh ({} bytes), the folder's has none ({})",
+        from_run.len(),
+        from_folder.len()
+    );
+    // With the object's mesh the folder's files give the run's file byte for byte.
+    let with_mesh = tmp.path().join("with-mesh.mcap");
+    let export = run(tagrasp()
+        .args(["export", "--object", "mug", "--run"])
+        .arg(&out)
+        .arg("--mcap")
+        .arg(&with_mesh));
+    assert!(export.status.success(), "{}", stderr(&export));
+    assert!(
+        std::fs::read(&with_mesh).unwrap() == from_run,
+        "export --object mug differs from the run's --mcap file"
     );
 }
 
