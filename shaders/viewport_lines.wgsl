@@ -1,5 +1,5 @@
 // Viewport line segments (table grid, axes, grasp glyphs): each segment is an instanced
-// screen-space quad of constant width in pixels.
+// screen-space quad of constant width in pixels, all segments in one draw.
 
 struct Frame {
     clip_from_world: mat4x4<f32>,
@@ -57,5 +57,6 @@ fn vs_line(
 
 @fragment
 fn fs_line(in: LineOut) -> @location(0) vec4<f32> {
-    return vec4<f32>(in.colour.rgb, 1.0);
+    // Alpha 0 marks a line pixel, which the fill pass does not spread.
+    return vec4<f32>(in.colour.rgb, 0.0);
 }

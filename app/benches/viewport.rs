@@ -1,5 +1,7 @@
-//! Viewport frame time on the software GPU (lavapipe or llvmpipe: `WGPU_BACKEND=vulkan|gl`) and
-//! the time from opening an object to its first frame coloured by segment.
+//! Viewport frame time on the software GPU (lavapipe or llvmpipe: `WGPU_BACKEND=vulkan|gl`) at
+//! 1280 x 800 (20k, 100k and 1M points with 50 grasp glyphs; 1M while the camera moves, drawing
+//! the GUI's subsample) and the time from opening an object to its first frame coloured by
+//! segment.
 //!
 //! `cargo bench -p tagrasp --bench viewport`
 
@@ -13,8 +15,8 @@ use std::time::{Duration, Instant};
 use tagrasp::gui::glyphs::hand_glyph;
 use tagrasp_render::viewport::{LineSegment, ViewportFrame, ViewportRenderer, ViewportTarget};
 
-const WIDTH: u32 = 1024;
-const HEIGHT: u32 = 768;
+const WIDTH: u32 = 1280;
+const HEIGHT: u32 = 800;
 
 fn device() -> (wgpu::Device, wgpu::Queue, String) {
     let instance =
@@ -94,16 +96,28 @@ fn frame_time(c: &mut Criterion) {
         point_size: 3.0,
         pixels_per_point: 1.0,
         background: [0.1, 0.1, 0.1, 1.0],
+        point_budget: None,
     };
-    let mut group = c.benchmark_group("viewport_frame_1024x768");
+    let mut group = c.benchmark_group("viewport_frame_1280x800");
     group
         .sample_size(20)
         .measurement_time(Duration::from_secs(8));
-    for (name, n, glyphs) in [
-        ("empty", 0, 0),
-        ("points_20k", 20_000, 0),
-        ("points_100k_glyphs_50", 100_000, 50),
+    for (name, n, glyphs, point_budget) in [
+        ("empty", 0, 0, None),
+        ("points_20k_glyphs_50", 20_000, 50, None),
+        ("points_100k_glyphs_50", 100_000, 50, None),
+        ("points_1m_glyphs_50", 1_000_000, 50, None),
+        (
+            "points_1m_glyphs_50_moving",
+            1_000_000,
+            50,
+            Some(tagrasp::gui::viewport::MOVING_POINT_BUDGET),
+        ),
     ] {
+        let frame = ViewportFrame {
+            point_budget,
+            ..frame
+        };
         let (points, colours, lines) = scene(n, glyphs);
         let mut renderer = ViewportRenderer::new(
             &device,

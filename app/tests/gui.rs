@@ -427,6 +427,8 @@ fn project_round_trip_restores_edits_task_gains_and_archive() {
 #[test]
 fn a_broken_archive_file_is_an_error_naming_it() {
     let mut h = mug_segmented();
+    let before = h.state().document.archive_path.clone();
+    assert!(before.is_some(), "the mug opens with its bundled archive");
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("archive.json");
     std::fs::write(&path, "{\"format\": \"tagrasp-archive/1\", \"grasps\": 3}").unwrap();
@@ -437,7 +439,8 @@ fn a_broken_archive_file_is_an_error_naming_it() {
         last.is_error && last.text.contains("archive.json"),
         "{last:?}"
     );
-    assert!(app.document.archive.is_none());
+    // The archive open before stays.
+    assert_eq!(app.document.archive_path, before);
 }
 
 /// The grasp of `archive` whose contact lies on `label` (one per label by construction).
@@ -460,10 +463,12 @@ fn applying_a_task_reruns_the_reasoner_and_changes_the_ranking() {
     let mut h = mug_segmented();
     let archive = grasp_on_every_label(h.state());
     h.state_mut().document.archive = Some(archive);
+    // The mug opened ranked for its first task; without task parts nothing is ranked.
+    h.state_mut().document.task_parts = None;
     h.state_mut().rerank();
     assert!(
         h.state().document.ranking.is_empty(),
-        "no task parts yet: nothing ranked"
+        "no task parts: nothing ranked"
     );
     // Two Table I tasks of the mug whose offline answers grasp different parts.
     let v = h.state().document.vocabulary.clone().unwrap();
@@ -650,4 +655,52 @@ fn an_unreachable_grasp_is_an_error_in_the_window() {
         "{last:?}"
     );
     assert!(app.document.plan.is_none());
+}
+
+#[test]
+fn an_idle_window_repaints_nothing_over_a_second() {
+    let mut h = mug_segmented();
+    // A camera move asks for one more frame to draw the full detail; then nothing.
+    let centre = h.state().viewport.rect.center();
+    h.hover_at(centre);
+    h.drag_at(centre);
+    h.step();
+    h.hover_at(centre + egui::vec2(40.0, 10.0));
+    h.step();
+    h.drop_at(centre + egui::vec2(40.0, 10.0));
+    h.step();
+    std::thread::sleep(Duration::from_millis(200));
+    h.run_steps(3);
+    let start = std::time::Instant::now();
+    let mut repaints = 0;
+    while start.elapsed() < Duration::from_secs(1) {
+        if h.ctx.has_requested_repaint() {
+            repaints += 1;
+            h.step();
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(repaints, 0, "causes: {:?}", h.ctx.repaint_causes());
+}
+
+#[test]
+fn viewport_after_a_camera_move_snapshot() {
+    let mut h = mug_segmented();
+    let centre = h.state().viewport.rect.center();
+    h.hover_at(centre);
+    h.drag_at(centre);
+    h.step();
+    for k in 1..=4 {
+        h.hover_at(centre + egui::vec2(30.0 * k as f32, -8.0 * k as f32));
+        h.step();
+    }
+    // While the camera moves, the frame time is known and shown in the status bar.
+    let frame_ms = h.state().viewport.frame_time_ms().expect("a frame time");
+    assert!(frame_ms > 0.0 && frame_ms < 1000.0, "{frame_ms}");
+    h.drop_at(centre + egui::vec2(120.0, -32.0));
+    h.step();
+    std::thread::sleep(Duration::from_millis(200));
+    settle(&mut h);
+    h.get_by_label(&format!("frame {frame_ms:.0} ms"));
+    h.snapshot_options("mug_after_orbit", &snapshot_options());
 }

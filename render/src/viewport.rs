@@ -5,9 +5,15 @@
 //! when the colouring changes, [`ViewportRenderer::set_lines`] when the glyphs change.
 //!
 //! Each frame [`ViewportRenderer::prepare`] draws the scene with depth testing into the renderer's
-//! own offscreen colour and depth images (recording into the caller's command encoder), and
-//! [`ViewportRenderer::paint`] copies that image into the caller's render pass, whose viewport must
-//! be the widget's rectangle. Rendering offscreen keeps the renderer independent of whether the
+//! own offscreen colour and depth images (recording into the caller's command encoder): the lines
+//! (all in one instanced draw) and every point as a 1-pixel point, then a fullscreen fill pass
+//! (`shaders/viewport_fill.wgsl`) gives each pixel the nearest point within a disc of the point
+//! size, so a point costs one primitive whatever its size (on a software GPU a primitive's setup,
+//! not its pixels, is what a small splat costs). [`ViewportRenderer::paint`] copies the filled
+//! image into the caller's render pass, whose viewport must be the widget's rectangle.
+//!
+//! The points are stored in a seeded shuffled order, so that any prefix is a uniform subsample:
+//! [`ViewportFrame::point_budget`] draws only that many (level of detail while the camera moves). Rendering offscreen keeps the renderer independent of whether the
 //! caller's pass has a depth buffer (egui's pass often has none), and lets
 //! [`ViewportRenderer::read_rgba`] return exactly what the operator sees, for screenshots.
 //!
@@ -25,13 +31,18 @@ pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 const POINTS_WGSL: &str = include_str!("../../shaders/viewport_points.wgsl");
 const LINES_WGSL: &str = include_str!("../../shaders/viewport_lines.wgsl");
 const BLIT_WGSL: &str = include_str!("../../shaders/viewport_blit.wgsl");
+const FILL_WGSL: &str = include_str!("../../shaders/viewport_fill.wgsl");
 
 /// The WGSL sources of the viewport, by file name (for validation tests).
-pub const SHADERS: [(&str, &str); 3] = [
+pub const SHADERS: [(&str, &str); 4] = [
     ("viewport_points.wgsl", POINTS_WGSL),
     ("viewport_lines.wgsl", LINES_WGSL),
     ("viewport_blit.wgsl", BLIT_WGSL),
+    ("viewport_fill.wgsl", FILL_WGSL),
 ];
+
+/// Seed of the order in which points are stored (a prefix of it is a uniform subsample).
+const POINT_ORDER_SEED: u64 = 0x7a67_7261_7370;
 
 /// Where the viewport is painted: the caller's render pass attachments.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -72,6 +83,9 @@ pub struct ViewportFrame {
     pub pixels_per_point: f32,
     /// Background colour, RGBA in [0, 1] (display-encoded).
     pub background: [f32; 4],
+    /// Draw at most this many points, a seeded uniform subsample (e.g. while the camera moves);
+    /// `None` draws them all.
+    pub point_budget: Option<u32>,
 }
 
 /// An RGBA8 image read back from the viewport.
@@ -113,11 +127,22 @@ struct FrameUniform {
     line_scale: f32,
 }
 
+#[repr(C)]
+#[derive(Clone, Copy, Pod, Zeroable)]
+struct FillUniform {
+    radius_px: [u32; 4],
+    background: [f32; 4],
+}
+
 struct Offscreen {
     size: [u32; 2],
-    colour: wgpu::Texture,
-    colour_view: wgpu::TextureView,
+    /// Lines and 1-pixel points.
+    scene_view: wgpu::TextureView,
     depth_view: wgpu::TextureView,
+    /// The filled image that is painted and read back.
+    filled: wgpu::Texture,
+    filled_view: wgpu::TextureView,
+    fill_bind_group: wgpu::BindGroup,
     blit_bind_group: wgpu::BindGroup,
 }
 
@@ -126,13 +151,19 @@ pub struct ViewportRenderer {
     point_pipeline: wgpu::RenderPipeline,
     line_pipeline: wgpu::RenderPipeline,
     blit_pipeline: wgpu::RenderPipeline,
+    fill_pipeline: wgpu::RenderPipeline,
     frame_buffer: wgpu::Buffer,
     frame_bind_group: wgpu::BindGroup,
     blit_layout: wgpu::BindGroupLayout,
+    fill_layout: wgpu::BindGroupLayout,
+    fill_buffer: wgpu::Buffer,
     sampler: wgpu::Sampler,
     positions: Option<wgpu::Buffer>,
     colours: Option<wgpu::Buffer>,
     point_count: u32,
+    /// The stored order: `order[slot]` is the index of the point stored at `slot`.
+    order: Vec<u32>,
+    points_drawn: u32,
     lines: Option<wgpu::Buffer>,
     line_capacity: u64,
     line_count: u32,
@@ -176,6 +207,81 @@ impl ViewportRenderer {
                     count: None,
                 },
             ],
+        });
+        let fill_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("viewport fill"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 1,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Depth,
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 2,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+            ],
+        });
+        let fill_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("viewport fill"),
+            size: size_of::<FillUniform>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let fill_pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("viewport fill"),
+            bind_group_layouts: &[Some(&fill_layout)],
+            immediate_size: 0,
+        });
+        let fill_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("viewport_fill.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(FILL_WGSL.into()),
+        });
+        let fill_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("viewport fill"),
+            layout: Some(&fill_pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &fill_module,
+                entry_point: Some("vs_fill"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &fill_module,
+                entry_point: Some("fs_fill"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: OFFSCREEN_FORMAT,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
         });
         let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("viewport frame"),
@@ -249,17 +355,20 @@ impl ViewportRenderer {
                 buffers: &[
                     Some(wgpu::VertexBufferLayout {
                         array_stride: 12,
-                        step_mode: wgpu::VertexStepMode::Instance,
+                        step_mode: wgpu::VertexStepMode::Vertex,
                         attributes: &point_attributes,
                     }),
                     Some(wgpu::VertexBufferLayout {
                         array_stride: 4,
-                        step_mode: wgpu::VertexStepMode::Instance,
+                        step_mode: wgpu::VertexStepMode::Vertex,
                         attributes: &colour_attributes,
                     }),
                 ],
             },
-            primitive: strip,
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::PointList,
+                ..Default::default()
+            },
             depth_stencil: depth.clone(),
             multisample: wgpu::MultisampleState::default(),
             fragment: Some(wgpu::FragmentState {
@@ -349,13 +458,18 @@ impl ViewportRenderer {
             point_pipeline,
             line_pipeline,
             blit_pipeline,
+            fill_pipeline,
             frame_buffer,
             frame_bind_group,
             blit_layout,
+            fill_layout,
+            fill_buffer,
             sampler,
             positions: None,
             colours: None,
             point_count: 0,
+            order: Vec::new(),
+            points_drawn: 0,
             lines: None,
             line_capacity: 0,
             line_count: 0,
@@ -382,19 +496,24 @@ impl ViewportRenderer {
         if positions.is_empty() {
             self.positions = None;
             self.colours = None;
+            self.order.clear();
             return Ok(());
         }
+        self.order = shuffled_order(positions.len(), POINT_ORDER_SEED);
+        let stored: Vec<[f32; 3]> = self.order.iter().map(|&i| positions[i as usize]).collect();
+        let stored_colours: Vec<[u8; 4]> =
+            self.order.iter().map(|&i| colours[i as usize]).collect();
         self.positions = Some(
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("viewport positions"),
-                contents: bytemuck::cast_slice(positions),
+                contents: bytemuck::cast_slice(&stored),
                 usage: wgpu::BufferUsages::VERTEX,
             }),
         );
         self.colours = Some(
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("viewport colours"),
-                contents: bytemuck::cast_slice(colours),
+                contents: bytemuck::cast_slice(&stored_colours),
                 usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
             }),
         );
@@ -415,7 +534,8 @@ impl ViewportRenderer {
             });
         }
         if let Some(buffer) = &self.colours {
-            queue.write_buffer(buffer, 0, bytemuck::cast_slice(colours));
+            let stored: Vec<[u8; 4]> = self.order.iter().map(|&i| colours[i as usize]).collect();
+            queue.write_buffer(buffer, 0, bytemuck::cast_slice(&stored));
             self.uploads += 1;
         }
         Ok(())
@@ -449,6 +569,12 @@ impl ViewportRenderer {
         self.point_count
     }
 
+    /// Number of points drawn by the last [`Self::prepare`] (fewer than uploaded under a
+    /// [`ViewportFrame::point_budget`]).
+    pub fn points_drawn(&self) -> u32 {
+        self.points_drawn
+    }
+
     /// Number of line segments uploaded.
     pub fn line_count(&self) -> u32 {
         self.line_count
@@ -480,44 +606,78 @@ impl ViewportRenderer {
             line_scale: frame.pixels_per_point,
         };
         queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&uniform));
+        // A disc of the point size: radius r covers offsets with dx^2 + dy^2 <= r^2 + r.
+        let radius_px = ((frame.point_size * frame.pixels_per_point - 1.0) * 0.5)
+            .round()
+            .clamp(0.0, 16.0) as u32;
+        let drawn = frame
+            .point_budget
+            .map_or(self.point_count, |b| b.min(self.point_count));
+        self.points_drawn = drawn;
+        let fill = FillUniform {
+            radius_px: [radius_px, drawn, size[0], size[1]],
+            background: frame.background,
+        };
+        queue.write_buffer(&self.fill_buffer, 0, bytemuck::bytes_of(&fill));
         let Some(offscreen) = &self.offscreen else {
             return;
         };
-        let [r, g, b, a] = frame.background.map(f64::from);
+        let [r, g, b, _] = frame.background.map(f64::from);
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("viewport scene"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &offscreen.scene_view,
+                    resolve_target: None,
+                    depth_slice: None,
+                    ops: wgpu::Operations {
+                        // Alpha 0: not a point pixel.
+                        load: wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a: 0.0 }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &offscreen.depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                ..Default::default()
+            });
+            pass.set_bind_group(0, &self.frame_bind_group, &[]);
+            if let (Some(lines), true) = (&self.lines, self.line_count > 0) {
+                pass.set_pipeline(&self.line_pipeline);
+                let used = u64::from(self.line_count) * size_of::<LineSegment>() as u64;
+                pass.set_vertex_buffer(0, lines.slice(..used));
+                pass.draw(0..4, 0..self.line_count);
+            }
+            if let (Some(positions), Some(colours), true) =
+                (&self.positions, &self.colours, drawn > 0)
+            {
+                pass.set_pipeline(&self.point_pipeline);
+                pass.set_vertex_buffer(0, positions.slice(..u64::from(drawn) * 12));
+                pass.set_vertex_buffer(1, colours.slice(..u64::from(drawn) * 4));
+                pass.draw(0..drawn, 0..1);
+            }
+        }
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("viewport scene"),
+            label: Some("viewport fill"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &offscreen.colour_view,
+                view: &offscreen.filled_view,
                 resolve_target: None,
                 depth_slice: None,
                 ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a }),
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
                     store: wgpu::StoreOp::Store,
                 },
             })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &offscreen.depth_view,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Discard,
-                }),
-                stencil_ops: None,
-            }),
             ..Default::default()
         });
-        pass.set_bind_group(0, &self.frame_bind_group, &[]);
-        if let (Some(lines), true) = (&self.lines, self.line_count > 0) {
-            pass.set_pipeline(&self.line_pipeline);
-            let used = u64::from(self.line_count) * size_of::<LineSegment>() as u64;
-            pass.set_vertex_buffer(0, lines.slice(..used));
-            pass.draw(0..4, 0..self.line_count);
-        }
-        if let (Some(positions), Some(colours)) = (&self.positions, &self.colours) {
-            pass.set_pipeline(&self.point_pipeline);
-            pass.set_vertex_buffer(0, positions.slice(..));
-            pass.set_vertex_buffer(1, colours.slice(..));
-            pass.draw(0..4, 0..self.point_count);
-        }
+        pass.set_pipeline(&self.fill_pipeline);
+        pass.set_bind_group(0, &offscreen.fill_bind_group, &[]);
+        pass.draw(0..3, 0..1);
     }
 
     /// Copies the frame drawn by [`Self::prepare`] into `render_pass`, whose viewport must be set
@@ -537,7 +697,7 @@ impl ViewportRenderer {
         queue: &wgpu::Queue,
     ) -> Result<ViewportImage, ViewportError> {
         let offscreen = self.offscreen.as_ref().ok_or(ViewportError::NotDrawn)?;
-        read_texture_rgba8(device, queue, &offscreen.colour)
+        read_texture_rgba8(device, queue, &offscreen.filled)
     }
 
     fn create_offscreen(&self, device: &wgpu::Device, size: [u32; 2]) -> Offscreen {
@@ -546,37 +706,55 @@ impl ViewportRenderer {
             height: size[1],
             depth_or_array_layers: 1,
         };
-        let colour = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("viewport colour"),
-            size: extent,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: OFFSCREEN_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
-        let depth = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("viewport depth"),
-            size: extent,
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: DEPTH_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        });
-        let colour_view = colour.create_view(&wgpu::TextureViewDescriptor::default());
+        let texture = |label, format, usage| {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: extent,
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let drawn_and_read =
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
+        let scene = texture("viewport scene", OFFSCREEN_FORMAT, drawn_and_read);
+        let depth = texture("viewport depth", DEPTH_FORMAT, drawn_and_read);
+        let filled = texture(
+            "viewport colour",
+            OFFSCREEN_FORMAT,
+            drawn_and_read | wgpu::TextureUsages::COPY_SRC,
+        );
+        let scene_view = scene.create_view(&wgpu::TextureViewDescriptor::default());
         let depth_view = depth.create_view(&wgpu::TextureViewDescriptor::default());
+        let filled_view = filled.create_view(&wgpu::TextureViewDescriptor::default());
+        let fill_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("viewport fill"),
+            layout: &self.fill_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&scene_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&depth_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: self.fill_buffer.as_entire_binding(),
+                },
+            ],
+        });
         let blit_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("viewport blit"),
             layout: &self.blit_layout,
             entries: &[
                 wgpu::BindGroupEntry {
                     binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&colour_view),
+                    resource: wgpu::BindingResource::TextureView(&filled_view),
                 },
                 wgpu::BindGroupEntry {
                     binding: 1,
@@ -586,12 +764,32 @@ impl ViewportRenderer {
         });
         Offscreen {
             size,
-            colour,
-            colour_view,
+            scene_view,
             depth_view,
+            filled,
+            filled_view,
+            fill_bind_group,
             blit_bind_group,
         }
     }
+}
+
+/// `0..n` in a seeded random order (Fisher-Yates with SplitMix64).
+fn shuffled_order(n: usize, seed: u64) -> Vec<u32> {
+    let mut state = seed;
+    let mut next = move || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    for i in (1..n).rev() {
+        let j = (next() % (i as u64 + 1)) as usize;
+        order.swap(i, j);
+    }
+    order
 }
 
 /// Reads an RGBA8 texture back into memory (blocking).
@@ -681,5 +879,19 @@ mod tests {
     fn line_segment_layout_matches_the_shader() {
         assert_eq!(size_of::<LineSegment>(), 32);
         assert_eq!(size_of::<FrameUniform>(), 80);
+        assert_eq!(size_of::<FillUniform>(), 32);
+    }
+
+    #[test]
+    fn the_stored_order_is_a_seeded_permutation() {
+        let order = shuffled_order(1000, POINT_ORDER_SEED);
+        let mut sorted = order.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..1000).collect::<Vec<u32>>());
+        assert_eq!(order, shuffled_order(1000, POINT_ORDER_SEED));
+        assert_ne!(order[..10], sorted[..10]);
+        // A prefix is spread over the whole range, not clustered at its start.
+        let prefix_mean = order[..100].iter().map(|&i| f64::from(i)).sum::<f64>() / 100.0;
+        assert!((prefix_mean - 500.0).abs() < 100.0, "{prefix_mean}");
     }
 }

@@ -75,6 +75,8 @@ pub struct ViewportCallback {
     pub point_size: f32,
     /// Background colour (display-encoded RGBA in [0, 1]).
     pub background: [f32; 4],
+    /// Draw at most this many points (a seeded uniform subsample), e.g. while the camera moves.
+    pub point_budget: Option<u32>,
 }
 
 impl egui_wgpu::CallbackTrait for ViewportCallback {
@@ -129,6 +131,7 @@ impl egui_wgpu::CallbackTrait for ViewportCallback {
                 point_size: self.point_size,
                 pixels_per_point: ppp,
                 background: self.background,
+                point_budget: self.point_budget,
             },
         );
         Vec::new()

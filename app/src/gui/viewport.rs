@@ -109,7 +109,20 @@ pub struct ViewportState {
     pub first_coloured_frame: Option<std::time::Instant>,
     /// Where the viewport was drawn last frame (logical points).
     pub rect: egui::Rect,
+    /// The camera of the last frame, to tell a moving camera.
+    last_clip_from_world: Option<nalgebra::Matrix4<f32>>,
+    /// When the last frame was shown.
+    last_frame: Option<std::time::Instant>,
+    /// The time between the last two frames while the camera moved.
+    frame_time: Option<std::time::Duration>,
 }
+
+/// Points drawn while the camera moves (a seeded uniform subsample; all of them once it stops).
+pub const MOVING_POINT_BUDGET: u32 = 250_000;
+
+/// After a frame with a moving camera, the next frame comes at most this late, so that the full
+/// detail is drawn once the camera stops (and then nothing more is drawn until something changes).
+const REFINE_AFTER: std::time::Duration = std::time::Duration::from_millis(120);
 
 impl Default for ViewportState {
     fn default() -> Self {
@@ -129,6 +142,9 @@ impl Default for ViewportState {
             next_version: 1,
             first_coloured_frame: None,
             rect: egui::Rect::NOTHING,
+            last_clip_from_world: None,
+            last_frame: None,
+            frame_time: None,
         }
     }
 }
@@ -156,6 +172,12 @@ impl ViewportState {
         if document.pca.is_some() {
             self.camera.look_from(&Vector3::new(-1.0, -1.4, 0.9));
         }
+    }
+
+    /// The time between the last two frames drawn while the camera moved, in milliseconds (what
+    /// the operator feels while orbiting); `None` before the camera has moved.
+    pub fn frame_time_ms(&self) -> Option<f64> {
+        self.frame_time.map(|t| t.as_secs_f64() * 1e3)
     }
 
     /// Marks colours and lines for recomputation (after any change of the document or style).
@@ -321,16 +343,33 @@ impl ViewportState {
             Tool::Navigate => {}
         }
 
-        // The scene.
+        // The scene: a subsample while the camera moves, all points once it stops.
+        let clip_now = self.camera.clip_from_world(aspect);
+        let moving = self
+            .last_clip_from_world
+            .is_some_and(|previous| previous != clip_now);
+        let now = std::time::Instant::now();
+        if moving
+            && let Some(last) = self.last_frame
+            && now - last < std::time::Duration::from_secs(1)
+        {
+            self.frame_time = Some(now - last);
+        }
+        self.last_frame = Some(now);
+        self.last_clip_from_world = Some(clip_now);
+        if moving {
+            ui.ctx().request_repaint_after(REFINE_AFTER);
+        }
         let bg = [0.12, 0.12, 0.14, 1.0];
         ui.painter().add(egui_wgpu::Callback::new_paint_callback(
             rect,
             ViewportCallback {
                 scene: self.scene.clone(),
-                clip_from_world: column_major(&clip_from_world),
+                clip_from_world: column_major(&clip_now),
                 size_points: [rect.width(), rect.height()],
                 point_size: self.style.point_size,
                 background: bg,
+                point_budget: moving.then_some(MOVING_POINT_BUDGET),
             },
         ));
         if !self.scene.positions.is_empty()

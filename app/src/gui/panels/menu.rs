@@ -95,6 +95,9 @@ impl GuiApp {
                 .map(|j| {
                     (
                         j.name.clone(),
+            if let Some(ms) = self.viewport.frame_time_ms() {
+                ui.label(format!("frame {ms:.0} ms"));
+            }
                         j.started.elapsed().as_secs_f64(),
                         j.progress.lock().ok().and_then(|p| *p),
                     )
