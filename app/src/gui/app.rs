@@ -3,19 +3,68 @@
 use super::callback;
 use super::document::{Document, ObjectSource};
 use super::edits::VocabEdit;
-use super::pipeline_jobs::{self, BundledObject, JobOutput, Jobs, QdProgress};
+use super::panels::file_picker::{FilePicker, PickPurpose};
+use super::pipeline_jobs::{self, BundledObject, JobOutput, Jobs, LoadedArchive, QdProgress};
 use super::project_file::{self, ProjectFile};
 use super::viewport::{Selection, ViewportState};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
-use tagrasp_pipeline::{PcaFrame, TaskParts};
+use tagrasp_pipeline::views::ViewKind;
+use tagrasp_pipeline::{Archive, PcaFrame, TaskParts};
+
+/// Which file dialogs the window uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FileDialogs {
+    /// The system's dialog (the desktop portal on Linux); the in-window picker where it does not
+    /// open.
+    #[default]
+    Native,
+    /// Always the in-window picker.
+    InWindow,
+}
+
+/// The keyboard shortcuts, shown in the menus (Cmd instead of Ctrl on macOS).
+pub mod shortcuts {
+    use egui::{Key, KeyboardShortcut, Modifiers};
+
+    /// Open an object, archive or project.
+    pub const OPEN: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::O);
+    /// Save the project.
+    pub const SAVE: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::S);
+    /// Export the ranking (or the segmentation) into the export folder.
+    pub const EXPORT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::E);
+    /// Undo a vocabulary edit.
+    pub const UNDO: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Z);
+    /// Redo it.
+    pub const REDO: KeyboardShortcut =
+        KeyboardShortcut::new(Modifiers::COMMAND.plus(Modifiers::SHIFT), Key::Z);
+    /// Redo, the other way.
+    pub const REDO_Y: KeyboardShortcut = KeyboardShortcut::new(Modifiers::COMMAND, Key::Y);
+    /// Frame the object.
+    pub const FIT: KeyboardShortcut = KeyboardShortcut::new(Modifiers::NONE, Key::F);
+    /// The six principal-axis views, in `ViewKind::ALL`'s order.
+    pub const VIEWS: [KeyboardShortcut; 6] = [
+        KeyboardShortcut::new(Modifiers::NONE, Key::Num1),
+        KeyboardShortcut::new(Modifiers::NONE, Key::Num2),
+        KeyboardShortcut::new(Modifiers::NONE, Key::Num3),
+        KeyboardShortcut::new(Modifiers::NONE, Key::Num4),
+        KeyboardShortcut::new(Modifiers::NONE, Key::Num5),
+        KeyboardShortcut::new(Modifiers::NONE, Key::Num6),
+    ];
+}
 
 /// How the window was asked to start.
 #[derive(Clone, Debug, Default)]
 pub struct GuiOptions {
     /// A bundled object to open.
     pub object: Option<String>,
+    /// The task to rank the object's archive for (else a bundled object's first task).
+    pub task: Option<String>,
+    /// An archive to open with the object (else a bundled object's bundled archive).
+    pub archive: Option<PathBuf>,
+    /// Which file dialogs to use.
+    pub file_dialogs: FileDialogs,
     /// A project file to open.
     pub project: Option<PathBuf>,
     /// Save a screenshot of the window here once the object is shown.
@@ -104,6 +153,16 @@ pub struct GuiApp {
     screenshot_requested: bool,
     allow_close: bool,
     title: String,
+    pending_task: Option<String>,
+    pending_archive: Option<PathBuf>,
+    pending_fit: bool,
+    archive_generation: u64,
+    /// Time from asking to open the object to the first frame that shows ranked grasps.
+    pub open_to_ranked_frame: Option<Duration>,
+    /// The in-window file picker, while open.
+    pub file_picker: Option<FilePicker>,
+    /// Which file dialogs are used now (the in-window picker once the system's did not open).
+    pub file_dialogs: FileDialogs,
 }
 
 impl GuiApp {
@@ -145,6 +204,13 @@ impl GuiApp {
             project_path: None,
             render_state: None,
             pending_project: None,
+            pending_task: options.task.clone(),
+            pending_archive: options.archive.clone(),
+            pending_fit: false,
+            archive_generation: 0,
+            open_to_ranked_frame: None,
+            file_picker: None,
+            file_dialogs: options.file_dialogs,
             options,
             opened_at: None,
             open_to_first_frame: None,
@@ -188,17 +254,32 @@ impl GuiApp {
         self.open_object(ObjectSource::File { path, name, unit });
     }
 
-    /// Opens an object in the background.
+    /// Opens an object in the background, with its archive: the one given on the command line
+    /// for the first object, else a bundled object's bundled archive (none for a project, which
+    /// names its own).
     pub fn open_object(&mut self, source: ObjectSource) {
         self.opened_at = Some(Instant::now());
         self.open_to_first_frame = None;
+        self.open_to_ranked_frame = None;
         let name = format!("opening {}", source.name());
+        let given_archive = self.pending_archive.take();
+        let bundled_archive = self.pending_project.is_none();
         self.jobs.spawn(name, move |_| {
             let (object, tasks) = pipeline_jobs::load_object(&source)?;
+            let archive = match (&given_archive, &source) {
+                (Some(path), _) => Some(pipeline_jobs::load_archive_for(path)),
+                (None, ObjectSource::Bundled(_)) if bundled_archive => {
+                    pipeline_jobs::bundled_archive_path(&object.name)
+                        .map(|p| pipeline_jobs::load_archive_for(&p))
+                }
+                _ => None,
+            }
+            .map(Box::new);
             Ok(JobOutput::ObjectLoaded {
                 source,
                 object,
                 tasks,
+                archive,
             })
         });
     }
@@ -208,10 +289,33 @@ impl GuiApp {
         match ProjectFile::load(path) {
             Ok(project) => {
                 self.project_path = Some(path.to_path_buf());
-                self.open_object(project.object.clone());
+                let object = project.object.clone();
                 self.pending_project = Some(project);
+                self.open_object(object);
             }
             Err(err) => self.error(format!("{err:#}")),
+        }
+    }
+
+    /// Opens a `.json` file: a project or an archive, by its `format` key.
+    pub fn open_json(&mut self, path: &Path) {
+        match pipeline_jobs::json_kind(path) {
+            Ok(pipeline_jobs::JsonKind::Project) => self.open_project(path),
+            Ok(pipeline_jobs::JsonKind::Archive) => self.open_archive(path),
+            Err(err) => self.error(format!("{err:#}")),
+        }
+    }
+
+    /// Opens any file the window knows: a `.json` project or archive, else a mesh or cloud.
+    pub fn open_path(&mut self, path: PathBuf) {
+        let is_json = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        if is_json {
+            self.open_json(&path);
+        } else {
+            let name = object_name_from_path(&path);
+            self.open_object_file(path, name);
         }
     }
 
@@ -283,6 +387,12 @@ impl GuiApp {
         self.document.task.clone_from(&task);
         self.panels.task_text.clone_from(&task);
         self.document.dirty = true;
+        self.reason_task();
+    }
+
+    /// Asks the reasoner (in the background) for the document's task's L_grasp and L_task.
+    fn reason_task(&mut self) {
+        let task = self.document.task.clone();
         let (Some(object), Some(vocabulary)) = (
             self.document.object.clone(),
             self.document.vocabulary.clone(),
@@ -312,6 +422,10 @@ impl GuiApp {
 
     /// Recomputes the ranking (cheap: on the UI thread) and the viewport's colours and glyphs.
     pub fn rerank(&mut self) {
+        let grasps = self.document.archive.as_ref().map_or(0, |a| a.grasps.len());
+        if self.viewport.focused_grasp.is_some_and(|i| i >= grasps) {
+            self.viewport.focused_grasp = None;
+        }
         match pipeline_jobs::rank(&self.document) {
             Ok(ranking) => self.document.ranking = ranking,
             Err(err) => {
@@ -324,7 +438,16 @@ impl GuiApp {
 
     /// Opens an `archive.json` and ranks it for the current task.
     pub fn open_archive(&mut self, path: &Path) {
-        match pipeline_jobs::load_archive(path) {
+        if self.take_archive(pipeline_jobs::load_archive_for(path)) {
+            self.document.dirty = true;
+        }
+    }
+
+    /// Installs an archive read from a file (checked against the object; a misfit is shown,
+    /// not refused); returns whether it was installed.
+    fn take_archive(&mut self, loaded: LoadedArchive) -> bool {
+        let LoadedArchive { path, archive } = loaded;
+        match archive {
             Ok(archive) => {
                 let mismatch = self
                     .document
@@ -341,12 +464,50 @@ impl GuiApp {
                         archive.object
                     )),
                 }
-                self.document.archive = Some(archive);
-                self.document.archive_path = Some(path.to_path_buf());
-                self.document.dirty = true;
-                self.rerank();
+                self.set_archive(archive, Some(path));
+                true
             }
-            Err(err) => self.error(format!("{err:#}")),
+            Err(err) => {
+                self.error(err);
+                false
+            }
+        }
+    }
+
+    /// Replaces the archive: the plan and the focused grasp, which name grasps of the old one,
+    /// are cleared, and the new archive is ranked.
+    pub fn set_archive(&mut self, archive: Archive, path: Option<PathBuf>) {
+        self.document.archive = Some(archive);
+        self.document.archive_path = path;
+        self.archive_generation += 1;
+        self.clear_plan();
+        self.rerank();
+    }
+
+    /// Drops the plan and the grasp focused in the list.
+    pub fn clear_plan(&mut self) {
+        self.document.plan = None;
+        self.document.plan_time_s = 0.0;
+        self.panels.plan_playing = false;
+        self.viewport.focused_grasp = None;
+        self.viewport.invalidate();
+    }
+
+    /// The rank of the archive's grasp `archive_index` in the ranking (0 = g*).
+    pub fn rank_of(&self, archive_index: usize) -> Option<usize> {
+        self.document
+            .ranking
+            .iter()
+            .position(|r| r.archive_index == archive_index)
+    }
+
+    /// How the window names the archive's grasp `archive_index`: by its rank ("g*",
+    /// "grasp #3"), or "an unranked grasp".
+    pub fn grasp_name(&self, archive_index: usize) -> String {
+        match self.rank_of(archive_index) {
+            Some(0) => "g*".to_owned(),
+            Some(r) => format!("grasp #{}", r + 1),
+            None => "an unranked grasp".to_owned(),
         }
     }
 
@@ -374,7 +535,7 @@ impl GuiApp {
             ..Default::default()
         });
         self.jobs.spawn("QD generation", move |handle| {
-            let report = |p: QdProgress, a: Option<&tagrasp_pipeline::Archive>| {
+            let report = |p: QdProgress, a: Option<&Archive>| {
                 handle.set_progress(p.evaluations as f32 / p.budget.max(1) as f32);
                 handle.send(JobOutput::QdProgress(p, a.cloned()));
             };
@@ -414,7 +575,23 @@ impl GuiApp {
                 source,
                 object,
                 tasks,
+                archive,
             } => {
+                self.jobs.cancel("QD");
+                self.clear_plan();
+                self.panels.renaming = None;
+                self.panels.merge_selection.clear();
+                self.panels.paint_target = None;
+                self.panels.qd_progress = None;
+                if self.pending_project.is_none() {
+                    let task = self
+                        .pending_task
+                        .take()
+                        .or_else(|| tasks.first().cloned())
+                        .unwrap_or_else(|| self.document.task.clone());
+                    self.document.task.clone_from(&task);
+                    self.panels.task_text = task;
+                }
                 let doc = &mut self.document;
                 doc.pca = PcaFrame::from_points(&object.points);
                 doc.source = Some(source);
@@ -430,6 +607,12 @@ impl GuiApp {
                 doc.dirty = false;
                 doc.object = Some(object.clone());
                 self.viewport.set_object(&self.document);
+                self.pending_fit = true;
+                self.archive_generation += 1;
+                if let Some(loaded) = archive {
+                    self.take_archive(*loaded);
+                }
+                self.document.dirty = false;
                 let object_name = object.name.clone();
                 self.jobs
                     .spawn(format!("segmenting {object_name}"), move |_| {
@@ -452,8 +635,7 @@ impl GuiApp {
                 if let Some(project) = self.pending_project.take() {
                     self.restore(project);
                 } else if !self.document.task.is_empty() {
-                    let task = self.document.task.clone();
-                    self.apply_task(&task);
+                    self.reason_task();
                 }
                 self.rerank();
             }
@@ -472,26 +654,38 @@ impl GuiApp {
             JobOutput::QdProgress(progress, archive) => {
                 self.panels.qd_progress = Some(progress);
                 if let Some(archive) = archive {
-                    self.document.archive = Some(archive);
-                    self.rerank();
+                    self.set_archive(archive, None);
                 }
             }
             JobOutput::QdDone(archive) => {
+                if archive.object != self.document.object_name() {
+                    self.notice(format!(
+                        "QD on {:?} ended after {:?} was opened: its archive is dropped",
+                        archive.object,
+                        self.document.object_name()
+                    ));
+                    return;
+                }
                 self.notice(format!(
                     "QD: {} grasps from {} evaluations",
                     archive.grasps.len(),
                     archive.evaluations
                 ));
-                self.document.archive = Some(archive);
+                self.set_archive(archive, None);
                 self.document.dirty = true;
-                self.rerank();
             }
             JobOutput::Planned {
+                generation,
                 archive_index,
                 plan,
             } => {
+                if generation != self.archive_generation {
+                    self.notice("a plan for the previous archive arrived: dropped");
+                    return;
+                }
                 self.notice(format!(
-                    "planned grasp {archive_index}: {:.1} s, {} waypoints",
+                    "planned {}: {:.1} s, {} waypoints",
+                    self.grasp_name(archive_index),
                     pipeline_jobs::plan_duration_s(&plan),
                     plan.waypoints.len()
                 ));
@@ -516,14 +710,16 @@ impl GuiApp {
             self.error("no such grasp to plan");
             return;
         };
-        self.jobs
-            .spawn(format!("planning grasp {archive_index}"), move |_| {
-                let plan = pipeline_jobs::plan(&object, &archive, archive_index)?;
-                Ok(JobOutput::Planned {
-                    archive_index,
-                    plan: Box::new(plan),
-                })
-            });
+        let generation = self.archive_generation;
+        let name = self.grasp_name(archive_index);
+        self.jobs.spawn(format!("planning {name}"), move |_| {
+            let plan = pipeline_jobs::plan(&object, &archive, archive_index)?;
+            Ok(JobOutput::Planned {
+                generation,
+                archive_index,
+                plan: Box::new(plan),
+            })
+        });
     }
 
     /// Moves the plan's playback to `t_s` (clamped to the plan).
@@ -571,7 +767,6 @@ impl GuiApp {
         self.panels.task_text = project.task;
         self.document.task_parts = project.task_parts;
         self.document.gains = project.gains;
-        self.document.archive_path = None;
         if let Some(path) = project.archive_path {
             self.open_archive(&path);
         }
@@ -665,12 +860,30 @@ impl GuiApp {
             });
         egui::CentralPanel::default().show(ui, |ui| {
             self.viewport_toolbar(ui);
+            let available = ui.available_size();
+            if self.pending_fit && available.x > 1.0 && available.y > 1.0 {
+                self.pending_fit = false;
+                self.fit_view_with_aspect(available.x / available.y);
+            }
             if let Some(selection) = self.viewport.show(ui, &self.document) {
                 self.apply_selection(selection);
             }
+            self.legend(ui, self.viewport.rect);
         });
         if self.panels.confirm_close {
             self.close_dialog(&ctx);
+        }
+        self.file_picker_window(&ctx);
+        if let Some(opened) = self.opened_at
+            && self.open_to_ranked_frame.is_none()
+            && !self.document.ranking.is_empty()
+        {
+            let elapsed = opened.elapsed();
+            self.open_to_ranked_frame = Some(elapsed);
+            tracing::info!(
+                ms = elapsed.as_secs_f64() * 1e3,
+                "open to first frame with ranked grasps"
+            );
         }
 
         if let (Some(opened), Some(first)) = (self.opened_at, self.viewport.first_coloured_frame)
@@ -699,30 +912,148 @@ impl GuiApp {
         for file in dropped {
             let path = file.path().to_path_buf();
             if !path.as_os_str().is_empty() {
-                let name = object_name_from_path(&path);
-                self.open_object_file(path, name);
+                self.open_path(path);
             }
         }
     }
 
     fn handle_shortcuts(&mut self, ctx: &egui::Context) {
-        if ctx.memory(|m| m.focused().is_some()) {
+        if ctx.memory(|m| m.focused().is_some()) || self.file_picker.is_some() {
             return;
         }
-        let (undo, redo) = ctx.input_mut(|i| {
-            let redo = i.consume_key(
-                egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
-                egui::Key::Z,
-            ) || i.consume_key(egui::Modifiers::COMMAND, egui::Key::Y);
-            let undo = i.consume_key(egui::Modifiers::COMMAND, egui::Key::Z);
-            (undo, redo)
-        });
+        let pressed = |s: &egui::KeyboardShortcut| ctx.input_mut(|i| i.consume_shortcut(s));
+        // The longer shortcut first: Ctrl+Shift+Z also matches Ctrl+Z.
+        let redo = pressed(&shortcuts::REDO) || pressed(&shortcuts::REDO_Y);
+        let undo = pressed(&shortcuts::UNDO);
+        let open = pressed(&shortcuts::OPEN);
+        let save = pressed(&shortcuts::SAVE);
+        let export = pressed(&shortcuts::EXPORT);
+        let fit = pressed(&shortcuts::FIT);
+        let view = shortcuts::VIEWS
+            .iter()
+            .position(pressed)
+            .map(|k| ViewKind::ALL[k]);
         if undo {
             self.undo();
         }
         if redo {
             self.redo();
         }
+        if open {
+            self.pick(PickPurpose::Open);
+        }
+        if save {
+            self.save_project_or_pick();
+        }
+        if export {
+            self.export_now();
+        }
+        if fit {
+            self.fit_view();
+        }
+        if let Some(kind) = view {
+            self.standard_view(kind);
+        }
+    }
+
+    /// Saves the project where it was saved last, else asks where.
+    pub fn save_project_or_pick(&mut self) {
+        match self.project_path.clone() {
+            Some(path) => {
+                if let Err(err) = self.save_project(&path) {
+                    self.error(format!("{err:#}"));
+                }
+            }
+            None => self.pick(PickPurpose::SaveProject),
+        }
+    }
+
+    /// Exports into the export panel's folder: the ranking when there is one, else the
+    /// segmentation.
+    pub fn export_now(&mut self) {
+        let dir = PathBuf::from(self.panels.export_dir.trim());
+        let result = if self.document.ranking.is_empty() {
+            self.export_segmentation(&dir)
+        } else {
+            self.export_ranking(&dir)
+        };
+        match result {
+            Ok(files) => self.notice(format!("wrote {files}")),
+            Err(err) => self.error(format!("{err:#}")),
+        }
+    }
+
+    /// What Fit frames: the object's points, and the arm's bodies while a plan is shown.
+    fn framed_points(&self) -> Vec<nalgebra::Point3<f32>> {
+        let mut points = self
+            .document
+            .object
+            .as_ref()
+            .map(|o| o.points.clone())
+            .unwrap_or_default();
+        if let Some(plan) = &self.document.plan {
+            use tagrasp_pipeline::plan::ShapeSpec;
+            for (pose, shape) in pipeline_jobs::arm_shapes_at(plan, self.document.plan_time_s) {
+                match shape {
+                    ShapeSpec::Capsule { a, b, radius } => {
+                        for end in [a, b] {
+                            let c = pose * nalgebra::Point3::from(end);
+                            for k in 0..3 {
+                                let r = nalgebra::Vector3::ith(k, radius);
+                                points.extend([c + r, c - r]);
+                            }
+                        }
+                    }
+                    ShapeSpec::Cuboid {
+                        center,
+                        half_extents,
+                    } => {
+                        for i in 0..8 {
+                            let sign = |bit: usize| if i & bit != 0 { 1.0 } else { -1.0 };
+                            let corner = nalgebra::Vector3::new(
+                                sign(1) * half_extents[0],
+                                sign(2) * half_extents[1],
+                                sign(4) * half_extents[2],
+                            );
+                            points.push(pose * (nalgebra::Point3::from(center) + corner));
+                        }
+                    }
+                }
+            }
+        }
+        points
+    }
+
+    /// The viewport's width / height (last frame's; 1 before the first).
+    fn viewport_aspect(&self) -> f32 {
+        let r = self.viewport.rect;
+        if r.width() > 1.0 && r.height() > 1.0 {
+            r.width() / r.height()
+        } else {
+            1.0
+        }
+    }
+
+    /// Frames the object (and the arm while a plan is shown) from the current direction.
+    pub fn fit_view(&mut self) {
+        self.fit_view_with_aspect(self.viewport_aspect());
+    }
+
+    fn fit_view_with_aspect(&mut self, aspect: f32) {
+        let points = self.framed_points();
+        self.viewport.camera.frame_points(&points, aspect);
+    }
+
+    /// Looks along a principal axis as the paper's view `kind` does, and frames the object.
+    pub fn standard_view(&mut self, kind: ViewKind) {
+        let Some(pca) = self.document.pca else {
+            return;
+        };
+        let points = self.framed_points();
+        let aspect = self.viewport_aspect();
+        self.viewport
+            .camera
+            .principal_view(kind, &pca, &points, aspect);
     }
 
     fn handle_close(&mut self, ctx: &egui::Context) {

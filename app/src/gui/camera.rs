@@ -1,13 +1,20 @@
-//! The viewport's orbit camera: a target point, a direction and a distance, perspective.
+//! The viewport's orbit camera: a target point, a direction, a roll and a distance,
+//! perspective; framing a set of points from the current direction, and the paper's
+//! principal-axis views.
 
-use nalgebra::{Isometry3, Matrix4, Point3, Vector3};
+use nalgebra::{Isometry3, Matrix4, Point3, Rotation3, Vector3};
+use tagrasp_pipeline::PcaFrame;
+use tagrasp_pipeline::views::ViewKind;
 
 /// Vertical field of view of the viewport (radians).
 const FOV_Y: f32 = 35.0 * std::f32::consts::PI / 180.0;
 /// Pitch is kept this far from the poles so that "up" (+z) stays defined.
 const MAX_PITCH: f32 = 89.0 * std::f32::consts::PI / 180.0;
 
-/// An orbit camera around `target` in the object's frame, with +z up.
+/// Share of the view's half-size that [`OrbitCamera::frame_points`] fills: a 10 % margin.
+pub const FRAME_FILL: f32 = 0.9;
+
+/// An orbit camera around `target` in the object's frame, with +z up unless rolled.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OrbitCamera {
     /// The point looked at (object frame, m).
@@ -16,6 +23,8 @@ pub struct OrbitCamera {
     pub yaw: f32,
     /// Elevation of the eye above the xy plane (rad).
     pub pitch: f32,
+    /// Rotation of the image about the line of sight (rad, counter-clockwise; 0 = +z up).
+    pub roll: f32,
     /// Distance from the eye to the target (m).
     pub distance: f32,
 }
@@ -26,6 +35,7 @@ impl Default for OrbitCamera {
             target: Point3::origin(),
             yaw: -60f32.to_radians(),
             pitch: 25f32.to_radians(),
+            roll: 0.0,
             distance: 0.5,
         }
     }
@@ -59,8 +69,10 @@ impl OrbitCamera {
         self.distance = (radius.max(1e-3) / (FOV_Y * 0.5).sin()) * 1.05;
     }
 
-    /// Rotates by a drag of (dx, dy) logical points.
+    /// Rotates by a drag of (dx, dy) logical points (on screen, whatever the roll).
     pub fn orbit(&mut self, dx: f32, dy: f32) {
+        let (s, c) = self.roll.sin_cos();
+        let (dx, dy) = (dx * c - dy * s, dx * s + dy * c);
         self.yaw -= dx * 0.01;
         self.pitch = (self.pitch + dy * 0.01).clamp(-MAX_PITCH, MAX_PITCH);
     }
@@ -82,12 +94,93 @@ impl OrbitCamera {
 
     /// The world-to-camera transform (camera looks along -z, y up).
     pub fn view_from_world(&self) -> Isometry3<f32> {
+        let roll = Rotation3::from_axis_angle(&Vector3::z_axis(), self.roll);
+        nalgebra::UnitQuaternion::from(roll) * self.unrolled_view_from_world()
+    }
+
+    fn unrolled_view_from_world(&self) -> Isometry3<f32> {
         let up = if self.eye_direction().z.abs() > 0.999 {
             Vector3::y()
         } else {
             Vector3::z()
         };
         Isometry3::look_at_rh(&self.eye(), &self.target, &up)
+    }
+
+    /// The image's right and up directions and the eye direction, in the object frame.
+    pub fn axes(&self) -> [Vector3<f32>; 3] {
+        let world_from_view = self.view_from_world().inverse();
+        [
+            world_from_view * Vector3::x(),
+            world_from_view * Vector3::y(),
+            world_from_view * Vector3::z(),
+        ]
+    }
+
+    /// Rolls the image about the line of sight so that `up` (object frame) points up on screen
+    /// (as far as it is across the line of sight).
+    pub fn roll_to_up(&mut self, up: &Vector3<f32>) {
+        let base = self.unrolled_view_from_world();
+        let u = base * up;
+        if u.x.hypot(u.y) > 1e-6 {
+            self.roll = u.x.atan2(u.y);
+        }
+    }
+
+    /// Keeps the direction, roll and aspect, and sets the target and distance so that every
+    /// point lies inside [`FRAME_FILL`] of a view `aspect` = width / height wide; centred on the
+    /// points' extent across the line of sight. Nothing changes without points.
+    pub fn frame_points<'a>(
+        &mut self,
+        points: impl IntoIterator<Item = &'a Point3<f32>>,
+        aspect: f32,
+    ) {
+        let [right, up, back] = self.axes();
+        let mut lo = Vector3::repeat(f32::INFINITY);
+        let mut hi = Vector3::repeat(f32::NEG_INFINITY);
+        let coords: Vec<Vector3<f32>> = points
+            .into_iter()
+            .map(|p| Vector3::new(p.coords.dot(&right), p.coords.dot(&up), p.coords.dot(&back)))
+            .filter(|c| c.iter().all(|v| v.is_finite()))
+            .collect();
+        if coords.is_empty() {
+            return;
+        }
+        for c in &coords {
+            lo = lo.inf(c);
+            hi = hi.sup(c);
+        }
+        let centre = (lo + hi) * 0.5;
+        let tan_v = (FOV_Y * 0.5).tan() * FRAME_FILL;
+        let tan_h = tan_v * aspect.clamp(0.05, 20.0);
+        let extent = (hi - lo).norm().max(1e-3);
+        let mut distance = extent * 0.05;
+        for c in &coords {
+            let d = c - centre;
+            distance = distance
+                .max(d.z + d.x.abs() / tan_h)
+                .max(d.z + d.y.abs() / tan_v)
+                .max(d.z * 1.05 + extent * 0.02);
+        }
+        self.target = Point3::from(right * centre.x + up * centre.y + back * centre.z);
+        self.distance = distance.clamp(1e-3, 1e3);
+    }
+
+    /// Looks at the object as the paper's principal-axis view `kind` does (the pipeline's
+    /// `views` table: the same line of sight and image up), then frames `points`.
+    pub fn principal_view<'a>(
+        &mut self,
+        kind: ViewKind,
+        pca: &PcaFrame,
+        points: impl IntoIterator<Item = &'a Point3<f32>>,
+        aspect: f32,
+    ) {
+        let in_world = |v: &Vector3<f32>| pca.axis(0) * v.x + pca.axis(1) * v.y + pca.axis(2) * v.z;
+        let [_, up, back] = kind.camera_axes_in_pca();
+        self.look_from(&in_world(&back));
+        self.roll = 0.0;
+        self.roll_to_up(&in_world(&up));
+        self.frame_points(points, aspect);
     }
 
     /// wgpu clip space (depth in [0, 1]) from world, for a view of `aspect` = width / height.
@@ -159,6 +252,75 @@ mod tests {
         let (_, y_up, _) =
             project(&clip, &(camera.target + Vector3::z() * 0.01), 100.0, 100.0).unwrap();
         assert!(y_up < 50.0);
+    }
+
+    /// Whether every point projects inside the view with a margin.
+    fn inside(camera: &OrbitCamera, points: &[Point3<f32>], aspect: f32) -> bool {
+        let clip = camera.clip_from_world(aspect);
+        let (w, h) = (100.0 * aspect, 100.0);
+        points.iter().all(|p| {
+            project(&clip, p, w, h).is_some_and(|(x, y, z)| {
+                x > 0.02 * w && x < 0.98 * w && y > 2.0 && y < 98.0 && z > 0.0 && z < 1.0
+            })
+        })
+    }
+
+    #[test]
+    fn a_long_object_is_framed_from_every_principal_view_in_a_tall_view() {
+        // A 217 mm knife-like box, tilted in the world.
+        let rotation = Rotation3::from_euler_angles(0.3, -0.5, 0.9);
+        let points: Vec<Point3<f32>> = (0..8)
+            .map(|i| {
+                let sign = |bit: usize| if i & bit != 0 { 1.0 } else { -1.0 };
+                Point3::from(
+                    rotation * Vector3::new(sign(1) * 0.1085, sign(2) * 0.012, sign(4) * 0.004),
+                ) + Vector3::new(0.02, -0.01, 0.05)
+            })
+            .collect();
+        let pca = PcaFrame::from_points(&points).unwrap();
+        for aspect in [0.6, 1.0, 1.8] {
+            for kind in ViewKind::ALL {
+                let mut camera = OrbitCamera::default();
+                camera.principal_view(kind, &pca, &points, aspect);
+                assert!(
+                    inside(&camera, &points, aspect),
+                    "{kind} at aspect {aspect}"
+                );
+                // The line of sight and image up are the pipeline's.
+                let [_, up, back] = kind.camera_axes_in_pca();
+                let world =
+                    |v: Vector3<f32>| pca.axis(0) * v.x + pca.axis(1) * v.y + pca.axis(2) * v.z;
+                let [_, cam_up, cam_back] = camera.axes();
+                assert!(cam_back.dot(&world(back)) > 0.999, "{kind}");
+                assert!(
+                    cam_up.dot(&world(up)) > 0.98,
+                    "{kind}: {}",
+                    cam_up.dot(&world(up))
+                );
+            }
+        }
+        // A sphere fit (the old Fit) leaves the long box cut in a tall view from the front.
+        let mut sphere = OrbitCamera::default();
+        sphere.principal_view(ViewKind::Front, &pca, &points, 0.6);
+        let (lo, hi) = points.iter().fold(
+            (Vector3::repeat(f32::MAX), Vector3::repeat(f32::MIN)),
+            |(lo, hi), p| (lo.inf(&p.coords), hi.sup(&p.coords)),
+        );
+        sphere.fit(Point3::from((lo + hi) * 0.5), (hi - lo).norm() * 0.5);
+        assert!(!inside(&sphere, &points, 0.6));
+    }
+
+    #[test]
+    fn orbit_follows_the_drag_on_screen_whatever_the_roll() {
+        let mut camera = OrbitCamera {
+            roll: std::f32::consts::FRAC_PI_2,
+            ..Default::default()
+        };
+        let before = camera.eye_direction();
+        camera.orbit(0.0, 10.0);
+        // A vertical drag with the image turned a quarter changes the yaw, not the pitch.
+        assert!((camera.eye_direction().z - before.z).abs() < 1e-4);
+        assert!((camera.eye_direction() - before).norm() > 0.05);
     }
 
     #[test]

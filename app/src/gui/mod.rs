@@ -14,7 +14,9 @@ pub mod project_file;
 pub mod scene;
 pub mod viewport;
 
-pub use app::{GuiApp, GuiOptions};
+pub use app::{FileDialogs, GuiApp, GuiOptions};
+pub use panels::file_picker::{FilePicker, PickPurpose};
+pub use panels::legend::legend_contents;
 
 /// The window options: wgpu renderer, no depth buffer (the viewport renderer has its own).
 pub fn native_options() -> eframe::NativeOptions {

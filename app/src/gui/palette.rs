@@ -1,53 +1,46 @@
-//! Colours: one per label, a rank gradient for grasps, a weight ramp.
+//! Colours of the GUI, as RGBA8: every one comes from the pipeline's palette
+//! (`tagrasp_pipeline::export::palette`), which the exported pictures use too, so a part, g* or a
+//! rank has the same colour in the window and in `views/<view>_grasps.png`.
 
-/// A qualitative palette (Tableau 10), one colour per label index, cycling.
-const LABEL_COLOURS: [[u8; 3]; 10] = [
-    [78, 121, 167],
-    [242, 142, 43],
-    [89, 161, 79],
-    [225, 87, 89],
-    [118, 183, 178],
-    [237, 201, 72],
-    [176, 122, 161],
-    [255, 157, 167],
-    [156, 117, 95],
-    [186, 176, 172],
-];
+use tagrasp_pipeline::export::palette as shared;
+
+fn opaque(c: [u8; 3]) -> [u8; 4] {
+    [c[0], c[1], c[2], 255]
+}
 
 /// The colour of label `index`.
 pub fn label_colour(index: usize) -> [u8; 4] {
-    let [r, g, b] = LABEL_COLOURS[index % LABEL_COLOURS.len()];
-    [r, g, b, 255]
+    opaque(shared::label_colour(index))
 }
 
-/// The colour of the grasp at `rank` among `shown` (0 = best: green, worst: red).
+/// The colour of the grasp at `rank` among `shown` (0 = g*; the others along the rank scale).
 pub fn rank_colour(rank: usize, shown: usize) -> [u8; 4] {
-    let t = if shown <= 1 {
-        0.0
-    } else {
-        rank as f32 / (shown - 1) as f32
-    };
-    let r = (40.0 + t * 200.0) as u8;
-    let g = (200.0 - t * 150.0) as u8;
-    [r, g, 60, 255]
+    opaque(shared::rank_colour(rank, shown))
 }
 
 /// g*, the best grasp.
-pub const BEST_GRASP: [u8; 4] = [255, 215, 0, 255];
+pub const BEST_GRASP: [u8; 4] = [
+    shared::BEST_GRASP[0],
+    shared::BEST_GRASP[1],
+    shared::BEST_GRASP[2],
+    255,
+];
 /// The grasp the operator focused in the list.
-pub const FOCUSED_GRASP: [u8; 4] = [255, 255, 255, 255];
+pub const FOCUSED_GRASP: [u8; 4] = [
+    shared::FOCUSED_GRASP[0],
+    shared::FOCUSED_GRASP[1],
+    shared::FOCUSED_GRASP[2],
+    255,
+];
 
-/// A weight in [0, 1] on a dark-blue to yellow ramp.
+/// A weight in [0, 1] on the weight ramp (dark blue to yellow).
 pub fn weight_colour(w: f32) -> [u8; 4] {
-    let t = w.clamp(0.0, 1.0);
-    let lerp = |a: f32, b: f32| (a + (b - a) * t) as u8;
-    [lerp(40.0, 250.0), lerp(40.0, 220.0), lerp(110.0, 40.0), 255]
+    opaque(shared::weight_colour(w))
 }
 
 /// A unit normal as a colour (each component mapped from [-1, 1] to [0, 255]).
 pub fn normal_colour(n: [f32; 3]) -> [u8; 4] {
-    let c = |v: f32| ((v.clamp(-1.0, 1.0) * 0.5 + 0.5) * 255.0) as u8;
-    [c(n[0]), c(n[1]), c(n[2]), 255]
+    opaque(shared::normal_colour(n))
 }
 
 /// `colour` scaled towards black by `factor` in [0, 1] (1 = unchanged).
@@ -62,4 +55,4 @@ pub fn to_egui(c: [u8; 4]) -> egui::Color32 {
 }
 
 /// The arm's bodies during plan playback.
-pub const ARM: [u8; 4] = [170, 200, 255, 255];
+pub const ARM: [u8; 4] = [shared::ARM[0], shared::ARM[1], shared::ARM[2], 255];

@@ -79,6 +79,65 @@ pub fn load_object(source: &ObjectSource) -> anyhow::Result<(Object, Vec<String>
     }
 }
 
+/// The bundled archive of a bundled object (by its catalogue name): `assets/archives/<name>.json`,
+/// if there is one.
+pub fn bundled_archive_path(name: &str) -> Option<PathBuf> {
+    let path = assets_dir().join("archives").join(format!("{name}.json"));
+    path.is_file().then_some(path)
+}
+
+/// An archive read along with its object: where from, and the archive or why it could not be
+/// read.
+pub struct LoadedArchive {
+    /// The file.
+    pub path: PathBuf,
+    /// The archive, or the error (with its causes).
+    pub archive: Result<Archive, String>,
+}
+
+/// Reads the archive at `path` for [`LoadedArchive`].
+pub fn load_archive_for(path: &Path) -> LoadedArchive {
+    LoadedArchive {
+        path: path.to_path_buf(),
+        archive: load_archive(path).map_err(|e| format!("{e:#}")),
+    }
+}
+
+/// What a `.json` file is, by its `format` key.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JsonKind {
+    /// A project file (`tagrasp-project/1`).
+    Project,
+    /// An archive (`tagrasp-archive/1`).
+    Archive,
+}
+
+/// Reads the `format` key of a `.json` file to tell a project from an archive.
+pub fn json_kind(path: &Path) -> anyhow::Result<JsonKind> {
+    #[derive(serde::Deserialize)]
+    struct Format {
+        format: Option<String>,
+    }
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let format: Format = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a JSON object", path.display()))?;
+    match format.format.as_deref() {
+        Some(super::project_file::FORMAT) => Ok(JsonKind::Project),
+        Some(tagrasp_pipeline::archive::json::FORMAT) => Ok(JsonKind::Archive),
+        Some(other) => bail!(
+            "{}: format {other:?} is neither a project ({}) nor an archive ({})",
+            path.display(),
+            super::project_file::FORMAT,
+            tagrasp_pipeline::archive::json::FORMAT
+        ),
+        None => bail!(
+            "{}: no \"format\" key (expected a project or an archive)",
+            path.display()
+        ),
+    }
+}
+
 /// Size in pixels of the views the segment stage labels and exports (the CLI's default, so the
 /// GUI's segmentation equals `tagrasp segment`'s).
 pub const VIEW_SIZE_PX: u32 = 512;
@@ -297,6 +356,8 @@ pub enum JobOutput {
         object: Object,
         /// Its Table I tasks.
         tasks: Vec<String>,
+        /// Its archive: the one asked for, else a bundled object's bundled archive.
+        archive: Option<Box<LoadedArchive>>,
     },
     /// The object was segmented.
     Segmented {
@@ -318,6 +379,9 @@ pub enum JobOutput {
     QdDone(Archive),
     /// The arm was planned to a grasp.
     Planned {
+        /// The archive's generation when the plan was asked for (a plan for an archive since
+        /// replaced is dropped).
+        generation: u64,
         /// The grasp's archive index.
         archive_index: usize,
         /// The plan.

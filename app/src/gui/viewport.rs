@@ -1,10 +1,9 @@
-//! The 3D viewport widget: camera controls, hover and pick, brush and lasso, the legend, and the
+//! The 3D viewport widget: camera controls, hover and pick, brush and lasso, and the
 //! paint callback that draws the scene.
 
 use super::callback::ViewportCallback;
 use super::camera::{OrbitCamera, column_major, project};
 use super::document::Document;
-use super::palette;
 use super::scene::{self, SceneData, SceneStyle};
 use egui::{Color32, Pos2, Sense, Stroke, Vec2};
 use nalgebra::{Point3, Vector3};
@@ -379,7 +378,7 @@ impl ViewportState {
             self.first_coloured_frame = Some(std::time::Instant::now());
         }
 
-        // Overlays: stroke, lasso, brush, hover label, legend.
+        // Overlays: stroke, lasso, brush, hover label (the legend is the app's, panels/legend.rs).
         let painter = ui.painter_at(rect);
         for &i in &self.stroke {
             if let Some((x, y, _)) = project(
@@ -416,38 +415,7 @@ impl ViewportState {
                 painter.galley(at, galley, Color32::WHITE);
             }
         }
-        self.legend(ui, rect, document);
         finished
-    }
-
-    fn legend(&self, ui: &mut egui::Ui, rect: egui::Rect, document: &Document) {
-        let Some(v) = &document.vocabulary else {
-            return;
-        };
-        if self.style.colour_mode != scene::ColourMode::Segment {
-            return;
-        }
-        let counts = v.points_per_label();
-        egui::Area::new(egui::Id::unique("tagrasp viewport legend"))
-            .fixed_pos(rect.min + Vec2::new(8.0, 8.0))
-            .order(egui::Order::Foreground)
-            .show(ui.ctx(), |ui| {
-                egui::Frame::popup(ui.style()).show(ui, |ui| {
-                    ui.label(egui::RichText::new("Legend").strong());
-                    for (i, label) in v.labels.iter().enumerate() {
-                        ui.horizontal(|ui| {
-                            let (swatch, _) =
-                                ui.allocate_exact_size(Vec2::splat(12.0), Sense::hover());
-                            ui.painter().rect_filled(
-                                swatch,
-                                2.0,
-                                palette::to_egui(palette::label_colour(i)),
-                            );
-                            ui.label(format!("{label}  {}", counts[i]));
-                        });
-                    }
-                });
-            });
     }
 }
 

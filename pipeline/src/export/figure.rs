@@ -32,6 +32,15 @@ const PART_ALPHA: f32 = 0.65;
 /// Text colour.
 const INK: [u8; 3] = [20, 20, 24];
 
+/// A segment in the object frame.
+pub type Segment3 = (Point3<f32>, Point3<f32>);
+
+/// A segment in pixels.
+type Segment2 = ((f32, f32), (f32, f32));
+
+/// A glyph in pixels: its segments and where its label goes.
+type Glyph2 = (Vec<Segment2>, (f32, f32));
+
 /// A piece of text drawn on a picture, with its box (pixels: x, y, width, height).
 #[derive(Clone, Debug, PartialEq)]
 pub struct DrawnText {
@@ -86,7 +95,7 @@ pub fn hand_glyph(
     object_from_hand: &Isometry3<f32>,
     width: f32,
     flange_to_tcp: f32,
-) -> (Vec<(Point3<f32>, Point3<f32>)>, Point3<f32>) {
+) -> (Vec<Segment3>, Point3<f32>) {
     let half = (width * 0.5).max(0.005);
     let p = |y: f32, z: f32| object_from_hand * Point3::new(0.0, y, z);
     let palm_z = -FINGER_LENGTH_M;
@@ -282,7 +291,7 @@ fn grasp_canvas(view: &ViewImage, scene: &GraspScene<'_>, scale: f32) -> Figure 
         let (u, v, _) = view.camera.project(p);
         (u, v)
     };
-    let glyphs: Vec<(Vec<((f32, f32), (f32, f32))>, (f32, f32))> = shown
+    let glyphs: Vec<Glyph2> = shown
         .iter()
         .map(|&i| {
             let g = &scene.archive.grasps[i];

@@ -37,8 +37,9 @@ pub fn label_colour(index: usize) -> [u8; 3] {
 /// g*, the best grasp: amber, drawn thicker than the others and outlined.
 pub const BEST_GRASP: [u8; 3] = [255, 196, 0];
 
-/// The rank scale's two ends: the second-best grasp and the last one shown.
-pub const RANK_SCALE: [[u8; 3]; 2] = [[235, 235, 245], [70, 80, 150]];
+/// The rank scale's two ends: the second-best grasp (light blue) and the last one shown (dark
+/// violet), never white (the GUI's focused grasp) nor amber (g*).
+pub const RANK_SCALE: [[u8; 3]; 2] = [[140, 215, 255], [70, 60, 170]];
 
 /// The colour of the grasp at `rank` (0 = g*) among the `shown` best: g* is [`BEST_GRASP`], the
 /// others run along [`RANK_SCALE`] from rank 2 (light) to the last shown (dark).
