@@ -83,7 +83,8 @@ pub fn load_object(source: &ObjectSource) -> anyhow::Result<(Object, Vec<String>
 /// if there is one.
 pub fn bundled_archive_path(name: &str) -> Option<PathBuf> {
     let path = assets_dir().join("archives").join(format!("{name}.json"));
-    path.is_file().then_some(path)
+    path.is_file()
+        .then(|| std::fs::canonicalize(&path).unwrap_or(path))
 }
 
 /// An archive read along with its object: where from, and the archive or why it could not be

@@ -76,14 +76,14 @@ pub fn projected_area(view: &ViewImage) -> f32 {
 }
 
 /// The views worth a picture: those whose projected area is at least [`MIN_VIEW_SHARE`] of the
-/// largest view's, in their order.
+/// largest view's, in their order (every view when none shows the object).
 pub fn views_worth_drawing(views: &[ViewImage]) -> Vec<&ViewImage> {
     let areas: Vec<f32> = views.iter().map(projected_area).collect();
     let largest = areas.iter().copied().fold(0.0f32, f32::max);
     views
         .iter()
         .zip(&areas)
-        .filter(|&(_, &a)| largest > 0.0 && a >= MIN_VIEW_SHARE * largest)
+        .filter(|&(_, &a)| largest <= 0.0 || a >= MIN_VIEW_SHARE * largest)
         .map(|(v, _)| v)
         .collect()
 }
@@ -540,20 +540,41 @@ pub fn write_grasp_views(
     Ok(written)
 }
 
-/// `image` scaled to fit a `side` x `side` tile (aspect kept), centred on `bg`.
-fn tile(image: &RgbaImage, side: u32, bg: [u8; 3]) -> RgbaImage {
-    let s = (side as f32 / image.width().max(image.height()) as f32).min(1.0);
+/// `image` cut to what differs from `bg`, with `margin` pixels around it (unchanged when it is
+/// all `bg`).
+fn crop_to_content(image: &RgbaImage, bg: [u8; 3], margin: u32) -> RgbaImage {
+    let (mut lo, mut hi) = ((u32::MAX, u32::MAX), (0u32, 0u32));
+    for (x, y, p) in image.enumerate_pixels() {
+        if p.0[..3] != bg {
+            lo = (lo.0.min(x), lo.1.min(y));
+            hi = (hi.0.max(x), hi.1.max(y));
+        }
+    }
+    if lo.0 > hi.0 {
+        return image.clone();
+    }
+    let (x0, y0) = (lo.0.saturating_sub(margin), lo.1.saturating_sub(margin));
+    let x1 = (hi.0 + 1 + margin).min(image.width());
+    let y1 = (hi.1 + 1 + margin).min(image.height());
+    image::imageops::crop_imm(image, x0, y0, x1 - x0, y1 - y0).to_image()
+}
+
+/// `image` scaled to fit a `width` x `height` tile (aspect kept), centred on `bg`.
+fn tile(image: &RgbaImage, width: u32, height: u32, bg: [u8; 3]) -> RgbaImage {
+    let s = (width as f32 / image.width() as f32)
+        .min(height as f32 / image.height() as f32)
+        .min(1.0);
     let (w, h) = (
-        ((image.width() as f32 * s).round() as u32).max(1),
-        ((image.height() as f32 * s).round() as u32).max(1),
+        ((image.width() as f32 * s).round() as u32).clamp(1, width),
+        ((image.height() as f32 * s).round() as u32).clamp(1, height),
     );
     let scaled = image::imageops::resize(image, w, h, image::imageops::FilterType::Triangle);
-    let mut out = RgbaImage::from_pixel(side, side, rgba(bg));
+    let mut out = RgbaImage::from_pixel(width, height, rgba(bg));
     image::imageops::overlay(
         &mut out,
         &scaled,
-        i64::from((side - w) / 2),
-        i64::from((side - h) / 2),
+        i64::from((width - w) / 2),
+        i64::from((height - h) / 2),
     );
     out
 }
@@ -605,14 +626,22 @@ pub fn draw_summary(views: &[ViewImage], scene: &GraspScene<'_>, object: &str) -
             INK,
         );
     }
-    let tiles = [
-        (object.to_owned(), tile(&render, side, bg)),
-        ("parts".to_owned(), tile(&parts, side, bg)),
+    // Each picture cut to its content, the three scaled to one width and the tallest's height.
+    let sources = [
+        (object.to_owned(), crop_to_content(&render, bg, margin)),
+        ("parts".to_owned(), crop_to_content(&parts, bg, margin)),
         (
             format!("g* to {}", scene.parts.task),
-            tile(&grasps.image, side, bg),
+            crop_to_content(&grasps.image, bg, margin),
         ),
     ];
+    let tile_h = sources
+        .iter()
+        .map(|(_, i)| (side as f32 * i.height() as f32 / i.width().max(1) as f32).ceil() as u32)
+        .max()
+        .unwrap_or(side)
+        .clamp(side / 8, side);
+    let tiles = sources.map(|(title, i)| (title, tile(&i, side, tile_h, bg)));
     let title_h = (size * 2.0).ceil() as u32;
     let legend_title = format!(
         "hold {} (L_grasp), keep {} (L_task) free",
@@ -620,7 +649,7 @@ pub fn draw_summary(views: &[ViewImage], scene: &GraspScene<'_>, object: &str) -
     );
     let (lw, lh) = legend_size(scene, &legend_title, scale);
     let width = (3 * side + 4 * margin).max(lw.ceil() as u32 + 2 * margin);
-    let height = title_h + side + 2 * margin + lh.ceil() as u32 + margin;
+    let height = title_h + tile_h + 2 * margin + lh.ceil() as u32 + margin;
     let mut img = RgbaImage::from_pixel(width, height, rgba(bg));
     for (k, (title, t)) in tiles.iter().enumerate() {
         let x = margin + k as u32 * (side + margin);
@@ -630,7 +659,7 @@ pub fn draw_summary(views: &[ViewImage], scene: &GraspScene<'_>, object: &str) -
     texts.extend(legend(
         &mut img,
         margin as f32,
-        (margin * 2 + title_h + side) as f32,
+        (margin * 2 + title_h + tile_h) as f32,
         scene,
         &legend_title,
         scale,
