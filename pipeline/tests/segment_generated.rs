@@ -9,11 +9,21 @@ use std::collections::BTreeMap;
 use tagrasp_pipeline::eval::part_ious;
 use tagrasp_pipeline::generate::{Family, GenerateOptions, Generated, generate};
 
-/// The least mean part IoU of a family. Measured: hammer 0.968, screwdriver 0.827, bottle
-/// 0.953, mug 0.946, knife 0.977, pliers 0.901, lid 0.753, spray bottle 0.733 (0.882 over all).
-/// The aim (issue 26) is 0.85 for every family: a flat lid's knob on 6,000 points, the
-/// sprayer's head split in three and the screwdriver's short tip are not there yet.
-const LEAST_FAMILY_IOU: f64 = 0.72;
+/// The least mean part IoU of each family: its measured figure less 0.02 (the objects are
+/// seeded, so a drop below it is a change in the segmenter or labeler). Measured: hammer 0.968,
+/// screwdriver 0.827, bottle 0.953, mug 0.946, knife 0.977, pliers 0.901, lid 0.981, spray
+/// bottle 0.871 (0.928 over all). The aim (issue 26) is 0.85 for every family: the
+/// screwdriver's short tip is not there yet.
+const LEAST_FAMILY_IOU: &[(Family, f64)] = &[
+    (Family::Hammer, 0.948),
+    (Family::Screwdriver, 0.807),
+    (Family::Bottle, 0.933),
+    (Family::Mug, 0.926),
+    (Family::Knife, 0.957),
+    (Family::Pliers, 0.881),
+    (Family::Lid, 0.961),
+    (Family::SprayBottle, 0.851),
+];
 
 /// Objects per family: 8 families, 200 objects.
 const PER_FAMILY: u64 = 25;
@@ -73,19 +83,23 @@ fn generated_objects_segment_into_their_parts() {
             "{family:?}: mean part IoU {mean:.3} (least {least:.3}) over {} objects",
             ious.len()
         );
-        if mean < LEAST_FAMILY_IOU {
-            failures.push(format!("{family:?} {mean:.3}"));
+        let least_allowed = LEAST_FAMILY_IOU
+            .iter()
+            .find(|(f, _)| f == family)
+            .map_or(1.0, |&(_, v)| v);
+        if mean < least_allowed {
+            failures.push(format!("{family:?} {mean:.3} < {least_allowed}"));
         }
     }
     assert!(
         failures.is_empty(),
-        "families below {LEAST_FAMILY_IOU}: {failures:?}"
+        "families below their floor: {failures:?}"
     );
     let all: Vec<f64> = per_family.values().flatten().copied().collect();
     let mean = all.iter().sum::<f64>() / all.len() as f64;
     println!("all families: mean part IoU {mean:.3}");
     assert!(
-        mean >= 0.87,
-        "mean part IoU over the families {mean:.3} < 0.87"
+        mean >= 0.92,
+        "mean part IoU over the families {mean:.3} < 0.92"
     );
 }

@@ -78,7 +78,8 @@ const TIP: &[(Feature, f32)] = &[(Narrow, 1.0), (End, 1.0), (Short, 1.0)];
 /// Jaws close towards their tip on the tool's axis beyond a pivot, where handles spread from it.
 const JAWS: &[(Feature, f32)] = &[(Tapered, 2.0), (End, 1.0), (Narrow, 0.5), (OnAxis, 1.0)];
 const BODY: &[(Feature, f32)] = &[(Body, 3.0), (Big, 1.0)];
-const RIM: &[(Feature, f32)] = &[(OpenEnd, 3.0)];
+/// A rim lines an open end (a mug's); a lid's rim is its wide flat plate.
+const RIM: &[(Feature, f32)] = &[(OpenEnd, 3.0), (Wide, 1.0), (Flat, 1.0)];
 /// A cap closes a neck: short, on the axis and narrower than the body it closes.
 const CAP: &[(Feature, f32)] = &[(End, 1.0), (Short, 1.0), (Narrow, 0.5), (OnAxis, 1.0)];
 const SPOUT: &[(Feature, f32)] = &[(Appendage, 1.0), (Short, 1.0)];

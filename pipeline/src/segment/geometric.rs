@@ -24,7 +24,7 @@
 //! position, which the labeler's contiguity rule reads. The output is groups of points with a
 //! [`SegmentHint`] each, covering every point once.
 
-use super::hierarchy::{SplitOptions, connected_groups, split_parts};
+use super::hierarchy::{SplitOptions, connected_groups, split_end_parts, split_parts};
 use super::{Segment, SegmentError, SegmentHint, SegmentRegion, Segmentation, Segmenter};
 use crate::{Object, PcaFrame, ViewImage};
 use nalgebra::{Matrix2, Matrix3, Point3, Vector2, Vector3};
@@ -321,7 +321,18 @@ impl GeometricSegmenter {
                 None => body.push(i as u32),
             }
         }
-        let mut groups = vec![(SegmentHint::Body, body)];
+        // A closed body may end in a part of its own (a sprayer's head on a bottle, beside the
+        // nozzle that sticks out): its end parts, as stretches along the axis.
+        let mut groups = if open_ends.is_empty() {
+            let parts = split_end_parts(points, normals, body, &o.split);
+            if parts.len() > 1 {
+                along_main_axis(points, parts)
+            } else {
+                vec![(SegmentHint::Body, parts.into_iter().flatten().collect())]
+            }
+        } else {
+            vec![(SegmentHint::Body, body)]
+        };
         groups.extend(open_end.into_iter().map(|g| (SegmentHint::OpenEnd, g)));
         appendages.sort_by(|a, b| b.len().cmp(&a.len()).then(a[0].cmp(&b[0])));
         groups.extend(appendages.into_iter().map(|g| (SegmentHint::Appendage, g)));

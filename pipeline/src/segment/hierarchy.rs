@@ -105,6 +105,29 @@ pub fn split_parts(
     out
 }
 
+/// The end parts of `ids` (a head, a cap on a body): as [`split_parts`] below its first level,
+/// where only end parts are cut off along each piece's own length.
+pub fn split_end_parts(
+    points: &[Point3<f32>],
+    normals: &[Vector3<f32>],
+    ids: Vec<u32>,
+    options: &SplitOptions,
+) -> Vec<Vec<u32>> {
+    let spacing = point_spacing(points, &ids);
+    let min_points =
+        ((options.min_part_fraction * ids.len() as f32) as usize).max(options.min_part_points);
+    let mut out = Vec::new();
+    split(
+        points, normals, ids, 1, options, spacing, min_points, &mut out,
+    );
+    for g in &mut out {
+        g.sort_unstable();
+    }
+    out.retain(|g| !g.is_empty());
+    out.sort_by_key(|g| g[0]);
+    out
+}
+
 fn split(
     points: &[Point3<f32>],
     normals: &[Vector3<f32>],
@@ -705,9 +728,48 @@ fn protrudes(
         .iter()
         .map(|c| (0.5 * (c[0] + c[1])).exp())
         .fold(0.0f32, f32::max);
-    let near = if far == 0 { hi - 1 } else { lo };
-    length >= 0.25 * width && (!blunt || profile[far][0] >= profile[near][0] - 0.5)
+    let near_bin = |skipped: usize| {
+        if far == 0 {
+            hi.saturating_sub(1 + skipped).max(lo)
+        } else {
+            (lo + skipped).min(hi - 1)
+        }
+    };
+    // A part much slimmer than what it stands on protrudes even when short for its width (a bar
+    // handle across a flat lid).
+    let mean_size = |r: std::ops::Range<usize>| {
+        let len = r.len().max(1) as f32;
+        profile[r].iter().map(|c| c[0]).sum::<f32>() / len
+    };
+    let (small, large) = if far == 0 {
+        (mean_size(0..k), mean_size(k..n))
+    } else {
+        (mean_size(k..n), mean_size(0..k))
+    };
+    // The large side's far end must be as large (a disc the knob stands on, not a plate that a
+    // thicker part crosses, seen from its side).
+    let eighth = (n / 8).max(1);
+    let large_end = if far == 0 {
+        mean_size(n - eighth..n)
+    } else {
+        mean_size(0..eighth)
+    };
+    let slim = large - small >= SLIM_STEP_LOG
+        && large_end - small >= SLIM_STEP_LOG
+        && (hi - lo) * 8 >= n
+        && length >= 0.1 * width;
+    // A slim part is compared a little way in from the cut, where a noisy neighbour's points
+    // no longer spill over.
+    let near = near_bin(if slim { NEAR_BINS_SKIPPED } else { 0 });
+    (length >= 0.25 * width || slim) && (!blunt || profile[far][0] >= profile[near][0] - 0.5)
 }
+
+/// Bins of a slim small side next to a cut that the blunt test skips.
+const NEAR_BINS_SKIPPED: usize = 2;
+
+/// A part at least an eighth of the profile long and a tenth of its width, whose cross-section
+/// is at most an eighth of its neighbour's (natural log), is slim.
+const SLIM_STEP_LOG: f32 = 2.08;
 
 /// The principal axes of `ids` (by decreasing variance).
 fn principal_axes(points: &[Point3<f32>], ids: &[u32]) -> Option<[Vector3<f32>; 3]> {
