@@ -21,40 +21,67 @@ fn vs_fill(@builtin(vertex_index) vertex: u32) -> @builtin(position) vec4<f32> {
     return vec4<f32>(xy * 2.0 - 1.0, 0.0, 1.0);
 }
 
+struct Best {
+    depth: f32,
+    colour: vec3<f32>,
+    r2: f32,
+};
+
+// The nearer of `best` and the point pixel at `at` (clamped to the image), without branches.
+fn consider(best: Best, at: vec2<i32>, r2: f32) -> Best {
+    let size = vec2<i32>(fill.radius_px.zw);
+    let p = clamp(at, vec2<i32>(0), size - vec2<i32>(1));
+    let d = textureLoad(depth, p, 0);
+    let c = textureLoad(colour, p, 0);
+    let take = d < best.depth && c.a > 0.5;
+    return Best(select(best.depth, d, take), select(best.colour, c.rgb, take), select(best.r2, r2, take));
+}
+
+// The pixel's own line, if any, as the starting candidate.
+fn own_line(here: vec2<i32>) -> Best {
+    let own = textureLoad(colour, here, 0);
+    let own_depth = textureLoad(depth, here, 0);
+    let line = own_depth < 1.0 && own.a < 0.5;
+    return Best(select(1.0, own_depth, line), select(fill.background.rgb, own.rgb, line), 0.0);
+}
+
+fn shaded(best: Best, reach: f32) -> vec4<f32> {
+    let shade = 1.0 - 0.3 * best.r2 / max(reach, 1.0);
+    return vec4<f32>(best.colour * shade, 1.0);
+}
+
+// Radius 1 (a 3 x 3 window, the default point size), unrolled: a software rasteriser runs
+// straight-line code far faster than a loop.
+@fragment
+fn fs_fill_3x3(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
+    let here = vec2<i32>(frag.xy);
+    var best = own_line(here);
+    best = consider(best, here, 0.0);
+    best = consider(best, here + vec2<i32>(-1, 0), 1.0);
+    best = consider(best, here + vec2<i32>(1, 0), 1.0);
+    best = consider(best, here + vec2<i32>(0, -1), 1.0);
+    best = consider(best, here + vec2<i32>(0, 1), 1.0);
+    best = consider(best, here + vec2<i32>(-1, -1), 2.0);
+    best = consider(best, here + vec2<i32>(1, -1), 2.0);
+    best = consider(best, here + vec2<i32>(-1, 1), 2.0);
+    best = consider(best, here + vec2<i32>(1, 1), 2.0);
+    return shaded(best, 2.0);
+}
+
+// Any radius.
 @fragment
 fn fs_fill(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
-    let size = vec2<i32>(fill.radius_px.zw);
     let here = vec2<i32>(frag.xy);
     let r = i32(fill.radius_px.x);
     let reach = f32(r * r + r);
-    let own = textureLoad(colour, here, 0);
-    var best_depth = 1.0;
-    var best_colour = fill.background.rgb;
-    var best_r2 = 0.0;
-    let own_depth = textureLoad(depth, here, 0);
-    if own_depth < 1.0 && own.a < 0.5 {
-        // A line pixel.
-        best_depth = own_depth;
-        best_colour = own.rgb;
-    }
+    var best = own_line(here);
     for (var dy = -r; dy <= r; dy++) {
         for (var dx = -r; dx <= r; dx++) {
             let r2 = f32(dx * dx + dy * dy);
-            let at = here + vec2<i32>(dx, dy);
-            if r2 > reach || any(at < vec2<i32>(0)) || any(at >= size) {
-                continue;
-            }
-            let d = textureLoad(depth, at, 0);
-            if d < best_depth {
-                let c = textureLoad(colour, at, 0);
-                if c.a > 0.5 {
-                    best_depth = d;
-                    best_colour = c.rgb;
-                    best_r2 = r2;
-                }
+            if r2 <= reach {
+                best = consider(best, here + vec2<i32>(dx, dy), r2);
             }
         }
     }
-    let shade = 1.0 - 0.3 * best_r2 / max(reach, 1.0);
-    return vec4<f32>(best_colour * shade, 1.0);
+    return shaded(best, reach);
 }

@@ -152,6 +152,10 @@ pub struct ViewportRenderer {
     line_pipeline: wgpu::RenderPipeline,
     blit_pipeline: wgpu::RenderPipeline,
     fill_pipeline: wgpu::RenderPipeline,
+    /// The fill for radius 1 (unrolled).
+    fill_3x3_pipeline: wgpu::RenderPipeline,
+    /// The fill radius of the last frame.
+    fill_radius_px: u32,
     frame_buffer: wgpu::Buffer,
     frame_bind_group: wgpu::BindGroup,
     blit_layout: wgpu::BindGroupLayout,
@@ -258,31 +262,35 @@ impl ViewportRenderer {
             label: Some("viewport_fill.wgsl"),
             source: wgpu::ShaderSource::Wgsl(FILL_WGSL.into()),
         });
-        let fill_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("viewport fill"),
-            layout: Some(&fill_pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &fill_module,
-                entry_point: Some("vs_fill"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &fill_module,
-                entry_point: Some("fs_fill"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: OFFSCREEN_FORMAT,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let fill_pipeline = |entry_point| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("viewport fill"),
+                layout: Some(&fill_pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &fill_module,
+                    entry_point: Some("vs_fill"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                primitive: wgpu::PrimitiveState::default(),
+                depth_stencil: None,
+                multisample: wgpu::MultisampleState::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &fill_module,
+                    entry_point: Some(entry_point),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: OFFSCREEN_FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let fill_3x3_pipeline = fill_pipeline("fs_fill_3x3");
+        let fill_pipeline = fill_pipeline("fs_fill");
         let frame_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("viewport frame"),
             size: size_of::<FrameUniform>() as u64,
@@ -459,6 +467,8 @@ impl ViewportRenderer {
             line_pipeline,
             blit_pipeline,
             fill_pipeline,
+            fill_3x3_pipeline,
+            fill_radius_px: 0,
             frame_buffer,
             frame_bind_group,
             blit_layout,
@@ -614,6 +624,7 @@ impl ViewportRenderer {
             .point_budget
             .map_or(self.point_count, |b| b.min(self.point_count));
         self.points_drawn = drawn;
+        self.fill_radius_px = radius_px;
         let fill = FillUniform {
             radius_px: [radius_px, drawn, size[0], size[1]],
             background: frame.background,
@@ -675,7 +686,11 @@ impl ViewportRenderer {
             })],
             ..Default::default()
         });
-        pass.set_pipeline(&self.fill_pipeline);
+        pass.set_pipeline(if self.fill_radius_px == 1 {
+            &self.fill_3x3_pipeline
+        } else {
+            &self.fill_pipeline
+        });
         pass.set_bind_group(0, &offscreen.fill_bind_group, &[]);
         pass.draw(0..3, 0..1);
     }
