@@ -690,6 +690,21 @@ mod tests {
         .1
     }
 
+    /// The round splats (`SplatMethod::RoundSplats`), whose disc contract `point_ids_are_exact`
+    /// checks through this module's cameras (the default method's square splats are checked
+    /// against their own reference in `render/tests/headless.rs`).
+    fn round_renderer() -> &'static HeadlessRenderer {
+        static R: OnceLock<(GpuContext, HeadlessRenderer)> = OnceLock::new();
+        &R.get_or_init(|| {
+            let context = create_headless_context(AdapterPreference::Cpu).expect("an adapter");
+            let renderer =
+                HeadlessRenderer::with_method(&context, tagrasp_render::SplatMethod::RoundSplats)
+                    .expect("renderer");
+            (context, renderer)
+        })
+        .1
+    }
+
     /// A bundled object as the pipeline loads it (its mesh sampled into `n` points).
     fn bundled(name: &str, n: usize, seed: u64) -> Object {
         let opts = crate::input::LoadOptions {
@@ -872,7 +887,7 @@ mod tests {
     fn point_ids_are_exact() {
         let object = mug();
         let size = 200;
-        let (_, views) = render_views(object, &all_views(size), renderer()).expect("views");
+        let (_, views) = render_views(object, &all_views(size), round_renderer()).expect("views");
         let radius_m = splat_radius_for(&object.points);
         let n = size as usize;
         for v in &views {
