@@ -131,3 +131,59 @@ fn dev_set_with_the_default_pipeline_reaches_the_target() {
     // Measured: 0.920 over the 41 combinations (the aim of issue 26 is 0.90).
     assert!(report.mean.iou >= 0.91, "{}", report.table());
 }
+
+/// g* of the default scoring on the 41 combinations with the default pipeline's predicted parts
+/// (GPU views, geometric segmenter, offline labeler and reasoner) and the bundled archives: the
+/// figure a user gets from `tagrasp eval --grasps`.
+#[test]
+fn g_star_lies_in_the_grasp_region_with_the_predicted_parts() {
+    use tagrasp_pipeline::archive::json;
+    use tagrasp_pipeline::label::offline::OfflineLabeler;
+    use tagrasp_pipeline::project::segment_and_label;
+    use tagrasp_pipeline::score::Scoring;
+    use tagrasp_pipeline::segment::GeometricSegmenter;
+    use tagrasp_pipeline::views::{ViewOptions, render_views};
+    use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
+    let context = create_headless_context(AdapterPreference::Cpu).unwrap();
+    let renderer = HeadlessRenderer::new(&context).unwrap();
+    let eval::GroundTruth { parts, tasks } = eval::load_dir(&gt_dir()).unwrap();
+    let assets = Catalogue::assets_dir().unwrap();
+    let opts = LoadOptions::default();
+    let report = eval::run_grasp_eval(
+        &parts,
+        &tasks,
+        &[],
+        "pipeline",
+        &OfflineReasoner,
+        &Scoring::ALL,
+        |name, g| {
+            let object = load_object(&assets.join("ycb").join(&g.mesh), name, &opts)
+                .map_err(|e| e.to_string())?;
+            let (frame, views) = render_views(&object, &ViewOptions::with_size(512), &renderer)
+                .map_err(|e| e.to_string())?;
+            let segmented = segment_and_label(
+                &object,
+                &frame,
+                &views,
+                &GeometricSegmenter::default(),
+                &OfflineLabeler,
+            )
+            .map_err(|e| e.to_string())?;
+            let archive = json::read(&assets.join(format!("archives/{name}.json")))
+                .map_err(|e| e.to_string())?;
+            Ok((object, segmented.vocabulary, archive))
+        },
+    )
+    .unwrap();
+    println!("{}", report.table());
+    let default = report.summary(Scoring::default()).unwrap();
+    assert_eq!(default.combinations, 41);
+    // Measured: 41 of 41 (the paper's score 30, threshold and lexicographic 37); the aim
+    // (issue 26) is 90 %.
+    assert!(
+        default.in_region >= 40,
+        "g* in the grasp region for {} of 41 with the default scoring\n{}",
+        default.in_region,
+        report.table()
+    );
+}
