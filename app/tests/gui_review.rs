@@ -333,3 +333,27 @@ fn every_control_is_in_the_window_at_1280_by_800() {
         .rect();
     assert!(screen.contains_rect(radius), "{radius:?}");
 }
+
+#[test]
+fn the_export_panel_writes_the_ranked_object_as_one_mcap_file() {
+    let mut h = open("mug", None);
+    let dir = tempfile::tempdir().unwrap();
+    h.state_mut().panels.export_dir = dir.path().display().to_string();
+    h.run_steps(2);
+    h.get_by_label("Export MCAP").click();
+    h.run_steps(2);
+    let bytes = std::fs::read(dir.path().join("run.mcap")).expect("run.mcap written");
+    // The MCAP magic at both ends, and the ranked grasps and g*'s hand among its channels.
+    assert!(bytes.starts_with(b"\x89MCAP0\r\n") && bytes.ends_with(b"\x89MCAP0\r\n"));
+    let text = String::from_utf8_lossy(&bytes);
+    for topic in ["/object/points", "/object/parts", "/grasps", "/grasps/best"] {
+        assert!(text.contains(topic), "no channel {topic}");
+    }
+    // Without a segmented object there is nothing to write, and the window says so.
+    let empty = tagrasp::gui::pipeline_jobs::export_mcap(
+        &dir.path().join("none.mcap"),
+        &Default::default(),
+    );
+    assert!(format!("{:#}", empty.unwrap_err()).contains("nothing to export"));
+    assert!(!dir.path().join("none.mcap").exists());
+}

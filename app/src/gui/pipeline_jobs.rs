@@ -649,6 +649,36 @@ pub fn export_ranking(dir: &Path, document: &Document) -> anyhow::Result<String>
     Ok(list(&written))
 }
 
+/// Writes the document as one MCAP file at `path` (Foxglove's schemas; see
+/// [`tagrasp_pipeline::export::mcap`]): the labelled points, the mesh, the parts, and the
+/// ranking, g* and the arm plan where there are; returns what was written.
+pub fn export_mcap(path: &Path, document: &Document) -> anyhow::Result<String> {
+    let (Some(object), Some(vocabulary)) = (&document.object, &document.vocabulary) else {
+        bail!("nothing to export: no segmented object");
+    };
+    let ranked = match (&document.archive, &document.task_parts) {
+        (Some(_), Some(_)) => score(document)?.map(|s| s.ranking),
+        _ => None,
+    };
+    let outputs = RunOutputs {
+        vocabulary: Some(vocabulary.clone()),
+        task_parts: document.task_parts.clone(),
+        archive: ranked.as_ref().and(document.archive.clone()),
+        archive_source: ArchiveSource::Given,
+        ranking: ranked,
+        plan: document.plan.clone(),
+        ..RunOutputs::default()
+    };
+    let summary = tagrasp_pipeline::export::mcap::write_run_mcap(path, &outputs, object)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(format!(
+        "{} ({} messages, {} bytes)",
+        path.display(),
+        summary.messages,
+        summary.bytes
+    ))
+}
+
 fn list(paths: &[PathBuf]) -> String {
     paths
         .iter()

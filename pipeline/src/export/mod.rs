@@ -1,8 +1,8 @@
 //! Export of a run: segmentation.ply, vocabulary.json, task.json, grasps.json, view PNGs.
 
 pub mod draw;
-pub mod mcap;
 pub mod figure;
+pub mod mcap;
 pub mod palette;
 pub mod run;
 pub mod segmentation;

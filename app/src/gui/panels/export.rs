@@ -1,4 +1,4 @@
-//! Export panel: the annotated segmentation, the ranking, a PNG of the viewport.
+//! Export panel: the annotated segmentation, the ranking, an MCAP file, a PNG of the viewport.
 
 use crate::gui::app::GuiApp;
 use std::path::PathBuf;
@@ -23,6 +23,17 @@ impl GuiApp {
                 if ui.button("Export ranking").clicked() {
                     match self.export_ranking(&dir) {
                         Ok(files) => self.notice(format!("wrote {files}")),
+                        Err(err) => self.error(format!("{err:#}")),
+                    }
+                }
+                if ui
+                    .button("Export MCAP")
+                    .on_hover_text("run.mcap: points by part, grasps and the plan, for Foxglove")
+                    .clicked()
+                {
+                    let path = dir.join("run.mcap");
+                    match crate::gui::pipeline_jobs::export_mcap(&path, &self.document) {
+                        Ok(what) => self.notice(format!("wrote {what}")),
                         Err(err) => self.error(format!("{err:#}")),
                     }
                 }
