@@ -2,13 +2,14 @@
 //!
 //! Two methods draw the same picture, [`SplatMethod`]:
 //!
-//! - [`SplatMethod::PointsThenFill`] (the default), on the CPU (`fill.rs`): a visibility pass
+//! - [`SplatMethod::PointsThenFill`] (the default on a software rasteriser), on the CPU
+//!   (`fill.rs`): a visibility pass
 //!   keeps, per pixel, the nearest point that falls in it (a 1-pixel point with a depth test),
 //!   then a screen-space fill gives each pixel the nearest of those within a square window of the
 //!   splat's area, and shades it. This is a render of flat square splats with one depth test, at
 //!   a cost that does not grow with the splat size. On lavapipe the same visibility pass as GPU
 //!   point primitives, with its readback, alone takes longer than this whole method.
-//! - [`SplatMethod::RoundSplats`]: each point is drawn as a round, screen-aligned splat at its own
+//! - [`SplatMethod::RoundSplats`] (the default on a hardware GPU): each point is drawn as a round, screen-aligned splat at its own
 //!   depth (`shaders/splat_points.wgsl`) into three targets at once: shaded colour (RGBA8), point
 //!   id (R32Uint, id + 1 so that 0 is empty) and depth in metres (the f32 bits in an R32Uint
 //!   target), with one depth test for all three. On a software GPU its fragment work (each pixel
@@ -37,11 +38,24 @@ pub const BACKGROUND_RGBA: [u8; 4] = [255, 255, 255, 255];
 /// How [`HeadlessRenderer`] draws the splats (see the module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum SplatMethod {
-    /// One-pixel points on the GPU, then a square min-depth fill on the CPU.
+    /// One-pixel points and a square min-depth fill, on the CPU (`fill.rs`).
     #[default]
     PointsThenFill,
     /// Round splats with a discarding fragment shader, all on the GPU.
     RoundSplats,
+}
+
+impl SplatMethod {
+    /// The faster method on `adapter`: the CPU fill where the GPU is a software rasteriser
+    /// (lavapipe, llvmpipe: there it is about 18 times faster), the round splats on a hardware
+    /// GPU, whose fragment work is cheap.
+    pub fn for_adapter(adapter: &crate::adapter::AdapterSummary) -> Self {
+        if adapter.is_software() {
+            Self::PointsThenFill
+        } else {
+            Self::RoundSplats
+        }
+    }
 }
 
 /// A point cloud to render: plain slices in the object frame (metres). The id of a point is its
@@ -296,10 +310,10 @@ impl std::fmt::Debug for HeadlessRenderer {
 pub const SPLAT_SHADER_WGSL: &str = include_str!("../../shaders/splat_points.wgsl");
 
 impl HeadlessRenderer {
-    /// Builds the shaders and pipelines on the context's device; draws with the default
-    /// [`SplatMethod`].
+    /// Builds the shaders and pipelines on the context's device; draws with the method for its
+    /// adapter ([`SplatMethod::for_adapter`]).
     pub fn new(context: &GpuContext) -> Result<Self, RenderError> {
-        Self::with_method(context, SplatMethod::default())
+        Self::with_method(context, SplatMethod::for_adapter(&context.info))
     }
 
     /// As [`Self::new`], drawing with `method`.
@@ -883,6 +897,27 @@ fn view_uniforms(cloud: &SplatCloud<'_>, camera: &SplatCamera) -> ViewUniforms {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn the_cpu_fill_on_a_software_rasteriser_and_round_splats_on_a_gpu() {
+        let adapter = |device_type: &str| crate::adapter::AdapterSummary {
+            name: "test".into(),
+            backend: "vulkan".into(),
+            device_type: device_type.into(),
+            driver: String::new(),
+        };
+        assert_eq!(
+            SplatMethod::for_adapter(&adapter("cpu")),
+            SplatMethod::PointsThenFill
+        );
+        for gpu in ["discrete_gpu", "integrated_gpu"] {
+            assert_eq!(
+                SplatMethod::for_adapter(&adapter(gpu)),
+                SplatMethod::RoundSplats
+            );
+        }
+    }
+
     use super::*;
 
     #[test]
