@@ -697,10 +697,15 @@ fn viewport_after_a_camera_move_snapshot() {
     // While the camera moves, the frame time is known and shown in the status bar.
     let frame_ms = h.state().viewport.frame_time_ms().expect("a frame time");
     assert!(frame_ms > 0.0 && frame_ms < 1000.0, "{frame_ms}");
+    h.hover_at(centre + egui::vec2(150.0, -40.0));
+    h.step();
+    h.get_by_label_contains("frame ");
     h.drop_at(centre + egui::vec2(120.0, -32.0));
     h.step();
     std::thread::sleep(Duration::from_millis(200));
     settle(&mut h);
-    h.get_by_label(&format!("frame {frame_ms:.0} ms"));
+    // Once it stands still the label goes, so the picture does not depend on the machine's speed.
+    assert!(h.state().viewport.frame_time_ms().is_none());
+    assert!(h.query_by_label_contains("frame ").is_none());
     h.snapshot_options("mug_after_orbit", &snapshot_options());
 }

@@ -22,6 +22,29 @@ fn gt_dir() -> PathBuf {
         .unwrap_or_else(|| panic!("no ground truth in {candidates:?}; set TAGRASP_GT_DIR"))
 }
 
+/// `object` as the default pipeline sees it on 512 px GPU views: its points segmented by the
+/// geometric segmenter and labelled by the offline labeler.
+fn predicted_vocabulary(
+    object: &tagrasp_pipeline::Object,
+    renderer: &tagrasp_render::HeadlessRenderer,
+) -> Result<tagrasp_pipeline::Vocabulary, String> {
+    use tagrasp_pipeline::label::offline::OfflineLabeler;
+    use tagrasp_pipeline::project::segment_and_label;
+    use tagrasp_pipeline::segment::GeometricSegmenter;
+    use tagrasp_pipeline::views::{ViewOptions, render_views};
+    let (frame, views) =
+        render_views(object, &ViewOptions::with_size(512), renderer).map_err(|e| e.to_string())?;
+    let segmented = segment_and_label(
+        object,
+        &frame,
+        &views,
+        &GeometricSegmenter::default(),
+        &OfflineLabeler,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(segmented.vocabulary)
+}
+
 #[test]
 fn dev_set_with_gt_parts_and_offline_reasoner() {
     let gt = gt_dir();
@@ -82,10 +105,6 @@ fn preference_file_binomial_test() {
 
 #[test]
 fn dev_set_with_the_default_pipeline_reaches_the_target() {
-    use tagrasp_pipeline::label::offline::OfflineLabeler;
-    use tagrasp_pipeline::project::segment_and_label;
-    use tagrasp_pipeline::segment::GeometricSegmenter;
-    use tagrasp_pipeline::views::{ViewOptions, render_views};
     use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
     let context = create_headless_context(AdapterPreference::Cpu).unwrap();
     let renderer = HeadlessRenderer::new(&context).unwrap();
@@ -103,17 +122,8 @@ fn dev_set_with_the_default_pipeline_reaches_the_target() {
         |name, g| {
             let object =
                 load_object(&meshes.join(&g.mesh), name, &opts).map_err(|e| e.to_string())?;
-            let (frame, views) = render_views(&object, &ViewOptions::with_size(512), &renderer)
-                .map_err(|e| e.to_string())?;
-            let segmented = segment_and_label(
-                &object,
-                &frame,
-                &views,
-                &GeometricSegmenter::default(),
-                &OfflineLabeler,
-            )
-            .map_err(|e| e.to_string())?;
-            Ok((object.points, segmented.vocabulary))
+            let vocabulary = predicted_vocabulary(&object, &renderer)?;
+            Ok((object.points, vocabulary))
         },
     )
     .unwrap();
@@ -138,11 +148,7 @@ fn dev_set_with_the_default_pipeline_reaches_the_target() {
 #[test]
 fn g_star_lies_in_the_grasp_region_with_the_predicted_parts() {
     use tagrasp_pipeline::archive::json;
-    use tagrasp_pipeline::label::offline::OfflineLabeler;
-    use tagrasp_pipeline::project::segment_and_label;
     use tagrasp_pipeline::score::Scoring;
-    use tagrasp_pipeline::segment::GeometricSegmenter;
-    use tagrasp_pipeline::views::{ViewOptions, render_views};
     use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
     let context = create_headless_context(AdapterPreference::Cpu).unwrap();
     let renderer = HeadlessRenderer::new(&context).unwrap();
@@ -159,19 +165,10 @@ fn g_star_lies_in_the_grasp_region_with_the_predicted_parts() {
         |name, g| {
             let object = load_object(&assets.join("ycb").join(&g.mesh), name, &opts)
                 .map_err(|e| e.to_string())?;
-            let (frame, views) = render_views(&object, &ViewOptions::with_size(512), &renderer)
-                .map_err(|e| e.to_string())?;
-            let segmented = segment_and_label(
-                &object,
-                &frame,
-                &views,
-                &GeometricSegmenter::default(),
-                &OfflineLabeler,
-            )
-            .map_err(|e| e.to_string())?;
+            let vocabulary = predicted_vocabulary(&object, &renderer)?;
             let archive = json::read(&assets.join(format!("archives/{name}.json")))
                 .map_err(|e| e.to_string())?;
-            Ok((object, segmented.vocabulary, archive))
+            Ok((object, vocabulary, archive))
         },
     )
     .unwrap();

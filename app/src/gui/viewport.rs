@@ -173,8 +173,8 @@ impl ViewportState {
         }
     }
 
-    /// The time between the last two frames drawn while the camera moved, in milliseconds (what
-    /// the operator feels while orbiting); `None` before the camera has moved.
+    /// The time between the last two frames drawn while the camera moves, in milliseconds (what
+    /// the operator feels while orbiting); `None` while it stands still.
     pub fn frame_time_ms(&self) -> Option<f64> {
         self.frame_time.map(|t| t.as_secs_f64() * 1e3)
     }
@@ -353,6 +353,9 @@ impl ViewportState {
             && now - last < std::time::Duration::from_secs(1)
         {
             self.frame_time = Some(now - last);
+        } else if !moving && self.frame_time.take().is_some() {
+            // The status bar shows the frame time while the camera moves; one more frame clears it.
+            ui.ctx().request_repaint();
         }
         self.last_frame = Some(now);
         self.last_clip_from_world = Some(clip_now);

@@ -690,36 +690,18 @@ pub fn write_summary(
 mod tests {
     use super::*;
     use crate::score::{ScoreConfig, score_archive};
-    use crate::{Grasp, GripperSpec, Object, OrthoCamera};
+    use crate::{Object, OrthoCamera};
     use nalgebra::Vector3;
 
     /// A rod along x (handle x < 0.1, head beyond), three grasps, and a front view whose point
     /// ids cover the rod.
     fn setup() -> (Object, Vocabulary, Archive, ViewImage) {
-        let points: Vec<Point3<f32>> = (0..=100)
-            .map(|i| Point3::new(i as f32 * 0.002, 0.0, 0.0))
-            .collect();
-        let point_label = points.iter().map(|p| u32::from(p.x >= 0.1)).collect();
         // The hands approach along -y, so their wrists reach past the top of the view.
         let down = nalgebra::UnitQuaternion::from_axis_angle(
             &Vector3::x_axis(),
             std::f32::consts::FRAC_PI_2,
         );
-        let grasps = [0.02f32, 0.05, 0.15]
-            .iter()
-            .map(|&x| Grasp {
-                object_from_hand: Isometry3::from_parts(
-                    nalgebra::Translation3::new(x, 0.0, 0.0),
-                    down,
-                ),
-                width: 0.02,
-                contact: Point3::new(x, 0.0, 0.0),
-                force: 50.0,
-                success: true,
-                robustness: 0.8,
-                cell: [0, 0, 0],
-            })
-            .collect();
+        let (object, vocabulary, archive) = crate::export::run::tests::rod(down);
         let camera = OrthoCamera {
             camera_from_object: Isometry3::translation(-0.1, 0.0, -1.0),
             half_extent_m: [0.105, 0.105],
@@ -729,7 +711,7 @@ mod tests {
             height: 128,
         };
         let mut point_id = vec![NO_POINT; 128 * 128];
-        for (i, p) in points.iter().enumerate() {
+        for (i, p) in object.points.iter().enumerate() {
             let (u, v) = camera.pixel_of(p).unwrap();
             for dy in 0..3 {
                 point_id[((v + dy - 1) * 128 + u) as usize] = i as u32;
@@ -742,32 +724,7 @@ mod tests {
             depth: vec![f32::INFINITY; 128 * 128],
             point_id,
         };
-        (
-            Object {
-                name: "rod".into(),
-                normals: vec![Vector3::z(); points.len()],
-                points,
-                ..Default::default()
-            },
-            Vocabulary {
-                labels: vec!["handle".into(), "head".into()],
-                point_label,
-            },
-            Archive {
-                object: "rod".into(),
-                seed: 1,
-                evaluations: 3,
-                elapsed_s: 0.0,
-                gripper: GripperSpec {
-                    name: "franka_panda_hand".into(),
-                    max_width: 0.08,
-                    flange_to_tcp: 0.1034,
-                    max_force: 70.0,
-                },
-                grasps,
-            },
-            view,
-        )
+        (object, vocabulary, archive, view)
     }
 
     fn parts() -> TaskParts {

@@ -287,7 +287,7 @@ fn read_json<T: serde::de::DeserializeOwned>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::score::{ScoreConfig, score_archive};
     use crate::{Grasp, GripperSpec, Object};
@@ -295,6 +295,15 @@ mod tests {
     use nalgebra::{Isometry3, Point3};
 
     fn setup() -> (Object, Vocabulary, Archive) {
+        rod(nalgebra::UnitQuaternion::identity())
+    }
+
+    /// A rod along x of 101 points (handle x < 0.1, head beyond) and three successful grasps at
+    /// x = 0.02, 0.05 and 0.15 with the hand turned by `hand_rotation`; shared with the figure
+    /// tests.
+    pub(crate) fn rod(
+        hand_rotation: nalgebra::UnitQuaternion<f32>,
+    ) -> (Object, Vocabulary, Archive) {
         let points: Vec<Point3<f32>> = (0..=100)
             .map(|i| Point3::new(i as f32 * 0.002, 0.0, 0.0))
             .collect();
@@ -302,7 +311,10 @@ mod tests {
         let grasps = [0.02f32, 0.05, 0.15]
             .iter()
             .map(|&x| Grasp {
-                object_from_hand: Isometry3::translation(x, 0.0, 0.0),
+                object_from_hand: Isometry3::from_parts(
+                    nalgebra::Translation3::new(x, 0.0, 0.0),
+                    hand_rotation,
+                ),
                 width: 0.02,
                 contact: Point3::new(x, 0.0, 0.0),
                 force: 50.0,

@@ -90,19 +90,7 @@ pub fn split_parts(
     ids: Vec<u32>,
     options: &SplitOptions,
 ) -> Vec<Vec<u32>> {
-    let spacing = point_spacing(points, &ids);
-    let min_points =
-        ((options.min_part_fraction * ids.len() as f32) as usize).max(options.min_part_points);
-    let mut out = Vec::new();
-    split(
-        points, normals, ids, 0, options, spacing, min_points, &mut out,
-    );
-    for g in &mut out {
-        g.sort_unstable();
-    }
-    out.retain(|g| !g.is_empty());
-    out.sort_by_key(|g| g[0]);
-    out
+    split_from(points, normals, ids, 0, options)
 }
 
 /// The end parts of `ids` (a head, a cap on a body): as [`split_parts`] below its first level,
@@ -113,12 +101,24 @@ pub fn split_end_parts(
     ids: Vec<u32>,
     options: &SplitOptions,
 ) -> Vec<Vec<u32>> {
+    split_from(points, normals, ids, 1, options)
+}
+
+/// The parts of `ids` split from level `depth` of the hierarchy, each sorted, in order of their
+/// smallest id.
+fn split_from(
+    points: &[Point3<f32>],
+    normals: &[Vector3<f32>],
+    ids: Vec<u32>,
+    depth: usize,
+    options: &SplitOptions,
+) -> Vec<Vec<u32>> {
     let spacing = point_spacing(points, &ids);
     let min_points =
         ((options.min_part_fraction * ids.len() as f32) as usize).max(options.min_part_points);
     let mut out = Vec::new();
     split(
-        points, normals, ids, 1, options, spacing, min_points, &mut out,
+        points, normals, ids, depth, options, spacing, min_points, &mut out,
     );
     for g in &mut out {
         g.sort_unstable();
