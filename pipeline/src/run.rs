@@ -221,7 +221,7 @@ impl RunSummary {
 /// general rules), naming the tasks it knows; `None` for a known task.
 pub fn unknown_task_warning(task: &str) -> Option<String> {
     use crate::reason::lexicon::{TASK_LEXICON, classify_task};
-    if classify_task(task).1 {
+    if classify_task(task).known {
         return None;
     }
     let mut known: Vec<&str> = TASK_LEXICON.iter().map(|(_, sense)| sense.verb).collect();

@@ -112,8 +112,11 @@ fn ik_round_trips_on_random_reachable_poses() {
         let q =
             ik::solve(&target, &kin::Q_HOME, &cfg).unwrap_or_else(|e| panic!("trial {trial}: {e}"));
         assert!(kin::within_limits(&q), "trial {trial}: {q:?}");
-        let (ep, eo) = ik::tcp_error(&target, &q);
-        assert!(ep < 1e-3 && eo < 0.01, "trial {trial}: {ep} m {eo} rad");
+        let e = ik::tcp_error(&target, &q);
+        assert!(
+            e.position_m < 1e-3 && e.orientation_rad < 0.01,
+            "trial {trial}: {e:?}"
+        );
     }
 }
 

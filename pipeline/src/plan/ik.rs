@@ -78,13 +78,22 @@ fn pose_error(target: &Isometry3<f64>, current: &Isometry3<f64>) -> Vector6<f64>
     Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
 }
 
-/// Position (m) and orientation (rad) error of the TCP at `q` against `target`.
-pub fn tcp_error(target: &Isometry3<f64>, q: &Joints) -> (f64, f64) {
+/// How far the TCP is from a target pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TcpError {
+    /// Distance between the positions (m).
+    pub position_m: f64,
+    /// Angle between the orientations (rad).
+    pub orientation_rad: f64,
+}
+
+/// The error of the TCP at `q` against `target`.
+pub fn tcp_error(target: &Isometry3<f64>, q: &Joints) -> TcpError {
     let e = pose_error(target, &forward(q).base_from_tcp);
-    (
-        Vector3::new(e[0], e[1], e[2]).norm(),
-        Vector3::new(e[3], e[4], e[5]).norm(),
-    )
+    TcpError {
+        position_m: Vector3::new(e[0], e[1], e[2]).norm(),
+        orientation_rad: Vector3::new(e[3], e[4], e[5]).norm(),
+    }
 }
 
 /// One damped-least-squares descent from `start`; returns the final configuration and its

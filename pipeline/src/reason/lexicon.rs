@@ -624,9 +624,23 @@ pub fn classify_part(label: &str) -> PartRole {
     PartRole::Unknown
 }
 
+/// A task as the lexicon reads it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TaskReading {
+    /// Its sense ([`UNKNOWN_TASK`] when nothing matched).
+    pub sense: TaskSense,
+    /// Whether the lexicon knew it.
+    pub known: bool,
+}
+
 /// The sense of a task: by phrase, then by word (verb stems), then by stem similarity;
-/// [`UNKNOWN_TASK`] when nothing matches. Returns the sense and whether the lexicon knew it.
-pub fn classify_task(task: &str) -> (TaskSense, bool) {
+/// [`UNKNOWN_TASK`] when nothing matches.
+pub fn classify_task(task: &str) -> TaskReading {
+    let (sense, known) = classify_task_words(task);
+    TaskReading { sense, known }
+}
+
+fn classify_task_words(task: &str) -> (TaskSense, bool) {
     let words = normalise(task);
     let lookup = |key: &str| {
         TASK_LEXICON
@@ -689,15 +703,15 @@ mod tests {
 
     #[test]
     fn tasks_by_phrase_verb_and_stem() {
-        assert_eq!(classify_task("hand over").0.policy, GraspPolicy::Give);
-        assert_eq!(classify_task("Hand-over").0.policy, GraspPolicy::Give);
-        assert_eq!(classify_task("cutting").0.verb, "cut");
-        assert_eq!(classify_task("poured").0.verb, "pour");
-        assert_eq!(classify_task("writing").0.verb, "write");
-        assert_eq!(classify_task("stirring the soup").0.verb, "stir");
-        assert_eq!(classify_task("pour water into a glass").0.verb, "pour");
-        assert_eq!(classify_task("hammering").0.verb, "hammer");
-        let (s, known) = classify_task("juggle");
+        assert_eq!(classify_task("hand over").sense.policy, GraspPolicy::Give);
+        assert_eq!(classify_task("Hand-over").sense.policy, GraspPolicy::Give);
+        assert_eq!(classify_task("cutting").sense.verb, "cut");
+        assert_eq!(classify_task("poured").sense.verb, "pour");
+        assert_eq!(classify_task("writing").sense.verb, "write");
+        assert_eq!(classify_task("stirring the soup").sense.verb, "stir");
+        assert_eq!(classify_task("pour water into a glass").sense.verb, "pour");
+        assert_eq!(classify_task("hammering").sense.verb, "hammer");
+        let TaskReading { sense: s, known } = classify_task("juggle");
         assert!(!known);
         assert_eq!(s, UNKNOWN_TASK);
     }

@@ -38,7 +38,7 @@
 //! the earlier label. There are no answers keyed by object names: the object's name is only quoted
 //! in the rationale.
 
-use super::lexicon::{GraspPolicy, PartRole, TaskSense, classify_part, classify_task};
+use super::lexicon::{GraspPolicy, PartRole, TaskReading, TaskSense, classify_part, classify_task};
 use super::{ReasonError, Reasoner, check_inputs};
 use crate::TaskParts;
 
@@ -86,7 +86,7 @@ impl Reasoner for OfflineReasoner {
                 size: points_per_label.get(index).copied().unwrap_or(0),
             })
             .collect();
-        let (sense, known) = classify_task(task);
+        let TaskReading { sense, known } = classify_task(task);
         let (grasp, task_part, why) = decide(&parts, &sense, known);
         let rationale = format!(
             "{why} (task {task:?} read as \"{}\"{}; parts of the {object_name:?}: {}).",
