@@ -24,7 +24,9 @@
 //! position, which the labeler's contiguity rule reads. The output is groups of points with a
 //! [`SegmentHint`] each, covering every point once.
 
-use super::hierarchy::{SplitOptions, connected_groups, split_end_parts, split_parts};
+use super::hierarchy::{
+    SplitOptions, connected_groups, fill_from_nearest, split_end_parts, split_parts,
+};
 use super::{Segment, SegmentError, SegmentHint, SegmentRegion, Segmentation, Segmenter};
 use crate::{Object, PcaFrame, ViewImage};
 use nalgebra::{Matrix2, Matrix3, Point3, Vector2, Vector3};
@@ -217,15 +219,7 @@ impl GeometricSegmenter {
         if measured.iter().all(Option::is_none) {
             return None;
         }
-        let radius: Vec<f32> = (0..BINS)
-            .map(|b| {
-                (0..BINS)
-                    .filter_map(|c| measured[c].map(|m| (b.abs_diff(c), m)))
-                    .min_by_key(|&(d, _)| d)
-                    .map(|(_, m)| m)
-                    .unwrap_or(0.0)
-            })
-            .collect();
+        let radius = fill_from_nearest(&measured, 0.0);
         // The wall radius a point is compared with: the largest of its bin and the two next to it,
         // so that the steps of the profile do not count as sticking out.
         let radius: Vec<f32> = (0..BINS)

@@ -343,14 +343,7 @@ fn profile_cut(
     if measured.iter().filter(|m| m.is_some()).count() < bins / 3 {
         return None;
     }
-    let profile: Vec<[f32; 3]> = (0..bins)
-        .map(|b| {
-            (0..bins)
-                .filter_map(|c| measured[c].map(|m| (b.abs_diff(c), m)))
-                .min_by_key(|&(d, _)| d)
-                .map_or([0.0; 3], |(_, m)| m)
-        })
-        .collect();
+    let profile = fill_from_nearest(&measured, [0.0; 3]);
     // Pieces at least this many bins long and holding at least `min_points`.
     let min_bins = ((options.min_piece_fraction * bins as f32).ceil() as usize).max(2);
     let mut count_prefix = vec![0usize; bins + 1];
@@ -482,6 +475,19 @@ fn step_cut<const C: usize>(
         .then_some((k, explained as f32))
 }
 
+/// `values` with each missing entry taken from the nearest present one (the earlier among
+/// equals); `default` everywhere when none is present. Bins of a profile without points.
+pub(super) fn fill_from_nearest<T: Copy>(values: &[Option<T>], default: T) -> Vec<T> {
+    (0..values.len())
+        .map(|b| {
+            (0..values.len())
+                .filter_map(|c| values[c].map(|m| (b.abs_diff(c), m)))
+                .min_by_key(|&(d, _)| d)
+                .map_or(default, |(_, m)| m)
+        })
+        .collect()
+}
+
 /// The bin at the middle of a hub: a short stretch where the slices cross one branch, between
 /// two longer stretches where they cross several (the pivot of a clamp, pliers or scissors
 /// between its jaws and its handles; a loop on one side counts as two branches). The rule of a
@@ -495,14 +501,7 @@ fn hub_cut(
     let n = branch_counts.len();
     // Bins without points take their nearest measured neighbour's count; then a median of three
     // removes one-bin flickers of the count.
-    let filled: Vec<usize> = (0..n)
-        .map(|b| {
-            (0..n)
-                .filter_map(|c| branch_counts[c].map(|m| (b.abs_diff(c), m)))
-                .min_by_key(|&(d, _)| d)
-                .map_or(1, |(_, m)| m)
-        })
-        .collect();
+    let filled = fill_from_nearest(branch_counts, 1);
     let multi: Vec<bool> = (0..n)
         .map(|b| {
             let mut w = [
