@@ -214,7 +214,7 @@ fn segmentation_is_deterministic() {
 fn the_dev_set_segments_alike_whatever_the_sampling() {
     // Six samplings of each mesh (10k to 40k points, other seeds than the other tests').
     // Measured: the least object-sampling 0.801 (the large clamp, 0.80-0.93: where its hub is
-    // cut decides whether its loop's rear walls come off as slivers), mean 0.931.
+    // cut decides whether its loop's rear walls come off as slivers), mean 0.936.
     let samplings = [
         (10_000, 1),
         (20_000, 2),

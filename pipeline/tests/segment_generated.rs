@@ -11,12 +11,11 @@ use tagrasp_pipeline::generate::{Family, GenerateOptions, Generated, generate};
 
 /// The least mean part IoU of each family: its measured figure less 0.02 (the objects are
 /// seeded, so a drop below it is a change in the segmenter or labeler). Measured: hammer 0.968,
-/// screwdriver 0.827, bottle 0.953, mug 0.946, knife 0.977, pliers 0.901, lid 0.981, spray
-/// bottle 0.871 (0.928 over all). The aim (issue 26) is 0.85 for every family: the
-/// screwdriver's short tip is not there yet.
+/// screwdriver 0.866, bottle 0.953, mug 0.946, knife 0.977, pliers 0.901, lid 0.981, spray
+/// bottle 0.871 (0.933 over all). The aim (issue 26) is 0.85 for every family.
 const LEAST_FAMILY_IOU: &[(Family, f64)] = &[
     (Family::Hammer, 0.948),
-    (Family::Screwdriver, 0.807),
+    (Family::Screwdriver, 0.846),
     (Family::Bottle, 0.933),
     (Family::Mug, 0.926),
     (Family::Knife, 0.957),
@@ -102,4 +101,30 @@ fn generated_objects_segment_into_their_parts() {
         mean >= 0.92,
         "mean part IoU over the families {mean:.3} < 0.92"
     );
+}
+
+/// Fifty other seeds per family (100-149) that no rule was checked on, against the aim of 0.85
+/// per family; run by hand (`-- --ignored --nocapture`). Measured: hammer 0.971, screwdriver
+/// 0.889, bottle 0.934, mug 0.944, knife 0.954, pliers 0.904, lid 0.971, spray bottle 0.864.
+#[test]
+#[ignore = "a by-hand check on seeds the default test does not use"]
+fn generated_objects_of_other_seeds_segment_into_their_parts() {
+    let mut failures = Vec::new();
+    for family in Family::ALL {
+        let ious: Vec<f64> = (100..150u64)
+            .map(|seed| {
+                let options = GenerateOptions {
+                    num_points: 6_000,
+                    noise_m: if seed % 2 == 1 { 0.0005 } else { 0.0 },
+                };
+                part_iou(&generate(family, seed, &options))
+            })
+            .collect();
+        let mean = ious.iter().sum::<f64>() / ious.len() as f64;
+        println!("{family:?}: mean part IoU {mean:.3} over seeds 100-149");
+        if mean < 0.85 {
+            failures.push(format!("{family:?} {mean:.3}"));
+        }
+    }
+    assert!(failures.is_empty(), "below 0.85: {failures:?}");
 }

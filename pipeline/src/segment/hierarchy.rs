@@ -22,7 +22,9 @@
 //! pliers, found by running their centres' separation to zero), or in the middle of a hub, a
 //! short one-branch stretch between two stretches of several branches (the pivot of a clamp
 //! between its jaws' loop and its handles). Below the first level a branch that ends before
-//! its neighbour is not cut off.
+//! its neighbour is not cut off. A free end of a piece that narrows bin by bin off a uniform
+//! stretch (a tip running to its point) is cut where the narrowing starts, fitted as a flat
+//! stretch and a straight ramp of the width, when that fits better than a step.
 //! The first level along the first axis is what the earlier single-profile segmenter did; the
 //! hierarchy makes it one case of a general rule.
 
@@ -118,7 +120,15 @@ fn split_from(
         ((options.min_part_fraction * ids.len() as f32) as usize).max(options.min_part_points);
     let mut out = Vec::new();
     split(
-        points, normals, ids, depth, options, spacing, min_points, &mut out,
+        points,
+        normals,
+        ids,
+        &[],
+        depth,
+        options,
+        spacing,
+        min_points,
+        &mut out,
     );
     for g in &mut out {
         g.sort_unstable();
@@ -132,6 +142,7 @@ fn split(
     points: &[Point3<f32>],
     normals: &[Vector3<f32>],
     ids: Vec<u32>,
+    faces: &[Cut],
     depth: usize,
     options: &SplitOptions,
     spacing: f32,
@@ -163,6 +174,7 @@ fn split(
                 points,
                 normals,
                 p,
+                faces,
                 depth + 1,
                 options,
                 spacing,
@@ -175,6 +187,7 @@ fn split(
     let Some(cut) = best_cut(
         points,
         &ids,
+        faces,
         depth,
         options,
         min_points,
@@ -197,10 +210,12 @@ fn split(
         out.push(ids);
         return;
     }
+    let faces: Vec<Cut> = faces.iter().copied().chain([cut]).collect();
     split(
         points,
         normals,
         left,
+        &faces,
         depth + 1,
         options,
         spacing,
@@ -211,6 +226,7 @@ fn split(
         points,
         normals,
         right,
+        &faces,
         depth + 1,
         options,
         spacing,
@@ -254,6 +270,7 @@ fn pieces_of(points: &[Point3<f32>], ids: &[u32], gap: f32, min_points: usize) -
 fn best_cut(
     points: &[Point3<f32>],
     ids: &[u32],
+    faces: &[Cut],
     depth: usize,
     options: &SplitOptions,
     min_points: usize,
@@ -269,6 +286,7 @@ fn best_cut(
         if let Some(cut) = profile_cut(
             points,
             ids,
+            faces,
             &axis,
             &u,
             &v,
@@ -289,6 +307,7 @@ fn best_cut(
 fn profile_cut(
     points: &[Point3<f32>],
     ids: &[u32],
+    faces: &[Cut],
     axis: &Vector3<f32>,
     u: &Vector3<f32>,
     v: &Vector3<f32>,
@@ -374,6 +393,39 @@ fn profile_cut(
         let (a, b) = (count_prefix[k], ids.len() - count_prefix[k]);
         a >= min_points && b >= min_points && (!end_only || a.min(b) <= end_part)
     };
+    // A tip running to its point off a uniform shaft: cut where the taper starts.
+    // Each end of the profile, low and high, is free unless an earlier cut made it.
+    let free_ends = if end_only {
+        let bin_length = length / bins as f32;
+        let end_centre = |bin: usize| {
+            let (sum, count) = ids
+                .iter()
+                .zip(&h)
+                .filter(|&(_, &hv)| bin_of(hv) == bin)
+                .fold((Vector3::zeros(), 0usize), |(s, c), (&i, _)| {
+                    (s + points[i as usize].coords, c + 1)
+                });
+            sum / count.max(1) as f32
+        };
+        let free = |bin: usize| {
+            let c = end_centre(bin);
+            faces
+                .iter()
+                .all(|f| (c.dot(&f.axis) - f.offset).abs() > CUT_FACE_BINS * bin_length)
+        };
+        [free(0), free(bins - 1)]
+    } else {
+        [false, false]
+    };
+    if end_only
+        && let Some(taper) = taper_cut(&profile, min_bins, length / bins as f32, free_ends, allowed)
+    {
+        return Some(Cut {
+            axis: *axis,
+            offset: lo + length * taper.0 as f32 / bins as f32,
+            explained: taper.1,
+        });
+    }
     let mut k = step_cut(&profile, min_bins, options, minor || end_only, allowed)?;
     // Where the slices go from two branches to one once along the whole profile, the parts meet
     // where the two branches do, wherever the size profile steps most.
@@ -474,6 +526,152 @@ fn step_cut<const C: usize>(
         && (!minor || e <= f64::from(options.max_residual_vs_line) * line || junction))
         .then_some((k, explained as f32))
 }
+
+/// The bin where a tapered free end of `profile` starts (a tip running to its point off a uniform
+/// shaft; `free_ends` says which of the low and high ends are not an earlier cut's face), with the share of the flat model's residual that the taper explains. A two-piece
+/// constant fit cuts such a ramp in its middle; here each end is fitted as a flat stretch at the
+/// shaft's median cross-section followed by a straight ramp of the width (the square root of
+/// the size channel's cross-section) that starts at the flat level, and the best start wins when
+/// the ramp is short, falls well below the flat level and the stretch before it is uniform.
+fn taper_cut(
+    profile: &[[f32; 3]],
+    min_bins: usize,
+    bin_length: f32,
+    free_ends: [bool; 2],
+    allowed: impl Fn(usize) -> bool,
+) -> Option<(usize, f32)> {
+    let n = profile.len();
+    let longest = ((MAX_TAPER_FRACTION * n as f32) as usize).max(min_bins);
+    if n < 4 * longest {
+        return None;
+    }
+    let mut found: Option<(usize, f32, f32)> = None;
+    for from_high in [false, true] {
+        if !free_ends[usize::from(from_high)] {
+            continue;
+        }
+        if let Some(taper) =
+            taper_at_end(profile, min_bins, bin_length, longest, from_high, &allowed)
+            && found.is_none_or(|f| taper.2 < f.2)
+        {
+            found = Some(taper);
+        }
+    }
+    found.map(|(cut, gain, _)| (cut, gain))
+}
+
+/// The taper at one end of `profile` (the high end when `from_high`): the cut, the share of the
+/// ramp's residual as a flat stretch that it explains, and the whole fit's residual.
+fn taper_at_end(
+    profile: &[[f32; 3]],
+    min_bins: usize,
+    bin_length: f32,
+    longest: usize,
+    from_high: bool,
+    allowed: impl Fn(usize) -> bool,
+) -> Option<(usize, f32, f32)> {
+    let n = profile.len();
+    // The profile read from the end inwards: bin 0 is the end bin.
+    let sizes: Vec<f32> = if from_high {
+        profile.iter().rev().map(|c| c[0]).collect()
+    } else {
+        profile.iter().map(|c| c[0]).collect()
+    };
+    let mut flat: Vec<f32> = sizes[longest..].to_vec();
+    flat.sort_by(f32::total_cmp);
+    let level = flat[flat.len() / 2];
+    let width: Vec<f32> = sizes.iter().map(|s| (0.5 * (s - level)).exp()).collect();
+    // The shaft's widest extent (the size and aspect channels' sum is twice its log).
+    let mut widest: Vec<f32> = profile
+        .iter()
+        .map(|c| (0.5 * (c[0] + c[1])).exp())
+        .collect();
+    widest.sort_by(f32::total_cmp);
+    let shaft_width = widest[widest.len() / 2];
+    let flat_sse = |from: usize| width[from..].iter().map(|w| (w - 1.0).powi(2)).sum::<f32>();
+    let spread = (flat_sse(longest) / (n - longest) as f32).sqrt();
+    if spread > MAX_SHAFT_SPREAD {
+        return None;
+    }
+    let cut_of = |ramp: usize| if from_high { n - ramp } else { ramp };
+    // The best hinge: a flat stretch at the level, then a straight ramp from it to the end
+    // (x from the hinge, the ramp's slope by least squares). Three bins at least: two cannot
+    // tell a ramp from a step.
+    let fit = |ramp: usize| {
+        let x = |b: usize| (ramp - b) as f32 - 0.5;
+        let (sxy, sxx) = width[..ramp]
+            .iter()
+            .enumerate()
+            .fold((0.0f32, 0.0f32), |(sxy, sxx), (b, w)| {
+                (sxy + x(b) * (w - 1.0), sxx + x(b) * x(b))
+            });
+        let slope = sxy / sxx;
+        let ramp_sse = width[..ramp]
+            .iter()
+            .enumerate()
+            .map(|(b, w)| (w - 1.0 - slope * x(b)).powi(2))
+            .sum::<f32>();
+        (ramp, slope, ramp_sse, flat_sse(ramp) + ramp_sse)
+    };
+    let (ramp, slope, ramp_sse, sse) = (min_bins.max(3)..=longest)
+        .filter(|&ramp| allowed(cut_of(ramp)))
+        .map(fit)
+        .min_by(|a, b| a.3.total_cmp(&b.3))?;
+    let end_width = 1.0 + slope * (ramp as f32 - 0.5);
+    // The share of the ramp's residual, as a flat stretch, that the ramp explains.
+    let gain = 1.0 - ramp_sse / (flat_sse(0) - flat_sse(ramp)).max(1e-9);
+    // A taper narrows bin by bin and fits better than the best step, a narrower constant
+    // stretch at the end (a cap on a body).
+    let step_sse = (1..=longest)
+        .map(|stretch| {
+            let mean = width[..stretch].iter().sum::<f32>() / stretch as f32;
+            flat_sse(stretch)
+                + width[..stretch]
+                    .iter()
+                    .map(|w| (w - mean).powi(2))
+                    .sum::<f32>()
+        })
+        .fold(f32::MAX, f32::min);
+    // The stretch just before the taper is at the shaft's level (not a slope's middle).
+    let before_level = width[ramp..2 * ramp].iter().sum::<f32>() / ramp as f32;
+    // What the shaft's own spread leaves in any fit.
+    let noise = spread * spread * n as f32;
+    // A ramp as long as allowed is a slope along the piece, not a tip.
+    (ramp < longest
+        && ramp as f32 * bin_length >= MIN_TIP_ASPECT * shaft_width
+        && end_width <= MAX_TIP_WIDTH
+        && 1.0 - end_width >= TIP_DROP_SPREADS * spread
+        && gain >= MIN_TAPER_GAIN
+        && sse - noise <= MAX_RAMP_VS_STEP * (step_sse - noise)
+        && (before_level - 1.0).abs() <= MAX_SHAFT_SPREAD)
+        .then_some((cut_of(ramp), gain, sse))
+}
+
+/// An end of a profile within this many bins of an earlier cut's plane is that cut's face, not
+/// a free end a tip could run to.
+const CUT_FACE_BINS: f32 = 2.0;
+
+/// A tip is at least this long for the shaft's width (a rounded end, a dome, is shorter).
+const MIN_TIP_ASPECT: f32 = 0.8;
+
+/// A tapered end is at most this share of its piece's length.
+const MAX_TAPER_FRACTION: f32 = 0.2;
+
+/// The width at a tip's end is at most this share of the shaft's.
+const MAX_TIP_WIDTH: f32 = 0.6;
+
+/// The stretch before a taper is uniform: the spread of its width at most this share.
+const MAX_SHAFT_SPREAD: f32 = 0.08;
+
+/// A taper's residual, beyond the shaft's noise, is at most this share of the best step's at
+/// the same end.
+const MAX_RAMP_VS_STEP: f32 = 0.5;
+
+/// A tip's end falls this many times the shaft's spread below it.
+const TIP_DROP_SPREADS: f32 = 4.0;
+
+/// Share of the flat model's residual over the ramp that a taper must explain.
+const MIN_TAPER_GAIN: f32 = 0.6;
 
 /// `values` with each missing entry taken from the nearest present one (the earlier among
 /// equals); `default` everywhere when none is present. Bins of a profile without points.
@@ -878,6 +1076,50 @@ mod tests {
         runs.iter()
             .flat_map(|&(branches, bins)| std::iter::repeat_n(Some(branches), bins))
             .collect()
+    }
+
+    /// A profile of 48 bins: a uniform shaft of width 1 with `end` widths at its high end (the
+    /// size channel is twice the log of the width), a little alternating noise.
+    fn shaft_with_end(end: &[f32]) -> Vec<[f32; 3]> {
+        (0..48)
+            .map(|b| {
+                let k = b + end.len();
+                let width = if k >= 48 { end[k - 48] } else { 1.0 };
+                let noise = if b % 2 == 0 { 0.01 } else { -0.01 };
+                [2.0 * (width + noise).ln(), 0.0, 0.0]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_tip_running_to_its_point_is_cut_where_its_taper_starts() {
+        let tip = shaft_with_end(&[0.925, 0.775, 0.625, 0.475, 0.325]);
+        assert_eq!(
+            taper_cut(&tip, 2, 1.0, [true, true], |_| true).map(|c| c.0),
+            Some(43)
+        );
+        // Not at an end an earlier cut made, nor where the cut would leave too few points.
+        assert_eq!(taper_cut(&tip, 2, 1.0, [true, false], |_| true), None);
+        assert_eq!(taper_cut(&tip, 2, 1.0, [true, true], |k| k < 40), None);
+        // A rounded end as short for its width as a dome.
+        assert_eq!(taper_cut(&tip, 2, 0.1, [true, true], |_| true), None);
+    }
+
+    #[test]
+    fn a_cap_or_a_slope_along_the_piece_is_no_taper() {
+        // A cap: a narrower constant stretch.
+        let cap = shaft_with_end(&[0.4, 0.4, 0.4, 0.4, 0.4]);
+        assert_eq!(taper_cut(&cap, 2, 1.0, [true, true], |_| true), None);
+        // A long slope: the ramp would be as long as a taper may be.
+        let slope: Vec<f32> = (0..14).map(|i| 1.0 - 0.055 * (i + 1) as f32).collect();
+        let long = shaft_with_end(&slope);
+        assert_eq!(taper_cut(&long, 2, 1.0, [true, true], |_| true), None);
+        // A shaft that is not uniform before its end.
+        let mut wavy = shaft_with_end(&[0.925, 0.775, 0.625, 0.475, 0.325]);
+        for (b, c) in wavy.iter_mut().enumerate().take(40) {
+            c[0] += if (b / 4) % 2 == 0 { 0.4 } else { -0.4 };
+        }
+        assert_eq!(taper_cut(&wavy, 2, 1.0, [true, true], |_| true), None);
     }
 
     #[test]
