@@ -43,7 +43,7 @@ pub use pipeline::{
 };
 pub use pose::Pose;
 pub use task::TaskParts;
-pub use view::{OrthoCamera, ViewImage};
+pub use view::{ImagePoint, OrthoCamera, ViewImage};
 pub use vocabulary::Vocabulary;
 
 /// Atomically writes `bytes` to `path`: a temporary file in the same folder, then a rename, so a

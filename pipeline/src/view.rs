@@ -25,19 +25,34 @@ pub struct OrthoCamera {
     pub height: u32,
 }
 
+/// A point as a view sees it: continuous pixel coordinates (x right, y down, pixel centres at
+/// half-integers) and the depth in front of the camera.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ImagePoint {
+    /// Column, in pixels from the image's left edge.
+    pub x_px: f32,
+    /// Row, in pixels from the image's top edge.
+    pub y_px: f32,
+    /// Distance in front of the camera (m).
+    pub depth_m: f32,
+}
+
 impl OrthoCamera {
-    /// Projects a point of the object frame to continuous pixel coordinates and its depth
-    /// (metres in front of the camera).
-    pub fn project(&self, p_in_object: &Point3<f32>) -> (f32, f32, f32) {
+    /// Projects a point of the object frame into the image.
+    pub fn project(&self, p_in_object: &Point3<f32>) -> ImagePoint {
         let p = self.camera_from_object * p_in_object;
-        let u = (p.x / self.half_extent_m[0] * 0.5 + 0.5) * self.width as f32;
-        let v = (0.5 - p.y / self.half_extent_m[1] * 0.5) * self.height as f32;
-        (u, v, -p.z)
+        ImagePoint {
+            x_px: (p.x / self.half_extent_m[0] * 0.5 + 0.5) * self.width as f32,
+            y_px: (0.5 - p.y / self.half_extent_m[1] * 0.5) * self.height as f32,
+            depth_m: -p.z,
+        }
     }
 
     /// The pixel a point falls into, if inside the image.
     pub fn pixel_of(&self, p_in_object: &Point3<f32>) -> Option<(u32, u32)> {
-        let (u, v, _) = self.project(p_in_object);
+        let ImagePoint {
+            x_px: u, y_px: v, ..
+        } = self.project(p_in_object);
         (u >= 0.0 && v >= 0.0 && u < self.width as f32 && v < self.height as f32)
             .then_some((u as u32, v as u32))
     }

@@ -658,7 +658,7 @@ pub fn read_views_dir(
                 (NO_POINT, _) => f32::INFINITY,
                 (id, Some(pts)) => pts
                     .get(id as usize)
-                    .map(|p| camera.project(p).2)
+                    .map(|p| camera.project(p).depth_m)
                     .unwrap_or(f32::NAN),
                 (_, None) => f32::NAN,
             })
@@ -784,7 +784,8 @@ mod tests {
         // Every point is in front of the camera, between near and far, and inside the image.
         for v in &views {
             for p in &object.points {
-                let (u, w, d) = v.camera.project(p);
+                let q = v.camera.project(p);
+                let (u, w, d) = (q.x_px, q.y_px, q.depth_m);
                 assert!(
                     d > v.camera.near_m && d < v.camera.far_m,
                     "{}: depth {d}",
@@ -897,8 +898,12 @@ mod tests {
             // CPU reference: nearest depth among splats that surely / possibly cover each pixel.
             let mut min_definite = vec![f32::INFINITY; n * n];
             let mut min_any = vec![f32::INFINITY; n * n];
-            let projected: Vec<(f32, f32, f32)> =
-                object.points.iter().map(|p| v.camera.project(p)).collect();
+            let projected: Vec<(f32, f32, f32)> = object
+                .points
+                .iter()
+                .map(|p| v.camera.project(p))
+                .map(|q| (q.x_px, q.y_px, q.depth_m))
+                .collect();
             // Culling (objects from meshes): splats facing away by a cosine below -0.25 are not
             // drawn; within 1e-3 of the threshold either is allowed.
             let facing: Vec<f32> = object

@@ -288,8 +288,8 @@ fn grasp_canvas(view: &ViewImage, scene: &GraspScene<'_>, scale: f32) -> Figure 
     let base = parts_image(view, scene.vocabulary);
     let shown = scene.shown();
     let project = |p: &Point3<f32>| {
-        let (u, v, _) = view.camera.project(p);
-        (u, v)
+        let q = view.camera.project(p);
+        (q.x_px, q.y_px)
     };
     let glyphs: Vec<Glyph2> = shown
         .iter()

@@ -86,7 +86,8 @@ pub fn point_views(object: &Object, frame: &PcaFrame, size: u32) -> Vec<ViewImag
             let mut point_id = vec![NO_POINT; n];
             let mut rgba = vec![0u8; n * 4];
             for (i, p) in object.points.iter().enumerate() {
-                let (u, v, d) = camera.project(p);
+                let q = camera.project(p);
+                let (u, v, d) = (q.x_px, q.y_px, q.depth_m);
                 for (du, dv) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)] {
                     let (x, y) = ((u + du - 0.5).floor(), (v + dv - 0.5).floor());
                     if x < 0.0 || y < 0.0 || x >= size as f32 || y >= size as f32 {
