@@ -1,41 +1,14 @@
 //! The `tagrasp` binary itself: its wiring, exit codes and messages for bad input, the model
 //! server it is configured to use, Ctrl-C, and output folders written as one set.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-fn tagrasp() -> Command {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_tagrasp"));
-    command
-        .env_remove("OPENAI_API_KEY")
-        .env_remove("TAGRASP_LLM_BASE_URL")
-        .env_remove("TAGRASP_LLM_MODEL")
-        .env("RUST_LOG", "warn");
-    command
-}
+mod binary_support;
 
-fn assets() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets")
-}
-
-fn run(command: &mut Command) -> Output {
-    command.output().expect("the tagrasp binary runs")
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
-
-/// The `error: ...` line of a failed run.
-fn error_line(output: &Output) -> String {
-    stderr(output)
-        .lines()
-        .find(|l| l.starts_with("error: "))
-        .unwrap_or_else(|| panic!("no error line in {:?}", stderr(output)))
-        .to_owned()
-}
+use binary_support::{assets, error_line, run, stderr, tagrasp};
 
 /// Files under `dir`, relative, sorted.
 fn files_in(dir: &Path) -> Vec<String> {

@@ -13,28 +13,9 @@ use tagrasp::gui::{GuiApp, GuiOptions};
 use tagrasp_pipeline::hand::PandaHand;
 use tagrasp_pipeline::{Archive, Grasp};
 
-const SIZE: egui::Vec2 = egui::Vec2::new(1280.0, 800.0);
+mod gui_support;
 
-fn harness(options: GuiOptions) -> Harness<'static, GuiApp> {
-    Harness::builder()
-        .with_size(SIZE)
-        .wgpu()
-        .build_eframe(move |cc| GuiApp::new(cc, options))
-}
-
-/// Runs frames and background jobs until both are idle.
-fn settle(harness: &mut Harness<'_, GuiApp>) {
-    for _ in 0..20 {
-        assert!(
-            harness.state_mut().wait_for_jobs(Duration::from_secs(120)),
-            "jobs did not finish"
-        );
-        harness.run_steps(3);
-        if !harness.state().jobs.busy() {
-            break;
-        }
-    }
-}
+use gui_support::{harness, settle};
 
 /// Opens the bundled mug; it is segmented by the pipeline's default segmenter and labeler.
 fn mug_segmented() -> Harness<'static, GuiApp> {

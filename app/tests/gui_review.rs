@@ -7,33 +7,13 @@
 use egui_kittest::kittest::Queryable as _;
 use egui_kittest::{Harness, SnapshotOptions};
 use nalgebra::Point3;
-use std::time::Duration;
 use tagrasp::gui::camera::project;
 use tagrasp::gui::{FileDialogs, GuiApp, GuiOptions, PickPurpose};
 use tagrasp_pipeline::views::ViewKind;
 
-const SIZE: egui::Vec2 = egui::Vec2::new(1280.0, 800.0);
+mod gui_support;
 
-fn harness(options: GuiOptions) -> Harness<'static, GuiApp> {
-    Harness::builder()
-        .with_size(SIZE)
-        .wgpu()
-        .build_eframe(move |cc| GuiApp::new(cc, options))
-}
-
-/// Runs frames and background jobs until both are idle.
-fn settle(harness: &mut Harness<'_, GuiApp>) {
-    for _ in 0..20 {
-        assert!(
-            harness.state_mut().wait_for_jobs(Duration::from_secs(120)),
-            "jobs did not finish"
-        );
-        harness.run_steps(3);
-        if !harness.state().jobs.busy() {
-            break;
-        }
-    }
-}
+use gui_support::{SIZE, harness, settle};
 
 fn open(object: &str, task: Option<&str>) -> Harness<'static, GuiApp> {
     let mut h = harness(GuiOptions {

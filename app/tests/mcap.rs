@@ -6,29 +6,11 @@
 //! runs); without them the round trip fails and says so.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn tagrasp() -> Command {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_tagrasp"));
-    command
-        .env_remove("OPENAI_API_KEY")
-        .env_remove("TAGRASP_LLM_BASE_URL")
-        .env_remove("TAGRASP_LLM_MODEL")
-        .env("RUST_LOG", "warn");
-    command
-}
+mod binary_support;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn run(command: &mut Command) -> Output {
-    command.output().expect("the tagrasp binary runs")
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
-}
+use binary_support::{repo_root, run, stderr, tagrasp};
 
 /// `tagrasp run` on the bundled mug with its bundled archive and a plan, small views.
 fn planned_run(out: &Path) -> Command {
@@ -37,7 +19,7 @@ fn planned_run(out: &Path) -> Command {
         .args(["run", "--object", "mug", "--task", "pour", "--plan"])
         .args(["--object-xy", "0.45,0.1", "--object-yaw-deg", "180"])
         .args(["--view-size", "128", "--archive"])
-        .arg(root().join("assets/archives/mug.json"))
+        .arg(repo_root().join("assets/archives/mug.json"))
         .arg("--out")
         .arg(out);
     command
@@ -47,7 +29,7 @@ fn planned_run(out: &Path) -> Command {
 /// when the check fails, python3 is missing or the `mcap` package is not installed.
 fn check_mcap(file: &Path, run_dir: &Path) -> String {
     let output = Command::new("python3")
-        .arg(root().join("scripts/check_mcap.py"))
+        .arg(repo_root().join("scripts/check_mcap.py"))
         .arg(file)
         .arg(run_dir)
         .output()
