@@ -50,7 +50,7 @@ use tagrasp_pipeline::qd::{
 fn uniform_120hz_steps() -> PhysicsConfig {
     PhysicsConfig {
         substeps: 16,
-        shake_dt: 1.0 / 120.0,
+        shake_dt_s: 1.0 / 120.0,
         shake_substeps: 16,
         ..PhysicsConfig::default()
     }
@@ -178,8 +178,9 @@ fn bench(c: &mut Criterion) {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
         let genomes: Vec<Genome> = (0..100).map(|_| random_genome(&mut rng)).collect();
         for (label, error) in [("mesh_0.5mm", 0.0005), ("mesh_1mm", COLLISION_MESH_ERROR)] {
-            let model = ObjectModel::with_collision_error(&object, cfg.physics.density, error)
-                .expect("model");
+            let model =
+                ObjectModel::with_collision_error(&object, cfg.physics.density_kg_per_m3, error)
+                    .expect("model");
             let poses: Vec<_> = genomes
                 .iter()
                 .map(|g| decode_genome(&model, &cfg, g))
@@ -202,7 +203,7 @@ fn bench(c: &mut Criterion) {
         // The same genomes at 1 mm, eight episodes side by side in one world (as the search
         // runs them) against the one-at-a-time baseline above, and parry's default narrow phase
         // (one at a time, every triangle in parry's grown bounds of a finger examined).
-        let model = ObjectModel::new(&object, cfg.physics.density).expect("model");
+        let model = ObjectModel::new(&object, cfg.physics.density_kg_per_m3).expect("model");
         let parry_triangles = PhysicsConfig {
             tight_finger_triangles: false,
             ..cfg.physics.clone()

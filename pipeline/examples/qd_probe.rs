@@ -58,13 +58,13 @@ fn main() {
         cfg.physics.tight_finger_triangles = v != 0.0;
     }
     if let Some(v) = env("PROBE_HZ") {
-        cfg.physics.dt = 1.0 / v;
+        cfg.physics.dt_s = 1.0 / v;
     }
     if let Some(v) = env("PROBE_SUB") {
         cfg.physics.substeps = v as usize;
     }
     if let Some(v) = env("PROBE_SHAKE_HZ") {
-        cfg.physics.shake_dt = 1.0 / v;
+        cfg.physics.shake_dt_s = 1.0 / v;
     }
     if let Some(v) = env("PROBE_SHAKE_SUB") {
         cfg.physics.shake_substeps = v as usize;
@@ -79,13 +79,13 @@ fn main() {
         cfg.physics.contact_hz = v;
     }
     if let Some(v) = env("PROBE_PRED") {
-        cfg.physics.prediction_distance = v;
+        cfg.physics.prediction_distance_m = v;
     }
     if env("PROBE_TABLE").is_some_and(|v| v != 0.0) {
         cfg.physics.table = true;
     }
     if let Some(v) = env("PROBE_RECYCLE") {
-        cfg.physics.contact_recycle_distance = v;
+        cfg.physics.contact_recycle_distance_m = v;
     }
     if let Some(v) = env("PROBE_SHAKE") {
         cfg.physics.shake_translation_period_s *= v;
@@ -93,13 +93,14 @@ fn main() {
     }
     let started = Instant::now();
     let error = env("PROBE_ERR").unwrap_or(COLLISION_MESH_ERROR);
-    let model = match ObjectModel::with_collision_error(&object, cfg.physics.density, error) {
-        Ok(model) => model,
-        Err(e) => {
-            eprintln!("{name}: {e}");
-            std::process::exit(1);
-        }
-    };
+    let model =
+        match ObjectModel::with_collision_error(&object, cfg.physics.density_kg_per_m3, error) {
+            Ok(model) => model,
+            Err(e) => {
+                eprintln!("{name}: {e}");
+                std::process::exit(1);
+            }
+        };
     println!(
         "{name}: model {:.1} ms, {} collision triangles, hull of {} vertices, mass {:.3} kg ({:?})",
         started.elapsed().as_secs_f64() * 1e3,

@@ -24,7 +24,7 @@ const REFERENCE_SUBSTEPS: usize = 64;
 
 /// Substeps of the reference's shaking steps: the same substep length as its closing ones.
 fn reference_shake_substeps(physics: &PhysicsConfig) -> usize {
-    (REFERENCE_SUBSTEPS as f32 * physics.shake_dt / physics.dt).round() as usize
+    (REFERENCE_SUBSTEPS as f32 * physics.shake_dt_s / physics.dt_s).round() as usize
 }
 
 fn held(
@@ -50,9 +50,9 @@ fn held(
 fn outcomes_agree_with_reference(name: &str, n: usize, reference_error: Option<f32>) {
     let object = bundled(name);
     let cfg = QdConfig::default();
-    let model = ObjectModel::new(&object, cfg.physics.density).unwrap();
+    let model = ObjectModel::new(&object, cfg.physics.density_kg_per_m3).unwrap();
     let finer = reference_error.map(|error| {
-        ObjectModel::with_collision_error(&object, cfg.physics.density, error).unwrap()
+        ObjectModel::with_collision_error(&object, cfg.physics.density_kg_per_m3, error).unwrap()
     });
     let reference_model = finer.as_ref().unwrap_or(&model);
     let reference_error = reference_error.unwrap_or(COLLISION_MESH_ERROR);
@@ -140,7 +140,7 @@ fn mug_outcomes_agree_with_a_finer_mesh() {
 fn batched_episodes_agree_with_solo_episodes() {
     let object = bundled("knife");
     let cfg = QdConfig::default();
-    let model = ObjectModel::new(&object, cfg.physics.density).unwrap();
+    let model = ObjectModel::new(&object, cfg.physics.density_kg_per_m3).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
     let specs: Vec<EpisodeSpec> = (0..120)
         .map(|_| EpisodeSpec {

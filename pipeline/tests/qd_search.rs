@@ -119,7 +119,7 @@ fn the_pose_genome_searches_the_bounding_box() {
     // the hand turned any way. ME-scs finds and keeps held grasps with it, the same for any
     // thread count, and they are not the contact genome's.
     let object = resolve_object("mug", None, &LoadOptions::default()).unwrap();
-    let model = ObjectModel::new(&object, QdConfig::default().physics.density).unwrap();
+    let model = ObjectModel::new(&object, QdConfig::default().physics.density_kg_per_m3).unwrap();
     let pose = |threads| QdConfig {
         genome: QdGenome::Pose,
         ..cfg(threads, QdMethod::MeScs)
@@ -190,7 +190,7 @@ fn on_a_table_poses_from_below_are_drawn_again_not_evaluated() {
     );
     assert!(table < 192 / 10, "{:?}", a.stats.by_status);
     // Every evaluated grasp keeps the open hand above the table.
-    let model = ObjectModel::new(&object, on_table.physics.density).unwrap();
+    let model = ObjectModel::new(&object, on_table.physics.density_kg_per_m3).unwrap();
     for g in &a.archive.grasps {
         assert!(!table_rejects(
             &model,

@@ -75,17 +75,17 @@ impl HandMotion {
     /// lab is `lab_from_h0`.
     pub fn new(physics: &PhysicsConfig, lab_from_h0: &UnitQuaternion<f32>) -> Self {
         let h0_from_lab = lab_from_h0.inverse().cast::<f64>();
-        let g_lab = Vector3::from(physics.gravity).cast::<f64>();
+        let g_lab = Vector3::from(physics.gravity_m_per_s2).cast::<f64>();
         let up_lab = g_lab.try_normalize(1e-12).map_or(Vector3::z(), |g| -g);
         Self {
             up: h0_from_lab * up_lab,
             lab_axes: [Vector3::x(), Vector3::y(), Vector3::z()].map(|a| h0_from_lab * a),
             gravity: h0_from_lab * g_lab,
-            lift: f64::from(physics.lift),
+            lift: f64::from(physics.lift_m),
             lift_time_s: f64::from(physics.lift_time_s.max(1e-3)),
-            translation: f64::from(physics.shake_translation),
+            translation: f64::from(physics.shake_translation_m),
             translation_period_s: f64::from(physics.shake_translation_period_s),
-            rotation: f64::from(physics.shake_rotation),
+            rotation: f64::from(physics.shake_rotation_rad),
             rotation_period_s: f64::from(physics.shake_rotation_period_s),
         }
     }
@@ -225,7 +225,7 @@ mod tests {
         assert!(profile(1.0).abs() < 1e-12 && profile_slope(1.0).abs() < 1e-12);
         let motion = HandMotion::new(&PhysicsConfig::default(), &UnitQuaternion::identity());
         let end = integrate_pose(&motion, motion.duration_s());
-        let lift = f64::from(PhysicsConfig::default().lift);
+        let lift = f64::from(PhysicsConfig::default().lift_m);
         assert!((end.translation.vector - Vector3::new(0.0, 0.0, lift)).norm() < 1e-6);
         assert!(end.rotation.angle() < 1e-9);
     }
@@ -235,7 +235,7 @@ mod tests {
     #[test]
     fn a_free_body_in_the_hand_frame_stays_put_in_the_lab() {
         let physics = PhysicsConfig {
-            gravity: [0.0; 3],
+            gravity_m_per_s2: [0.0; 3],
             ..PhysicsConfig::default()
         };
         let lab_from_h0 = UnitQuaternion::from_euler_angles(0.4_f32, -1.1, 2.0);
@@ -284,7 +284,7 @@ mod tests {
         let physics = PhysicsConfig::default();
         let lab_from_h0 = UnitQuaternion::from_euler_angles(0.4_f32, -1.1, 2.0);
         let motion = HandMotion::new(&physics, &lab_from_h0);
-        let g_lab = Vector3::from(physics.gravity).cast::<f64>();
+        let g_lab = Vector3::from(physics.gravity_m_per_s2).cast::<f64>();
         let dt = 1.0 / 60.0;
         let mut t = 0.0;
         while t < motion.duration_s() {

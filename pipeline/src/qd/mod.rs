@@ -186,7 +186,7 @@ mod tests {
     use nalgebra::{Translation3, UnitQuaternion, Vector3};
 
     fn model_of(object: &crate::object::Object) -> ObjectModel {
-        ObjectModel::new(object, PhysicsConfig::default().density).unwrap()
+        ObjectModel::new(object, PhysicsConfig::default().density_kg_per_m3).unwrap()
     }
 
     #[test]
@@ -508,10 +508,10 @@ mod tests {
         // pads, only friction holds it.
         let object = object_from_mesh("box", box_mesh(0.02, 0.03, 0.05), 3000);
         let physics = PhysicsConfig {
-            density: 2500.0,
+            density_kg_per_m3: 2500.0,
             ..PhysicsConfig::default()
         };
-        let model = ObjectModel::new(&object, physics.density).unwrap();
+        let model = ObjectModel::new(&object, physics.density_kg_per_m3).unwrap();
         let hand = PandaHand::default();
         let pose = top_down(0.035, true);
         let held = evaluate_grasp(&model, &hand, &physics, &pose, 1.0);

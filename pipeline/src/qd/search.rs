@@ -385,8 +385,8 @@ fn validate(cfg: &QdConfig) -> Result<(), QdError> {
         return bad(format!("force limit {} N must be > 0", cfg.hand.max_force));
     }
     for (what, dt) in [
-        ("time step", cfg.physics.dt),
-        ("shake time step", cfg.physics.shake_dt),
+        ("time step", cfg.physics.dt_s),
+        ("shake time step", cfg.physics.shake_dt_s),
     ] {
         if !(dt.is_finite() && dt > 0.0 && dt < 0.1) {
             return bad(format!("{what} {dt} s out of range"));
@@ -547,7 +547,7 @@ pub fn run_search(
     cancel: &AtomicBool,
 ) -> Result<QdRun, QdError> {
     validate(cfg)?;
-    let model = ObjectModel::new(object, cfg.physics.density)?;
+    let model = ObjectModel::new(object, cfg.physics.density_kg_per_m3)?;
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = cfg.threads {
         builder = builder.num_threads(n);
@@ -767,7 +767,7 @@ mod tests {
             genome: QdGenome::Pose,
             ..QdConfig::default()
         };
-        let model = ObjectModel::new(&object, cfg.physics.density).unwrap();
+        let model = ObjectModel::new(&object, cfg.physics.density_kg_per_m3).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let specs: Vec<EpisodeSpec> = (0..96)
             .map(|_| EpisodeSpec {

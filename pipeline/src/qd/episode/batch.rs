@@ -55,9 +55,9 @@ pub(super) fn step_slots(
 
 /// Simulates grasps side by side, each in its own slot so that they never touch; an episode
 /// that ends makes room for the next. The fingers close in a world stepped at
-/// [`PhysicsConfig::dt`], [`CLOSING_LANES_PER_LANE`] times `lanes` at a time; each closed grasp
+/// [`PhysicsConfig::dt_s`], [`CLOSING_LANES_PER_LANE`] times `lanes` at a time; each closed grasp
 /// queues for one of `lanes` slots (at most [`MAX_LANES`]) of a second world, stepped at
-/// [`PhysicsConfig::shake_dt`], where it is lifted and shaken.
+/// [`PhysicsConfig::shake_dt_s`], where it is lifted and shaken.
 ///
 /// Why side by side: rapier packs contact constraints that share no body into SIMD lanes. One
 /// episode's contacts all act on its object, so alone they fill one lane in four; side by
@@ -75,8 +75,8 @@ pub fn simulate_batch(
     let lanes = lanes.clamp(1, MAX_LANES);
     let closing_lanes = CLOSING_LANES_PER_LANE * lanes;
     let mut outcomes: Vec<Option<GraspOutcome>> = vec![None; specs.len()];
-    let mut closing_world = new_world(physics, physics.dt, physics.substeps);
-    let mut shaking_world = new_world(physics, physics.shake_dt, physics.shake_substeps);
+    let mut closing_world = new_world(physics, physics.dt_s, physics.substeps);
+    let mut shaking_world = new_world(physics, physics.shake_dt_s, physics.shake_substeps);
     let mut closing: Slots = (0..closing_lanes).map(|_| None).collect();
     let mut shaking: Slots = (0..lanes).map(|_| None).collect();
     // Closed grasps waiting for a slot of the shaking world, in the order they closed.

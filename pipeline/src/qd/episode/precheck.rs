@@ -86,7 +86,7 @@ pub fn below_table(
     physics: &PhysicsConfig,
     object_from_hand: &Isometry3<f32>,
 ) -> bool {
-    let g = Vector3::from(physics.gravity);
+    let g = Vector3::from(physics.gravity_m_per_s2);
     let Some(down) = g.try_normalize(1e-9) else {
         return false;
     };
@@ -126,7 +126,7 @@ pub fn table_rejects(
 
 /// The pre-grasp pose: `approach_distance` back along the approach (hand -z) from `grasp`.
 pub(super) fn pre_grasp(physics: &PhysicsConfig, grasp: &Isometry3<f32>) -> Isometry3<f32> {
-    grasp * Translation3::new(0.0, 0.0, -physics.approach_distance)
+    grasp * Translation3::new(0.0, 0.0, -physics.approach_distance_m)
 }
 
 /// Whether the open hand, moved straight along its approach (hand +z) from
@@ -142,7 +142,7 @@ pub fn approach_blocked(
     let start = pre_grasp(physics, world_from_hand);
     let direction = world_from_hand.rotation * Vector3::z();
     // Stop short of the grasp pose by the contact margin: the pads start right at the object.
-    let travel = (physics.approach_distance - SWEEP_MARGIN).max(0.0);
+    let travel = (physics.approach_distance_m - SWEEP_MARGIN).max(0.0);
     hand.boxes(hand.max_width).iter().any(|b| {
         let options = query::ShapeCastOptions {
             max_time_of_impact: travel,

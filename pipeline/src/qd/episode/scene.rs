@@ -73,9 +73,9 @@ pub(super) fn new_world(physics: &PhysicsConfig, dt: f32, substeps: usize) -> Ph
     p.max_ccd_substeps = 0;
     p.contact_softness = SpringCoefficients::new(physics.contact_hz, physics.contact_damping);
     p.static_contact_softness = p.contact_softness;
-    p.normalized_prediction_distance = physics.prediction_distance;
-    p.contact_recycling = physics.contact_recycle_distance > 0.0;
-    p.normalized_contact_recycle_distance = physics.contact_recycle_distance;
+    p.normalized_prediction_distance = physics.prediction_distance_m;
+    p.contact_recycling = physics.contact_recycle_distance_m > 0.0;
+    p.normalized_contact_recycle_distance = physics.contact_recycle_distance_m;
     p.normalized_allowed_linear_error = 0.001;
     p.contact_clustering = physics.contact_clustering;
     p.num_internal_stabilization_iterations = physics.stabilization_iterations;
@@ -153,11 +153,11 @@ impl Scene {
         );
 
         let mut mass_properties = model.mass_properties;
-        if mass_properties.mass() < physics.min_mass {
-            mass_properties.set_mass(physics.min_mass, true);
+        if mass_properties.mass() < physics.min_mass_kg {
+            mass_properties.set_mass(physics.min_mass_kg, true);
         }
         let damping = if state.closing {
-            physics.closing_damping
+            physics.closing_damping_per_s
         } else {
             0.0
         };
@@ -460,15 +460,15 @@ impl Scene {
         physics: &PhysicsConfig,
     ) -> bool {
         for k in 0..2 {
-            if self.deepest(world, k) < -physics.max_penetration {
+            if self.deepest(world, k) < -physics.max_penetration_m {
                 return true;
             }
             // Parry: the finger shrunk by the tolerance must not overlap the object.
             let b = hand.finger_box(0.0, SIDES[k]);
             let shrunk = Cuboid::new(Vector::new(
-                (b.half_extents.x - physics.max_penetration).max(1e-4),
-                (b.half_extents.y - physics.max_penetration).max(1e-4),
-                (b.half_extents.z - physics.max_penetration).max(1e-4),
+                (b.half_extents.x - physics.max_penetration_m).max(1e-4),
+                (b.half_extents.y - physics.max_penetration_m).max(1e-4),
+                (b.half_extents.z - physics.max_penetration_m).max(1e-4),
             ));
             let finger_pose = world.bodies[self.fingers[k]].position();
             // Checked against the collision mesh the solver used: this guards against the

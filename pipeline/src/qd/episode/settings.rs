@@ -2,12 +2,14 @@
 
 use super::*;
 
-/// Settings of the simulated episode.
+/// Settings of the simulated episode. Field names carry their units; archive files keep the
+/// names without them.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PhysicsConfig {
     /// Time step while the fingers close (s): short, so that a closing finger moves less
-    /// than [`Self::prediction_distance`] and more per step.
-    pub dt: f32,
+    /// than [`Self::prediction_distance_m`] and more per step.
+    #[serde(rename = "dt")]
+    pub dt_s: f32,
     /// Solver substeps per closing step. The outcome of a grasp is only trusted once it no
     /// longer changes with more: with the defaults, the grasps held are 95 % of those held
     /// with ten times the substeps (knife and mug; see BENCHMARKS.md).
@@ -15,8 +17,8 @@ pub struct PhysicsConfig {
     /// Time step of the lift and shake (s). The closed grasp is carried into a world of its
     /// own for them: the shake reaches the object as the hand frame's inertial forces,
     /// smooth over a step, so longer steps than the closing fingers need keep the outcomes.
-    #[serde(default = "shake_dt_default")]
-    pub shake_dt: f32,
+    #[serde(default = "shake_dt_default", rename = "shake_dt")]
+    pub shake_dt_s: f32,
     /// Solver substeps per step of the lift and shake.
     #[serde(default = "shake_substeps_default")]
     pub shake_substeps: usize,
@@ -50,44 +52,54 @@ pub struct PhysicsConfig {
     /// Damping ratio of the contact constraints.
     pub contact_damping: f32,
     /// Object density (kg/m³).
-    pub density: f32,
+    #[serde(rename = "density")]
+    pub density_kg_per_m3: f32,
     /// Least mass the simulated object gets (kg): a lighter object is simulated with this
     /// mass (same centre of mass, inertia scaled alike). Rapier's contacts are soft in
     /// proportion to the mass, and 70 N fingers squeezed through a few grams of thin plate;
     /// the heavier object only makes the shake harder to survive.
-    pub min_mass: f32,
+    #[serde(rename = "min_mass")]
+    pub min_mass_kg: f32,
     /// Gravity in the object's input frame (m/s²), switched on after closing.
-    pub gravity: [f32; 3],
+    #[serde(rename = "gravity")]
+    pub gravity_m_per_s2: [f32; 3],
     /// Longest closing phase (s).
     pub close_time_s: f32,
     /// Linear and angular damping of the object while the fingers close (1/s): the support it
     /// rests on, so that a finger touching first pushes it only while it pushes (quasi-static
     /// closing) instead of sending it drifting in zero gravity. Off for the shake.
-    pub closing_damping: f32,
+    #[serde(rename = "closing_damping")]
+    pub closing_damping_per_s: f32,
     /// Lift distance along -gravity before the shake (m).
-    pub lift: f32,
+    #[serde(rename = "lift")]
+    pub lift_m: f32,
     /// Duration of the lift (s).
     pub lift_time_s: f32,
     /// Amplitude of the translational shake along each world axis (m).
-    pub shake_translation: f32,
+    #[serde(rename = "shake_translation")]
+    pub shake_translation_m: f32,
     /// Duration of one translational shake (s).
     pub shake_translation_period_s: f32,
     /// Amplitude of the rotational shake about each hand axis (rad).
-    pub shake_rotation: f32,
+    #[serde(rename = "shake_rotation")]
+    pub shake_rotation_rad: f32,
     /// Duration of one rotational shake (s).
     pub shake_rotation_period_s: f32,
     /// Distance within which rapier generates (speculative) contacts (m).
-    pub prediction_distance: f32,
+    #[serde(rename = "prediction_distance")]
+    pub prediction_distance_m: f32,
     /// A contact pair whose relative pose moved less than this since its last full update keeps
     /// its contacts (m; 0 disables recycling). Small, so that closing fingers are re-examined
     /// every step or two while a steady grasp is not recomputed from scratch.
-    pub contact_recycle_distance: f32,
-    /// Closing steps ([`Self::dt`]) without any finger contact after which the object counts
+    #[serde(rename = "contact_recycle_distance")]
+    pub contact_recycle_distance_m: f32,
+    /// Closing steps ([`Self::dt_s`]) without any finger contact after which the object counts
     /// as lost during the shake (the shake's steps are counted for as long).
     pub lost_steps: u32,
     /// Distance of the pre-grasp pose back along the approach (m): with [`Self::table`], the
     /// open hand must come straight in from there, as the arm's plan does.
-    pub approach_distance: f32,
+    #[serde(rename = "approach_distance")]
+    pub approach_distance_m: f32,
     /// Whether the object stands on a table (off by default, as in QD-Grasp-6DoF, whose object
     /// floats): a plane through its lowest point (along gravity)
     /// that the open hand must stay above, so that every grasp can be reached by an arm
@@ -95,11 +107,12 @@ pub struct PhysicsConfig {
     pub table: bool,
     /// Deepest finger-object penetration still trusted (m); deeper contacts mark the episode
     /// as an anomaly (not a success).
-    pub max_penetration: f32,
+    #[serde(rename = "max_penetration")]
+    pub max_penetration_m: f32,
 }
 
 pub(super) fn shake_dt_default() -> f32 {
-    PhysicsConfig::default().shake_dt
+    PhysicsConfig::default().shake_dt_s
 }
 
 pub(super) fn shake_substeps_default() -> usize {
@@ -125,9 +138,9 @@ pub(super) fn tight_finger_triangles_default() -> bool {
 impl Default for PhysicsConfig {
     fn default() -> Self {
         Self {
-            dt: 1.0 / 120.0,
+            dt_s: 1.0 / 120.0,
             substeps: 12,
-            shake_dt: 1.0 / 60.0,
+            shake_dt_s: 1.0 / 60.0,
             shake_substeps: 24,
             contact_clustering: true,
             stabilization_iterations: 2,
@@ -135,23 +148,23 @@ impl Default for PhysicsConfig {
             tight_finger_triangles: true,
             contact_hz: 600.0,
             contact_damping: 1.0,
-            density: 700.0,
-            min_mass: 0.1,
-            gravity: [0.0, 0.0, -9.81],
+            density_kg_per_m3: 700.0,
+            min_mass_kg: 0.1,
+            gravity_m_per_s2: [0.0, 0.0, -9.81],
             close_time_s: 0.6,
-            closing_damping: 20.0,
-            lift: 0.05,
+            closing_damping_per_s: 20.0,
+            lift_m: 0.05,
             lift_time_s: 0.1,
-            shake_translation: 0.005,
+            shake_translation_m: 0.005,
             shake_translation_period_s: 0.1,
-            shake_rotation: 0.1,
+            shake_rotation_rad: 0.1,
             shake_rotation_period_s: 0.15,
-            prediction_distance: 0.0005,
-            contact_recycle_distance: 0.0,
+            prediction_distance_m: 0.0005,
+            contact_recycle_distance_m: 0.0,
             lost_steps: 10,
             table: false,
-            approach_distance: 0.1,
-            max_penetration: 0.0015,
+            approach_distance_m: 0.1,
+            max_penetration_m: 0.0015,
         }
     }
 }

@@ -178,7 +178,7 @@ impl Episode {
                 let q = scene.finger_openings(world, hand);
                 let both_press = scene.pressing(world, 0) && scene.pressing(world, 1);
                 let width = q[0] + q[1];
-                let close_steps = (physics.close_time_s / physics.dt).ceil() as u32;
+                let close_steps = (physics.close_time_s / physics.dt_s).ceil() as u32;
                 // Closed on nothing: the pads meet (a thin part squeezed at the impact can read
                 // a small width for a step or two, but then it is pressed).
                 let mut closed = width < MIN_WIDTH && !both_press;
@@ -222,7 +222,7 @@ impl Episode {
                     *lost += 1;
                 }
                 // Lost after as long without contact as `lost_steps` closing steps last.
-                let lost_steps = (physics.lost_steps as f32 * physics.dt / physics.shake_dt)
+                let lost_steps = (physics.lost_steps as f32 * physics.dt_s / physics.shake_dt_s)
                     .ceil()
                     .max(1.0) as u32;
                 if *lost >= lost_steps || self.outcome.slip > 0.1 {
@@ -304,8 +304,8 @@ impl Episode {
         // A grasp just carried into this world has no contacts yet, but it closed with both
         // fingers pressing.
         let driven_presses = *t == 0.0 || scene.pressing(world, 0);
-        let dt = f64::from(physics.shake_dt);
-        let hold_steps = (HOLD_TIME_S / physics.shake_dt).round().max(1.0) as u32;
+        let dt = f64::from(physics.shake_dt_s);
+        let hold_steps = (HOLD_TIME_S / physics.shake_dt_s).round().max(1.0) as u32;
         let frame = if *t < motion.duration_s() {
             let frame = motion.step(*t, dt);
             *t += dt;
@@ -393,12 +393,12 @@ mod tests {
         // (angle off, distance off, largest turn relative to the hand) stepping at `dt`.
         let run = |dt: f32| {
             let physics = PhysicsConfig {
-                gravity: [0.0; 3],
-                shake_dt: dt,
+                gravity_m_per_s2: [0.0; 3],
+                shake_dt_s: dt,
                 ..PhysicsConfig::default()
             };
-            let model = ObjectModel::new(&object, physics.density).unwrap();
-            let mut world = new_world(&physics, physics.shake_dt, physics.shake_substeps);
+            let model = ObjectModel::new(&object, physics.density_kg_per_m3).unwrap();
+            let mut world = new_world(&physics, physics.shake_dt_s, physics.shake_substeps);
             let state = SceneState {
                 hand_from_object: hand_from_object0,
                 collision_shape: None,
@@ -425,7 +425,7 @@ mod tests {
                 );
                 assert!(world.contact_pairs().all(|p| !p.has_any_active_contact()));
             }
-            let lift = Vector3::new(0.0, 0.0, physics.lift);
+            let lift = Vector3::new(0.0, 0.0, physics.lift_m);
             let expected = Translation3::from(-lift) * hand_from_object0;
             let got = scene.world_from_hand.inverse() * scene.object_pose(&world);
             (
@@ -463,7 +463,7 @@ mod tests {
     fn a_closed_grasp_enters_the_shaking_world_without_a_closing_step() {
         let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
         let physics = PhysicsConfig::default();
-        let model = ObjectModel::new(&object, physics.density).unwrap();
+        let model = ObjectModel::new(&object, physics.density_kg_per_m3).unwrap();
         let hand = PandaHand::default();
         // Top down, closing across the 40 mm width, TCP 15 mm below the top face.
         let spec = EpisodeSpec {
@@ -472,11 +472,11 @@ mod tests {
             friction: 1.0,
             slip_limit: f32::INFINITY,
         };
-        let mut closing_world = new_world(&physics, physics.dt, physics.substeps);
+        let mut closing_world = new_world(&physics, physics.dt_s, physics.substeps);
         let mut episode = Episode::start(&mut closing_world, 0, &model, &hand, &physics, &spec)
             .unwrap_or_else(|outcome| panic!("rejected: {outcome:?}"));
         let closed = close(&mut closing_world, &mut episode, &hand, &physics);
-        let mut shaking_world = new_world(&physics, physics.shake_dt, physics.shake_substeps);
+        let mut shaking_world = new_world(&physics, physics.shake_dt_s, physics.shake_substeps);
         let resumed = Episode::resume(&mut shaking_world, 0, &model, &hand, &physics, &closed)
             .unwrap_or_else(|outcome| panic!("not resumed: {outcome:?}"));
         let scene = &resumed.scene;
