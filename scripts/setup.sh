@@ -2,6 +2,7 @@
 # Installs what tagrasp needs on a bare Debian/Ubuntu machine: the software GPU (Vulkan lavapipe,
 # GL llvmpipe), Xvfb for the real-window screenshot, and the X11/Wayland/xkbcommon runtime
 # libraries that winit loads. Safe to run again; does nothing when everything is present.
+# Slurm and munge, for the job-array test, are installed by scripts/slurm_local.sh (scripts/test.sh).
 set -euo pipefail
 
 packages=(

@@ -8,6 +8,7 @@
 //! strings them together and [`Pipeline::export`] writes a run's files.
 
 pub mod archive;
+pub mod batch;
 pub mod catalogue;
 pub mod eval;
 pub mod export;

@@ -1,5 +1,6 @@
 //! The command line: one module per subcommand, each a thin layer over `tagrasp_pipeline`.
 
+mod batch;
 mod common;
 mod eval;
 mod export;
@@ -40,6 +41,8 @@ pub enum Command {
     Export(export::Args),
     /// Open the operator GUI.
     Gui(gui::Args),
+    /// Datasets: plan, run (sharded, resumable), merge, Slurm job arrays, status.
+    Batch(batch::Args),
 }
 
 /// Runs the parsed command line.
@@ -53,6 +56,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Some(Command::Eval(a)) => eval::run(a),
         Some(Command::Export(a)) => export::run(a),
         Some(Command::Gui(a)) => gui::run(a),
+        Some(Command::Batch(a)) => batch::run(a),
     }
 }
 
