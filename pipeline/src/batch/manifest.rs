@@ -576,14 +576,27 @@ fn task_key(qd_key: &str, task: &str, s: &BatchSettings) -> String {
     super::sha256_hex(inputs.to_string().as_bytes())
 }
 
-/// A mesh of the manifest as a path: relative ones are relative to the dataset folder.
+/// A mesh of the manifest as a path: a relative one is relative to the dataset folder as
+/// resolved when it was planned (its `..` taken off the resolved folder, so the path works
+/// before the folder exists, and errors name the file plainly).
 fn mesh_path(ds: &Path, mesh: &str) -> PathBuf {
     let path = Path::new(mesh);
     if path.is_absolute() {
-        path.to_path_buf()
-    } else {
-        super::ds_path(ds, mesh)
+        return path.to_path_buf();
     }
+    let mut out = std::fs::canonicalize(ds)
+        .or_else(|_| std::path::absolute(ds))
+        .unwrap_or_else(|_| ds.to_path_buf());
+    for part in mesh.split('/') {
+        match part {
+            "" | "." => {}
+            ".." => {
+                out.pop();
+            }
+            name => out.push(name),
+        }
+    }
+    out
 }
 
 /// How the manifest names `mesh`: relative to the dataset folder when both resolve (so that the
