@@ -5,7 +5,8 @@
 //! a [`reason`]er names the grasp and task parts ([`TaskParts`]), a Quality-Diversity [`qd`] archive
 //! of Panda-hand grasps ([`Archive`]) is ranked by the paper's score ([`score`]), and the best grasp
 //! is planned for the arm ([`plan`]). Every stage is a plain function from data to data; [`Pipeline`]
-//! strings them together and [`Pipeline::export`] writes a run's files.
+//! strings them together and [`Pipeline::export`] writes a run's files; [`batch`] runs it over
+//! datasets of objects, resumably, locally or as a Slurm job array.
 
 pub mod archive;
 pub mod batch;

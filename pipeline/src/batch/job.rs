@@ -141,7 +141,7 @@ pub fn run_shard(
             Err(BatchError::Settings(format!("the job panicked: {message}")))
         });
         let elapsed_s = start.elapsed().as_secs_f64();
-        if matches!(outcome, Err(BatchError::Cancelled)) || run.cancel.load(Ordering::Relaxed) {
+        if matches!(outcome, Err(BatchError::Cancelled)) {
             report.cancelled = true;
             break;
         }
