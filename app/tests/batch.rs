@@ -331,9 +331,22 @@ fn slurm_missing() -> Option<String> {
     let hint = "start the local cluster (bash scripts/slurm_local.sh start, then export the \
                 SLURM_CONF it prints) or run the tests with bash scripts/test.sh; \
                 TAGRASP_SKIP_SLURM=1 skips this test";
+    let on_path = std::env::var_os("PATH")
+        .is_some_and(|path| std::env::split_paths(&path).any(|d| d.join("sbatch").is_file()));
+    if !on_path {
+        return Some(format!("sbatch is not on PATH: {hint}"));
+    }
     match Command::new("sbatch").arg("--version").output() {
         Ok(out) if out.status.success() => {}
-        _ => return Some(format!("sbatch is not on PATH: {hint}")),
+        Ok(out) => {
+            let why = text(&out.stderr);
+            let why = why.lines().last().unwrap_or_default().trim().to_owned();
+            return Some(format!(
+                "sbatch finds no cluster configuration (SLURM_CONF={:?}: {why}): {hint}",
+                std::env::var("SLURM_CONF").unwrap_or_default()
+            ));
+        }
+        Err(e) => return Some(format!("cannot run sbatch ({e}): {hint}")),
     }
     let sinfo = Command::new("timeout")
         .args(["20", "sinfo", "--noheader", "--responding", "-o", "%t"])
