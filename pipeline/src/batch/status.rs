@@ -112,13 +112,16 @@ impl DatasetStatus {
 
     /// Seconds spent on the jobs done, as their records say.
     pub fn done_seconds(&self) -> f64 {
-        self.jobs
+        let total: f64 = self
+            .jobs
             .iter()
             .filter_map(|(_, s)| match s {
                 JobStatus::Done { elapsed_s } => *elapsed_s,
                 _ => None,
             })
-            .sum()
+            .sum();
+        // An empty sum is -0.0, which would print as "-0.0 s".
+        total + 0.0
     }
 
     fn count(&self, f: impl Fn(&JobStatus) -> bool) -> usize {
