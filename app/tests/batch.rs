@@ -7,28 +7,26 @@
 //! saying so, unless `TAGRASP_SKIP_SLURM=1`.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
+
+mod binary_support;
+
+use binary_support::run;
 
 /// A small QD budget: a job takes about a second, and its outputs are still a pure function of
 /// its inputs.
 const SETTINGS: [&str; 4] = ["--evals", "300", "--plan-tries", "3"];
 
+/// The binary with info logs (one line per job) and none of the caller's Slurm array variables.
 fn tagrasp() -> Command {
-    let mut command = Command::new(env!("CARGO_BIN_EXE_tagrasp"));
+    let mut command = binary_support::tagrasp();
     command
-        .env_remove("OPENAI_API_KEY")
-        .env_remove("TAGRASP_LLM_BASE_URL")
-        .env_remove("TAGRASP_LLM_MODEL")
         .env_remove("SLURM_ARRAY_TASK_ID")
         .env_remove("SLURM_ARRAY_TASK_COUNT")
         .env_remove("SLURM_CPUS_PER_TASK")
         .env("RUST_LOG", "info");
     command
-}
-
-fn run(command: &mut Command) -> Output {
-    command.output().expect("the command runs")
 }
 
 fn text(bytes: &[u8]) -> String {
@@ -37,7 +35,7 @@ fn text(bytes: &[u8]) -> String {
 
 /// Runs `command` and returns its stdout; fails the test, with both streams, unless it succeeds.
 fn ok(command: &mut Command) -> String {
-    let out = run(command);
+    let out = command.output().expect("the command runs");
     assert!(
         out.status.success(),
         "{command:?} failed ({}):\n{}\n{}",
