@@ -64,9 +64,9 @@ fn grasp_on_every_label(app: &GuiApp) -> Archive {
             let tcp = contact + normal * 0.01;
             Grasp {
                 object_from_hand: Isometry3::from_parts(Translation3::from(tcp.coords), rotation),
-                width: 0.03,
+                width_m: 0.03,
                 contact,
-                force: 20.0 + 5.0 * i as f32,
+                force_n: 20.0 + 5.0 * i as f32,
                 success: true,
                 robustness: 1.0,
                 cell: [i as i32, 0, 0],
@@ -388,7 +388,10 @@ fn project_round_trip_restores_edits_task_gains_and_archive() {
         .expect("the project's archive is loaded");
     assert_eq!(loaded.grasps.len(), archive.grasps.len());
     for (a, b) in loaded.grasps.iter().zip(&archive.grasps) {
-        assert_eq!((a.contact, a.force, a.cell), (b.contact, b.force, b.cell));
+        assert_eq!(
+            (a.contact, a.force_n, a.cell),
+            (b.contact, b.force_n, b.cell)
+        );
         assert!(
             a.object_from_hand
                 .rotation
@@ -569,7 +572,7 @@ fn plan_a_top_grasp_and_play_it() {
             Translation3::new(top.x, top.y, top.z - 0.01),
             UnitQuaternion::from_axis_angle(&Vector3::x_axis(), PI),
         );
-        grasp.width = 0.02;
+        grasp.width_m = 0.02;
     }
     h.state_mut().document.archive = Some(archive.clone());
     h.state_mut().plan_grasp(0);

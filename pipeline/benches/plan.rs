@@ -137,7 +137,7 @@ fn reachability_table() {
             let start = std::time::Instant::now();
             for &i in &top {
                 let g = &archive.grasps[i];
-                match plan::plan_in_scene(&scene, &g.object_from_hand, g.width, &cfg) {
+                match plan::plan_in_scene(&scene, &g.object_from_hand, g.width_m, &cfg) {
                     Ok(_) => reachable += 1,
                     Err(e) => *reasons.entry(reason(&e)).or_default() += 1,
                 }

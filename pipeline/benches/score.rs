@@ -38,9 +38,9 @@ fn scene(points: usize, grasps: usize) -> (Object, Vocabulary, Archive) {
             let c = pts[rng.random_range(0..pts.len())];
             Grasp {
                 object_from_hand: Isometry3::translation(c.x, c.y, c.z + 0.05),
-                width: 0.04,
+                width_m: 0.04,
                 contact: c + Vector3::new(0.0, 0.0, rng.random_range(-0.002..0.002)),
-                force: rng.random_range(10.0..70.0),
+                force_n: rng.random_range(10.0..70.0),
                 success: true,
                 robustness: 1.0,
                 cell: [0, 0, 0],
@@ -64,9 +64,9 @@ fn scene(points: usize, grasps: usize) -> (Object, Vocabulary, Archive) {
         elapsed_s: 0.0,
         gripper: GripperSpec {
             name: "franka_panda_hand".into(),
-            max_width: 0.08,
-            flange_to_tcp: 0.1034,
-            max_force: 70.0,
+            max_width_m: 0.08,
+            flange_to_tcp_m: 0.1034,
+            max_force_n: 70.0,
         },
         grasps,
     };
@@ -99,7 +99,7 @@ fn brute_force(object: &Object, vocabulary: &Vocabulary, archive: &Archive) -> V
                 .fold(f32::INFINITY, f32::min)
                 .sqrt();
             if vocabulary.point_label[nearest] == 0 {
-                10.0 * g.force + d
+                10.0 * g.force_n + d
             } else {
                 0.0
             }

@@ -166,7 +166,7 @@ fn main() {
     for (i, out, secs) in &results {
         if let Some(dump) = dump.as_mut() {
             use std::io::Write as _;
-            if let Err(e) = writeln!(dump, "{i} {:?} {:.4}", out.status, out.slip) {
+            if let Err(e) = writeln!(dump, "{i} {:?} {:.4}", out.status, out.slip_m) {
                 eprintln!("PROBE_DUMP: {e}");
                 std::process::exit(1);
             }

@@ -43,48 +43,60 @@ pub struct PandaHand {
     /// Name written into archives.
     pub name: String,
     /// Largest opening between the finger pads (m); each finger travels half of it.
-    pub max_width: f32,
+    #[serde(rename = "max_width")]
+    pub max_width_m: f32,
     /// Distance from the flange to the TCP along +z (m).
-    pub flange_to_tcp: f32,
+    #[serde(rename = "flange_to_tcp")]
+    pub flange_to_tcp_m: f32,
     /// Continuous grasp force limit (N): the force each jaw presses with when the fingers are
     /// blocked (the clamping force).
-    pub max_force: f32,
+    #[serde(rename = "max_force")]
+    pub max_force_n: f32,
     /// Closing speed of each finger (m/s).
-    pub finger_speed: f32,
+    #[serde(rename = "finger_speed")]
+    pub finger_speed_m_per_s: f32,
     /// Mass of one finger (kg).
-    pub finger_mass: f32,
+    #[serde(rename = "finger_mass")]
+    pub finger_mass_kg: f32,
     /// Width of a finger pad along x (m).
-    pub pad_width: f32,
+    #[serde(rename = "pad_width")]
+    pub pad_width_m: f32,
     /// Thickness of a finger along y (m).
-    pub finger_thickness: f32,
+    #[serde(rename = "finger_thickness")]
+    pub finger_thickness_m: f32,
     /// Length of a finger along z, from the housing to the fingertip (m).
-    pub finger_length: f32,
+    #[serde(rename = "finger_length")]
+    pub finger_length_m: f32,
     /// How far the fingertips reach beyond the TCP along +z (m).
-    pub tip_beyond_tcp: f32,
+    #[serde(rename = "tip_beyond_tcp")]
+    pub tip_beyond_tcp_m: f32,
     /// Housing (palm) size along x (m).
-    pub palm_depth: f32,
+    #[serde(rename = "palm_depth")]
+    pub palm_depth_m: f32,
     /// Housing (palm) size along y (m).
-    pub palm_width: f32,
+    #[serde(rename = "palm_width")]
+    pub palm_width_m: f32,
     /// Housing (palm) size along z, from the flange to the finger base (m).
-    pub palm_height: f32,
+    #[serde(rename = "palm_height")]
+    pub palm_height_m: f32,
 }
 
 impl Default for PandaHand {
     fn default() -> Self {
         Self {
             name: "franka_panda_hand".to_owned(),
-            max_width: 0.08,
-            flange_to_tcp: 0.1034,
-            max_force: 70.0,
-            finger_speed: 0.1,
-            finger_mass: 0.05,
-            pad_width: 0.019,
-            finger_thickness: 0.012,
-            finger_length: 0.054,
-            tip_beyond_tcp: 0.009,
-            palm_depth: 0.063,
-            palm_width: 0.204,
-            palm_height: 0.0584,
+            max_width_m: 0.08,
+            flange_to_tcp_m: 0.1034,
+            max_force_n: 70.0,
+            finger_speed_m_per_s: 0.1,
+            finger_mass_kg: 0.05,
+            pad_width_m: 0.019,
+            finger_thickness_m: 0.012,
+            finger_length_m: 0.054,
+            tip_beyond_tcp_m: 0.009,
+            palm_depth_m: 0.063,
+            palm_width_m: 0.204,
+            palm_height_m: 0.0584,
         }
     }
 }
@@ -94,37 +106,37 @@ impl PandaHand {
     pub fn spec(&self) -> GripperSpec {
         GripperSpec {
             name: self.name.clone(),
-            max_width: self.max_width,
-            flange_to_tcp: self.flange_to_tcp,
-            max_force: self.max_force,
+            max_width_m: self.max_width_m,
+            flange_to_tcp_m: self.flange_to_tcp_m,
+            max_force_n: self.max_force_n,
         }
     }
 
     /// The hand with a different force limit (N).
     pub fn with_max_force(mut self, max_force_n: f32) -> Self {
-        self.max_force = max_force_n;
+        self.max_force_n = max_force_n;
         self
     }
 
     /// Travel of one finger (m): half the stroke.
     pub fn finger_travel(&self) -> f32 {
-        self.max_width * 0.5
+        self.max_width_m * 0.5
     }
 
     /// z of the finger base (the housing's lower face) in the hand frame.
     pub fn finger_base_z(&self) -> f32 {
-        -self.flange_to_tcp + self.palm_height
+        -self.flange_to_tcp_m + self.palm_height_m
     }
 
     /// The housing as a box in the hand frame.
     pub fn palm_box(&self) -> HandBox {
-        let z0 = -self.flange_to_tcp;
+        let z0 = -self.flange_to_tcp_m;
         let z1 = self.finger_base_z();
         HandBox {
             center: Point3::new(0.0, 0.0, 0.5 * (z0 + z1)),
             half_extents: Vector3::new(
-                0.5 * self.palm_depth,
-                0.5 * self.palm_width,
+                0.5 * self.palm_depth_m,
+                0.5 * self.palm_width_m,
                 0.5 * (z1 - z0),
             ),
         }
@@ -134,13 +146,13 @@ impl PandaHand {
     /// +y, -1 for the one on -y.
     pub fn finger_box(&self, width: f32, side: f32) -> HandBox {
         let z0 = self.finger_base_z();
-        let z1 = self.tip_beyond_tcp;
-        let y = side * (0.5 * width + 0.5 * self.finger_thickness);
+        let z1 = self.tip_beyond_tcp_m;
+        let y = side * (0.5 * width + 0.5 * self.finger_thickness_m);
         HandBox {
             center: Point3::new(0.0, y, 0.5 * (z0 + z1)),
             half_extents: Vector3::new(
-                0.5 * self.pad_width,
-                0.5 * self.finger_thickness,
+                0.5 * self.pad_width_m,
+                0.5 * self.finger_thickness_m,
                 0.5 * (z1 - z0),
             ),
         }
@@ -168,9 +180,9 @@ impl PandaHand {
     /// collision boxes plus a flange disc's square stand-in). Outward-facing triangles.
     pub fn visual_mesh(&self, width: f32) -> TriMesh {
         let mut mesh = TriMesh::default();
-        let width = width.clamp(0.0, self.max_width);
+        let width = width.clamp(0.0, self.max_width_m);
         let flange = HandBox {
-            center: Point3::new(0.0, 0.0, -self.flange_to_tcp - 0.005),
+            center: Point3::new(0.0, 0.0, -self.flange_to_tcp_m - 0.005),
             half_extents: Vector3::new(0.035, 0.035, 0.005),
         };
         for b in self.boxes(width).iter().chain(std::iter::once(&flange)) {
@@ -210,13 +222,13 @@ mod tests {
     #[test]
     fn dimensions_match_the_fact_sheet() {
         let hand = PandaHand::default();
-        assert_eq!(hand.max_width, 0.08);
+        assert_eq!(hand.max_width_m, 0.08);
         assert!((hand.finger_travel() - 0.04).abs() < 1e-7);
         // Finger base to TCP: 0.1034 - 0.0584 = 0.045 m.
         assert!((hand.finger_base_z() + 0.045).abs() < 1e-6);
         let f = hand.finger_box(0.05, 1.0);
         assert!((f.center.y - f.half_extents.y - 0.025).abs() < 1e-6);
-        assert!((0.018..=0.020).contains(&hand.pad_width));
+        assert!((0.018..=0.020).contains(&hand.pad_width_m));
     }
 
     #[test]

@@ -361,7 +361,7 @@ impl Pipeline {
                     .map(|g| GraspCandidate {
                         index,
                         object_from_hand: g.object_from_hand,
-                        width_m: g.width,
+                        width_m: g.width_m,
                     })
                     .ok_or(PipelineError::NoSuchGrasp {
                         index,

@@ -198,7 +198,7 @@ impl RunSummary {
             archive.grasps.get(b.archive_index).map(|g| BestGrasp {
                 archive_index: b.archive_index,
                 score: b.score,
-                force: g.force,
+                force: g.force_n,
                 d_task: b.d_task,
                 pose: Pose::from(&g.object_from_hand),
             })

@@ -290,7 +290,7 @@ pub fn pad_footprint(
     grasp: &crate::Grasp,
     hand: &crate::hand::PandaHand,
 ) -> Vec<usize> {
-    let region = hand.closing_region(grasp.width.max(0.0));
+    let region = hand.closing_region(grasp.width_m.max(0.0));
     let half = region.half_extents + nalgebra::Vector3::repeat(PAD_MARGIN_M);
     let center = grasp.object_from_hand * region.center;
     let hand_from_object = grasp.object_from_hand.inverse();
@@ -354,11 +354,11 @@ pub fn score_archive(
     let max_force = archive
         .grasps
         .iter()
-        .filter(|g| g.success && g.force.is_finite())
-        .map(|g| g.force)
+        .filter(|g| g.success && g.force_n.is_finite())
+        .map(|g| g.force_n)
         .fold(0.0f32, f32::max);
     let diagonal = object.diagonal();
-    let cap = archive.gripper.max_force;
+    let cap = archive.gripper.max_force_n;
     let firm_force = FORCE_SHARE
         * if cap.is_finite() && cap > 0.0 {
             cap
@@ -383,7 +383,7 @@ pub fn score_archive(
             let (force_term, dist_term) = if config.normalized {
                 (
                     if max_force > 0.0 {
-                        g.force / max_force
+                        g.force_n / max_force
                     } else {
                         0.0
                     },
@@ -394,18 +394,18 @@ pub fn score_archive(
                     },
                 )
             } else {
-                (g.force, d_task)
+                (g.force_n, d_task)
             };
             let score = if g.success && grasped_label == grasp_li {
                 let c = match config.scoring {
                     Scoring::Paper => config.k_force * force_term + config.k_dist * dist_term,
-                    Scoring::Threshold => tiered(g.force, d_task, firm_force, diagonal),
-                    Scoring::Lexicographic => lexicographic(g.force, d_task, max_force),
+                    Scoring::Threshold => tiered(g.force_n, d_task, firm_force, diagonal),
+                    Scoring::Lexicographic => lexicographic(g.force_n, d_task, max_force),
                     Scoring::Clearance => {
                         let clear = pad_footprint(&object.points, &all, g, &hand)
                             .iter()
                             .all(|&i| vocabulary.point_label[i] == grasp_li);
-                        tiered(g.force, d_task, firm_force, diagonal)
+                        tiered(g.force_n, d_task, firm_force, diagonal)
                             + if clear { 2.0 } else { 0.0 }
                     }
                 };
@@ -503,9 +503,9 @@ mod tests {
     fn grasp(x: f32, force: f32) -> Grasp {
         Grasp {
             object_from_hand: Isometry3::translation(x, 0.0, 0.05),
-            width: 0.02,
+            width_m: 0.02,
             contact: Point3::new(x, 0.01, 0.0),
-            force,
+            force_n: force,
             success: true,
             robustness: 1.0,
             cell: [0, 0, 0],
@@ -520,9 +520,9 @@ mod tests {
             elapsed_s: 0.0,
             gripper: GripperSpec {
                 name: "franka_panda_hand".into(),
-                max_width: 0.08,
-                flange_to_tcp: 0.1034,
-                max_force: 70.0,
+                max_width_m: 0.08,
+                flange_to_tcp_m: 0.1034,
+                max_force_n: 70.0,
             },
             grasps,
         }
@@ -640,7 +640,7 @@ mod tests {
                 e.d_task
             );
             let expected = if e.grasped_label == 0 {
-                10.0 * a.grasps[e.archive_index].force + d_task
+                10.0 * a.grasps[e.archive_index].force_n + d_task
             } else {
                 0.0
             };
@@ -721,7 +721,7 @@ mod tests {
     fn pad_grasp(x: f32, force: f32) -> Grasp {
         Grasp {
             object_from_hand: Isometry3::translation(x, 0.0, 0.0),
-            width: 0.02,
+            width_m: 0.02,
             contact: Point3::new(x, 0.01, 0.0),
             ..grasp(x, force)
         }

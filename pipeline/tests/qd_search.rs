@@ -230,7 +230,7 @@ fn bad_settings_are_rejected_before_the_search() {
         ),
         (
             QdConfig {
-                cell_size: 0.0,
+                cell_size_m: 0.0,
                 ..base.clone()
             },
             "cell size",

@@ -37,7 +37,10 @@ fn reason_score_and_export() {
     let g = &archive.grasps[best.archive_index];
     // g* is a successful grasp on the handle with the largest force (26 N), and of those the
     // farthest from the head.
-    assert!(g.success && g.contact.x < 0.15 && g.force == 26.0, "{g:?}");
+    assert!(
+        g.success && g.contact.x < 0.15 && g.force_n == 26.0,
+        "{g:?}"
+    );
     assert_eq!(best.archive_index, 6);
     assert_eq!(control.len(), 3);
     for &c in control {

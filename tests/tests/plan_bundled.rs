@@ -74,7 +74,7 @@ fn plan_ranked(
 /// Whether the arm reaches the archive's grasp `index` when it is planned on its own.
 fn reachable_alone(object: &Object, archive: &Archive, cfg: &PlanConfig, index: usize) -> bool {
     let g = &archive.grasps[index];
-    plan_grasp(object, &g.object_from_hand, g.width, cfg).is_ok()
+    plan_grasp(object, &g.object_from_hand, g.width_m, cfg).is_ok()
 }
 
 /// Plans the ranking and checks that the grasp planned is the first one in rank order that
@@ -117,7 +117,7 @@ fn plan_best(
         plan.waypoints.len()
     );
     let grasp = &archive.grasps[index];
-    assert!((plan.grasp_width_m - grasp.width).abs() < 1e-6);
+    assert!((plan.grasp_width_m - grasp.width_m).abs() < 1e-6);
 }
 
 #[test]

@@ -158,7 +158,7 @@ fn hammer_run_end_to_end_with_a_given_archive_and_a_plan() {
         nalgebra::Translation3::from(centre),
         nalgebra::UnitQuaternion::from_rotation_matrix(&rotation),
     );
-    top_down.width = width_m;
+    top_down.width_m = width_m;
     with_top_down.grasps.push(top_down);
     let top_down_index = with_top_down.grasps.len() - 1;
     let default_placement = Pipeline::offline(PipelineConfig::default());

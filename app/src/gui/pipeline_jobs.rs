@@ -251,7 +251,10 @@ pub fn rank(document: &Document) -> anyhow::Result<Vec<RankedGrasp>> {
                 .get(e.grasped_label as usize)
                 .cloned()
                 .unwrap_or_default(),
-            force: archive.grasps.get(e.archive_index).map_or(0.0, |g| g.force),
+            force: archive
+                .grasps
+                .get(e.archive_index)
+                .map_or(0.0, |g| g.force_n),
             d_task: e.d_task,
         })
         .collect())

@@ -207,8 +207,8 @@ pub fn grasp_glyphs(
         };
         hand_glyph(
             &grasp.object_from_hand,
-            grasp.width,
-            archive.gripper.flange_to_tcp,
+            grasp.width_m,
+            archive.gripper.flange_to_tcp_m,
             colour,
             width_px,
             out,

@@ -31,7 +31,7 @@ pub fn rows(archive: &Archive, object_id: u32, height: f32, depth: f32) -> Vec<f
     for g in &archive.grasps {
         let r = g.object_from_hand.rotation.to_rotation_matrix() * hand_from_graspnet();
         let m = r.matrix();
-        out.extend_from_slice(&[g.robustness, g.width, height, depth]);
+        out.extend_from_slice(&[g.robustness, g.width_m, height, depth]);
         for i in 0..3 {
             for j in 0..3 {
                 out.push(m[(i, j)]);
@@ -46,7 +46,7 @@ pub fn rows(archive: &Archive, object_id: u32, height: f32, depth: f32) -> Vec<f
 /// Writes the `.npy` export atomically.
 pub fn write(archive: &Archive, object_id: u32, path: &Path) -> Result<(), ArchiveError> {
     let hand = crate::hand::PandaHand::default();
-    let data = rows(archive, object_id, hand.pad_width, hand.tip_beyond_tcp);
+    let data = rows(archive, object_id, hand.pad_width_m, hand.tip_beyond_tcp_m);
     let mut bytes = Vec::new();
     {
         use npyz::WriterBuilder as _;
@@ -140,7 +140,7 @@ mod tests {
         for (g, b) in archive.grasps.iter().zip(&back) {
             assert_eq!(
                 (b.score, b.width, b.object_id),
-                (g.robustness, g.width, 7.0)
+                (g.robustness, g.width_m, 7.0)
             );
             assert!(b.rotation.angle_to(&g.object_from_hand.rotation) < 1e-4);
             let t = g.object_from_hand.translation.vector;

@@ -45,9 +45,9 @@ pub fn to_json(archive: &Archive) -> String {
             .iter()
             .map(|g| FileGrasp {
                 pose: Pose::from(&g.object_from_hand),
-                width: g.width,
+                width: g.width_m,
                 contact: [g.contact.x, g.contact.y, g.contact.z],
-                force: g.force,
+                force: g.force_n,
                 success: g.success,
                 robustness: g.robustness,
                 cell: g.cell,
@@ -67,7 +67,7 @@ pub fn from_json(text: &str, path: &Path) -> Result<Archive, ArchiveError> {
             format!("format {:?}, expected {FORMAT:?}", file.format),
         ));
     }
-    let max_width = file.gripper.max_width;
+    let max_width = file.gripper.max_width_m;
     if !(max_width.is_finite() && max_width > 0.0 && max_width <= super::MAX_GRIPPER_WIDTH) {
         return Err(ArchiveError::format(
             path,
@@ -110,9 +110,9 @@ pub fn from_json(text: &str, path: &Path) -> Result<Archive, ArchiveError> {
         }
         grasps.push(Grasp {
             object_from_hand,
-            width: g.width,
+            width_m: g.width,
             contact: Point3::from(g.contact),
-            force: g.force,
+            force_n: g.force,
             success: g.success,
             robustness: g.robustness,
             cell: g.cell,
@@ -157,9 +157,9 @@ pub(crate) mod tests {
                         Vector3::new(0.01 * i as f32, 0.02, -0.03),
                         Vector3::new(0.1, 0.2 * i as f32, 0.3),
                     ),
-                    width: 0.02 + 0.001 * i as f32,
+                    width_m: 0.02 + 0.001 * i as f32,
                     contact: Point3::new(0.001, 0.002 * i as f32, 0.003),
-                    force: 70.0 - i as f32,
+                    force_n: 70.0 - i as f32,
                     success: true,
                     robustness: 0.25 * i as f32,
                     cell: [i, -i, 2],
@@ -191,8 +191,8 @@ pub(crate) mod tests {
                     < 1e-5
             );
             assert_eq!(
-                (a.width, a.force, a.robustness, a.cell, a.contact),
-                (b.width, b.force, b.robustness, b.cell, b.contact)
+                (a.width_m, a.force_n, a.robustness, a.cell, a.contact),
+                (b.width_m, b.force_n, b.robustness, b.cell, b.contact)
             );
         }
         assert_eq!(back.gripper, archive.gripper);

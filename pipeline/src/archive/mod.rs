@@ -9,11 +9,14 @@ pub struct GripperSpec {
     /// E.g. `"franka_panda_hand"`.
     pub name: String,
     /// Largest opening between the fingers (m).
-    pub max_width: f32,
+    #[serde(rename = "max_width")]
+    pub max_width_m: f32,
     /// Distance from the flange to the TCP along the approach axis (m).
-    pub flange_to_tcp: f32,
+    #[serde(rename = "flange_to_tcp")]
+    pub flange_to_tcp_m: f32,
     /// Grasp force limit (N).
-    pub max_force: f32,
+    #[serde(rename = "max_force")]
+    pub max_force_n: f32,
 }
 
 /// One grasp. The pose is `object_from_hand`: the hand frame (origin at the TCP, +z approach,
@@ -23,11 +26,11 @@ pub struct Grasp {
     /// Hand pose in the object frame.
     pub object_from_hand: Isometry3<f32>,
     /// Finger opening after closing on the object (m).
-    pub width: f32,
+    pub width_m: f32,
     /// p_g: mean of the finger-object contact points after closing (object frame, m).
     pub contact: Point3<f32>,
     /// F: contact force summed over the finger contacts after the shake (N).
-    pub force: f32,
+    pub force_n: f32,
     /// Whether the object was still held after the shake.
     pub success: bool,
     /// Share of noisy replays that also held, in [0, 1].
@@ -146,10 +149,10 @@ impl Archive {
                 .sqrt();
             // p_g is the mean of both fingers' contacts: between the pads, up to half the
             // opening inside a thick part.
-            if d > limit + 0.5 * g.width.max(0.0) {
+            if d > limit + 0.5 * g.width_m.max(0.0) {
                 off += 1;
             }
-            let beyond = d - 0.5 * g.width.max(0.0);
+            let beyond = d - 0.5 * g.width_m.max(0.0);
             if beyond > farthest {
                 (farthest, worst) = (beyond, i);
             }
@@ -238,9 +241,9 @@ mod fit_tests {
                 .iter()
                 .map(|c| Grasp {
                     object_from_hand: Isometry3::translation(c.x, c.y, c.z),
-                    width: 0.03,
+                    width_m: 0.03,
                     contact: *c,
-                    force: 50.0,
+                    force_n: 50.0,
                     success: true,
                     robustness: 1.0,
                     cell: [0; 3],
@@ -277,7 +280,7 @@ mod fit_tests {
         assert!(archive_with("ball", &inside).check_fits(&ball).is_err());
         // A wide pinch: p_g between the pads, up to half the opening from the surface.
         let mut pinch = archive_with("ball", &[Point3::new(0.02, 0.0, 0.0)]);
-        pinch.grasps[0].width = 0.06;
+        pinch.grasps[0].width_m = 0.06;
         assert_eq!(pinch.check_fits(&ball), Ok(()));
     }
 }

@@ -117,9 +117,9 @@ pub fn read(path: &Path, gripper: &GripperSpec, cell_size: f32) -> Result<Archiv
         let position = Point3::from(p);
         grasps.push(Grasp {
             object_from_hand: pose,
-            width: 0.0,
+            width_m: 0.0,
             contact: position,
-            force: 0.0,
+            force_n: 0.0,
             success: v(0) > 0.5,
             robustness: v(3).clamp(0.0, 1.0),
             cell: crate::qd::search::cell_of(&position, cell_size),

@@ -75,7 +75,7 @@ impl Default for BatchSettings {
             method: qd.method,
             genome: qd.genome,
             replays: qd.replays,
-            max_force: qd.hand.max_force,
+            max_force: qd.hand.max_force_n,
             full_shakes: !qd.race,
             view_size: 512,
             score: Scoring::default(),

@@ -251,7 +251,7 @@ pub fn evaluate_best_grasps(
                 contact_in_region,
                 pad_points,
                 d_task: best.as_ref().map(|b| b.d_task),
-                force: grasp.map(|g| g.force),
+                force: grasp.map(|g| g.force_n),
             });
         }
     }

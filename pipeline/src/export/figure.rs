@@ -297,8 +297,8 @@ fn grasp_canvas(view: &ViewImage, scene: &GraspScene<'_>, scale: f32) -> Figure 
             let g = &scene.archive.grasps[i];
             let (segments, flange) = hand_glyph(
                 &g.object_from_hand,
-                g.width,
-                scene.archive.gripper.flange_to_tcp,
+                g.width_m,
+                scene.archive.gripper.flange_to_tcp_m,
             );
             (
                 segments

@@ -780,7 +780,7 @@ fn cube(frame_from_box: &Isometry3<f32>, b: &HandBox, colour: [u8; 3], alpha: f3
 /// The Panda hand's palm and finger cubes at opening `width`, in the frame of `frame_from_hand`.
 fn hand_cubes(frame_from_hand: &Isometry3<f32>, width: f32, colour: [u8; 3]) -> Vec<Value> {
     let hand = PandaHand::default();
-    hand.boxes(width.clamp(0.0, hand.max_width))
+    hand.boxes(width.clamp(0.0, hand.max_width_m))
         .iter()
         .map(|b| cube(frame_from_hand, b, colour, 0.8))
         .collect()
@@ -790,12 +790,12 @@ fn hand_cubes(frame_from_hand: &Isometry3<f32>, width: f32, colour: [u8; 3]) -> 
 /// tips to the housing, the housing's bar between them, the wrist back to the flange.
 fn hand_lines(frame_from_hand: &Isometry3<f32>, width: f32) -> Vec<(Point3<f32>, Point3<f32>)> {
     let hand = PandaHand::default();
-    let half = 0.5 * width.clamp(0.0, hand.max_width);
+    let half = 0.5 * width.clamp(0.0, hand.max_width_m);
     let p = |y: f32, z: f32| frame_from_hand * Point3::new(0.0, y, z);
     let (tip, base, flange) = (
-        hand.tip_beyond_tcp,
+        hand.tip_beyond_tcp_m,
         hand.finger_base_z(),
-        -hand.flange_to_tcp,
+        -hand.flange_to_tcp_m,
     );
     vec![
         (p(half, tip), p(half, base)),
@@ -881,7 +881,7 @@ fn frame_transforms(plan: &Plan, q: &[f64; JOINT_COUNT], width: f32, ns: u64) ->
         UnitQuaternion::identity(),
     );
     transforms.push(transform("panda_hand", TCP_FRAME, ns, &tcp));
-    let finger_z = PandaHand::default().palm_height;
+    let finger_z = PandaHand::default().palm_height_m;
     for (name, side) in [("panda_leftfinger", 1.0f32), ("panda_rightfinger", -1.0)] {
         let at = Isometry3::from_parts(
             Translation3::new(0.0, side * 0.5 * width, finger_z),

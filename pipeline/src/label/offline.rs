@@ -29,13 +29,13 @@ pub struct SegmentFeatures {
     /// Share of the object's points.
     pub size: f32,
     /// Mean position along the first PCA axis (m).
-    pub position: f32,
+    pub position_m: f32,
     /// Robust extent along the first PCA axis (m).
-    pub length: f32,
+    pub length_m: f32,
     /// Robust extent along the second PCA axis (m).
-    pub width: f32,
+    pub width_m: f32,
     /// Robust extent along the third PCA axis (m).
-    pub thickness: f32,
+    pub thickness_m: f32,
     /// Points of the segment on the rims of the object's finger-sized through-holes, as a share
     /// of the most any segment has there (0 where the object has none; see [`hole_rims`]).
     pub loops: f32,
@@ -114,10 +114,10 @@ pub fn segment_features(input: &LabelInput<'_>) -> Vec<SegmentFeatures> {
             let taper = taper_towards_outer_end(c, position);
             SegmentFeatures {
                 size: c[0].len() as f32 / n.max(1) as f32,
-                position,
-                length: extent(&mut c[0]),
-                width: extent(&mut c[1]),
-                thickness: extent(&mut c[2]),
+                position_m: position,
+                length_m: extent(&mut c[0]),
+                width_m: extent(&mut c[1]),
+                thickness_m: extent(&mut c[2]),
                 loops: rim as f32 / most_on_rims as f32,
                 off_axis,
                 taper,
@@ -285,12 +285,12 @@ fn feature_value(feature: Feature, i: usize, all: &[SegmentFeatures]) -> f32 {
             }
             _ => 0.5,
         },
-        Feature::Wide => f.width / max(|s| s.width),
-        Feature::Narrow => 1.0 - f.width / max(|s| s.width),
-        Feature::Flat => 1.0 - (f.thickness / f.width.max(1e-9)).clamp(0.0, 1.0),
-        Feature::Thick => f.thickness / max(|s| s.thickness),
-        Feature::Long => f.length / max(|s| s.length),
-        Feature::Short => 1.0 - f.length / max(|s| s.length),
+        Feature::Wide => f.width_m / max(|s| s.width_m),
+        Feature::Narrow => 1.0 - f.width_m / max(|s| s.width_m),
+        Feature::Flat => 1.0 - (f.thickness_m / f.width_m.max(1e-9)).clamp(0.0, 1.0),
+        Feature::Thick => f.thickness_m / max(|s| s.thickness_m),
+        Feature::Long => f.length_m / max(|s| s.length_m),
+        Feature::Short => 1.0 - f.length_m / max(|s| s.length_m),
         Feature::Big => f.size / max(|s| s.size),
         Feature::Loop => f.loops,
         Feature::OffAxis => f.off_axis,
@@ -492,10 +492,10 @@ mod tests {
     fn axial(index: u16, size: f32, extents: [f32; 3], off_axis: f32) -> SegmentFeatures {
         SegmentFeatures {
             size,
-            position: f32::from(index) * 0.1,
-            length: extents[0],
-            width: extents[1],
-            thickness: extents[2],
+            position_m: f32::from(index) * 0.1,
+            length_m: extents[0],
+            width_m: extents[1],
+            thickness_m: extents[2],
             loops: 0.0,
             off_axis,
             taper: 0.0,

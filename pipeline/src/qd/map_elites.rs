@@ -45,7 +45,7 @@ impl MapElites {
     pub(crate) fn slip_to_beat(&self, cell: &Cell) -> f32 {
         self.successes
             .get(cell)
-            .map_or(f32::INFINITY, |e| e.outcome.slip)
+            .map_or(f32::INFINITY, |e| e.outcome.slip_m)
     }
 
     /// Offers an evaluated genome: a success competes for its cell among the successes, a
@@ -60,7 +60,7 @@ impl MapElites {
         };
         let better = target
             .get(&cell)
-            .is_none_or(|e| elite.outcome.slip < e.outcome.slip);
+            .is_none_or(|e| elite.outcome.slip_m < e.outcome.slip_m);
         if better {
             target.insert(cell, elite);
         }
@@ -88,7 +88,7 @@ mod tests {
             genome: Genome::default(),
             pose: Isometry3::identity(),
             outcome: GraspOutcome {
-                slip,
+                slip_m: slip,
                 ..GraspOutcome::rejected(status)
             },
         }
@@ -117,6 +117,6 @@ mod tests {
         );
         let elites = grid.into_elites();
         assert_eq!(elites[0].0, [0, 0, 0]);
-        assert_eq!(elites[1].1.outcome.slip, 0.030);
+        assert_eq!(elites[1].1.outcome.slip_m, 0.030);
     }
 }

@@ -225,11 +225,11 @@ mod tests {
                 "friction {}: {out:?}",
                 spec.friction
             );
-            assert!((out.width - 0.04).abs() < 0.002, "width {}", out.width);
+            assert!((out.width_m - 0.04).abs() < 0.002, "width {}", out.width_m);
             if spec.friction > 0.5 {
                 assert_eq!(out.status, GraspStatus::Held, "{out:?}");
                 assert!(
-                    (out.force - hand.max_force).abs() < 0.1 * hand.max_force,
+                    (out.force_n - hand.max_force_n).abs() < 0.1 * hand.max_force_n,
                     "{out:?}"
                 );
             } else {
@@ -288,12 +288,12 @@ mod tests {
         let pose = top_down(0.015, true);
         let out = evaluate_grasp(&model, &hand, &physics, &pose, 1.0);
         assert_eq!(out.status, GraspStatus::Held, "{out:?}");
-        assert!((out.width - 0.04).abs() < 0.002, "width {}", out.width);
+        assert!((out.width_m - 0.04).abs() < 0.002, "width {}", out.width_m);
         assert!(
-            (out.force - hand.max_force).abs() < 0.1 * hand.max_force,
+            (out.force_n - hand.max_force_n).abs() < 0.1 * hand.max_force_n,
             "force {} vs limit {}",
-            out.force,
-            hand.max_force
+            out.force_n,
+            hand.max_force_n
         );
         // p_g between the pads: on the box's mid-plane x = 0, near the TCP height.
         assert!(out.contact.x.abs() < 0.003, "{:?}", out.contact);
@@ -302,7 +302,11 @@ mod tests {
         let weak = hand.clone().with_max_force(30.0);
         let out = evaluate_grasp(&model, &weak, &physics, &pose, 1.0);
         assert_eq!(out.status, GraspStatus::Held, "{out:?}");
-        assert!((out.force - 30.0).abs() < 0.1 * 30.0, "force {}", out.force);
+        assert!(
+            (out.force_n - 30.0).abs() < 0.1 * 30.0,
+            "force {}",
+            out.force_n
+        );
     }
 
     #[test]
@@ -320,14 +324,14 @@ mod tests {
         let pose = Translation3::new(0.01, 0.0, 0.0) * top_down(-0.004, true);
         let out = evaluate_grasp(&model, &hand, &PhysicsConfig::default(), &pose, 1.0);
         assert_eq!(out.status, GraspStatus::Held, "{out:?}");
-        assert!((out.width - 0.04).abs() < 5e-4, "{out:?}");
+        assert!((out.width_m - 0.04).abs() < 5e-4, "{out:?}");
         assert!(out.contact.coords.norm() < 0.002, "p_g {:?}", out.contact);
         assert!(
-            (out.force - hand.max_force).abs() < 0.1 * hand.max_force,
+            (out.force_n - hand.max_force_n).abs() < 0.1 * hand.max_force_n,
             "force {}",
-            out.force
+            out.force_n
         );
-        assert!(out.slip < 0.002, "slip {}", out.slip);
+        assert!(out.slip_m < 0.002, "slip {}", out.slip_m);
         assert!(out.steps < 115 + 40, "{} steps", out.steps);
     }
 
@@ -347,22 +351,22 @@ mod tests {
         let run = |slip_limit| simulate_batch(&model, &hand, &physics, &[spec(slip_limit)], 1);
         let full = run(f32::INFINITY).remove(0);
         assert_eq!(full.status, GraspStatus::Held, "{full:?}");
-        assert!(full.slip > 1e-6, "{full:?}");
+        assert!(full.slip_m > 1e-6, "{full:?}");
         // Above the slip it reaches, the limit changes nothing, bit for bit.
-        assert_eq!(run(1.01 * full.slip), vec![full.clone()]);
+        assert_eq!(run(1.01 * full.slip_m), vec![full.clone()]);
         // Below it, the shake stops as soon as the slip reaches the limit: fewer steps, and
         // the slip then read is the first at or past the limit.
-        let stopped = run(0.5 * full.slip).remove(0);
+        let stopped = run(0.5 * full.slip_m).remove(0);
         assert_eq!(stopped.status, GraspStatus::Outclassed, "{stopped:?}");
         assert!(stopped.steps < full.steps, "{stopped:?} against {full:?}");
         assert!(
-            (0.5 * full.slip..=full.slip).contains(&stopped.slip),
+            (0.5 * full.slip_m..=full.slip_m).contains(&stopped.slip_m),
             "{stopped:?}"
         );
         assert!(!stopped.success() && stopped.touched());
         assert_eq!(
-            (stopped.width, stopped.contact),
-            (full.width, full.contact),
+            (stopped.width_m, stopped.contact),
+            (full.width_m, full.contact),
             "the closing is the same"
         );
     }
@@ -381,7 +385,11 @@ mod tests {
             1.0,
         );
         assert_eq!(out.status, GraspStatus::Held, "{out:?}");
-        assert!((out.width - 0.0015).abs() < 0.0005, "width {}", out.width);
+        assert!(
+            (out.width_m - 0.0015).abs() < 0.0005,
+            "width {}",
+            out.width_m
+        );
     }
 
     #[test]

@@ -83,10 +83,12 @@ impl std::str::FromStr for QdMethod {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct NoiseConfig {
     /// RMS displacement of the object (m).
-    pub position: f32,
+    #[serde(rename = "position")]
+    pub position_m: f32,
     /// Standard deviation of the object's rotation angle (rad), about a random axis through its
     /// centre of mass.
-    pub rotation: f32,
+    #[serde(rename = "rotation")]
+    pub rotation_rad: f32,
     /// Friction coefficient range of the replays.
     pub friction: [f32; 2],
 }
@@ -94,8 +96,8 @@ pub struct NoiseConfig {
 impl Default for NoiseConfig {
     fn default() -> Self {
         Self {
-            position: 0.005,
-            rotation: 3f32.to_radians(),
+            position_m: 0.005,
+            rotation_rad: 3f32.to_radians(),
             friction: [0.5, 1.0],
         }
     }
@@ -135,7 +137,8 @@ pub struct QdConfig {
     /// Noise of the replays.
     pub noise: NoiseConfig,
     /// Edge of an archive cell (m).
-    pub cell_size: f32,
+    #[serde(rename = "cell_size")]
+    pub cell_size_m: f32,
     /// Standard deviation of the Gaussian mutation (in gene units, genes span [-1, 1]). The
     /// default is QD-Grasp-6DoF's (`--sigma-mut 0.05`): against 0.04 it fills 4-20 % more
     /// cells for up to 7 % fewer successes (BENCHMARKS.md, "The mutation step").
@@ -143,9 +146,11 @@ pub struct QdConfig {
     /// Random genomes evaluated before mutation starts.
     pub initial_random: u64,
     /// Largest tilt of the closing axis off the surface normal, about the hand's x (rad).
-    pub max_approach_angle: f32,
+    #[serde(rename = "max_approach_angle")]
+    pub max_approach_angle_rad: f32,
     /// Largest rotation about the approach axis (rad).
-    pub max_closing_axis_rotation: f32,
+    #[serde(rename = "max_closing_axis_rotation")]
+    pub max_closing_axis_rotation_rad: f32,
     /// Stand-off range: TCP shift along the approach from the centre of the material (m).
     pub standoff: [f32; 2],
     /// Stop a grasp's shake once it has slipped as far as the elite of its cell
@@ -181,11 +186,11 @@ impl Default for QdConfig {
             friction: 1.0,
             replays: 4,
             noise: NoiseConfig::default(),
-            cell_size: 0.01,
+            cell_size_m: 0.01,
             mutation_sigma: 0.05,
             initial_random: 1000,
-            max_approach_angle: 25f32.to_radians(),
-            max_closing_axis_rotation: 25f32.to_radians(),
+            max_approach_angle_rad: 25f32.to_radians(),
+            max_closing_axis_rotation_rad: 25f32.to_radians(),
             standoff: [-0.02, 0.02],
             race: true,
         }
@@ -325,7 +330,7 @@ fn decode_contact_genome(model: &ObjectModel, cfg: &QdConfig, g: &Genome) -> Iso
     let i = model.nearest_point(&box_point(model, g));
     let surface = model.points[i];
     let normal = model.normals[i];
-    let thickness = model.thickness_at(&surface, &normal, cfg.hand.max_width);
+    let thickness = model.thickness_at(&surface, &normal, cfg.hand.max_width_m);
     let centre = surface - normal * (0.5 * thickness);
     // Hand frame with +y = -normal (closing towards the material from the surface side),
     // +z = an approach in the tangent plane.
@@ -335,8 +340,9 @@ fn decode_contact_genome(model: &ObjectModel, cfg: &QdConfig, g: &Genome) -> Iso
     let z = t * Vector3::new(theta.cos(), theta.sin(), 0.0);
     let x = y.cross(&z);
     let base = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
-    let tilt = Rotation3::from_axis_angle(&Vector3::x_axis(), g[4] * cfg.max_approach_angle);
-    let spin = Rotation3::from_axis_angle(&Vector3::z_axis(), g[5] * cfg.max_closing_axis_rotation);
+    let tilt = Rotation3::from_axis_angle(&Vector3::x_axis(), g[4] * cfg.max_approach_angle_rad);
+    let spin =
+        Rotation3::from_axis_angle(&Vector3::z_axis(), g[5] * cfg.max_closing_axis_rotation_rad);
     let rot = base * tilt * spin;
     let depth = cfg.standoff[0] + unit_share(g[6]) * (cfg.standoff[1] - cfg.standoff[0]);
     let tcp = centre + rot * Vector3::z() * depth;
@@ -375,14 +381,17 @@ fn validate(cfg: &QdConfig) -> Result<(), QdError> {
     if cfg.batch_size == 0 || cfg.random_batch_size == 0 {
         return bad("batch sizes must be at least 1".into());
     }
-    if !(cfg.cell_size.is_finite() && cfg.cell_size > 0.0) {
-        return bad(format!("cell size {} must be > 0", cfg.cell_size));
+    if !(cfg.cell_size_m.is_finite() && cfg.cell_size_m > 0.0) {
+        return bad(format!("cell size {} must be > 0", cfg.cell_size_m));
     }
     if !(cfg.friction.is_finite() && cfg.friction >= 0.0) {
         return bad(format!("friction {} must be >= 0", cfg.friction));
     }
-    if !(cfg.hand.max_force.is_finite() && cfg.hand.max_force > 0.0) {
-        return bad(format!("force limit {} N must be > 0", cfg.hand.max_force));
+    if !(cfg.hand.max_force_n.is_finite() && cfg.hand.max_force_n > 0.0) {
+        return bad(format!(
+            "force limit {} N must be > 0",
+            cfg.hand.max_force_n
+        ));
     }
     for (what, dt) in [
         ("time step", cfg.physics.dt_s),
@@ -502,7 +511,7 @@ fn replay(
     replay: u64,
 ) -> EpisodeSpec {
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ replay.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    let n = cfg.noise.position / 3f32.sqrt();
+    let n = cfg.noise.position_m / 3f32.sqrt();
     let normal = Normal::new(0.0f32, n.max(1e-9)).expect("finite");
     let d = Vector3::new(
         normal.sample(&mut rng),
@@ -514,7 +523,7 @@ fn replay(
         rng.random_range(-1.0f32..1.0),
         rng.random_range(-1.0f32..1.0),
     );
-    let angle = Normal::new(0.0f32, cfg.noise.rotation.max(1e-9))
+    let angle = Normal::new(0.0f32, cfg.noise.rotation_rad.max(1e-9))
         .expect("finite")
         .sample(&mut rng);
     let rot = if axis.norm() > 1e-3 {
@@ -638,9 +647,9 @@ pub fn run_search(
         .zip(robustness_values)
         .map(|((cell, e), robustness)| Grasp {
             object_from_hand: e.pose,
-            width: e.outcome.width,
+            width_m: e.outcome.width_m,
             contact: e.outcome.contact,
-            force: e.outcome.force,
+            force_n: e.outcome.force_n,
             success: true,
             robustness,
             cell,
@@ -706,7 +715,7 @@ fn decode_batch(
         .iter()
         .map(|g| {
             let pose = decode_genome(model, cfg, g);
-            let cell = cell_of(&Point3::from(pose.translation.vector), cfg.cell_size);
+            let cell = cell_of(&Point3::from(pose.translation.vector), cfg.cell_size_m);
             let spec = EpisodeSpec {
                 object_from_hand: pose,
                 world_from_object: Isometry3::identity(),

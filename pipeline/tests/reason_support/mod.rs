@@ -18,9 +18,9 @@ pub fn hammer() -> (Object, Vocabulary, Archive) {
             let x = i as f32 * 0.005;
             Grasp {
                 object_from_hand: Isometry3::translation(x, 0.0, 0.06),
-                width: 0.02,
+                width_m: 0.02,
                 contact: Point3::new(x, 0.0, 0.01),
-                force: 20.0 + (i % 7) as f32,
+                force_n: 20.0 + (i % 7) as f32,
                 success: i % 5 != 4,
                 robustness: 0.9,
                 cell: [i, 0, 6],
@@ -44,9 +44,9 @@ pub fn hammer() -> (Object, Vocabulary, Archive) {
         elapsed_s: 0.1,
         gripper: GripperSpec {
             name: "franka_panda_hand".into(),
-            max_width: 0.08,
-            flange_to_tcp: 0.1034,
-            max_force: 70.0,
+            max_width_m: 0.08,
+            flange_to_tcp_m: 0.1034,
+            max_force_n: 70.0,
         },
         grasps,
     };

@@ -36,14 +36,14 @@ pub struct GraspOutcome {
     /// How it ended.
     pub status: GraspStatus,
     /// Finger opening after closing (m).
-    pub width: f32,
+    pub width_m: f32,
     /// p_g: mean finger-object contact point after closing, in the object frame.
     pub contact: Point3<f32>,
     /// Clamping force after the shake (N): the finger contact forces (impulse / dt, summed over
     /// both fingers' contacts) divided by the two jaws.
-    pub force: f32,
+    pub force_n: f32,
     /// Largest drift of the object relative to the hand during the shake (m); smaller is steadier.
-    pub slip: f32,
+    pub slip_m: f32,
     /// Simulation steps run.
     pub steps: u32,
 }
@@ -69,10 +69,10 @@ impl GraspOutcome {
     pub(crate) fn rejected(status: GraspStatus) -> Self {
         Self {
             status,
-            width: 0.0,
+            width_m: 0.0,
             contact: Point3::origin(),
-            force: 0.0,
-            slip: 0.0,
+            force_n: 0.0,
+            slip_m: 0.0,
             steps: 0,
         }
     }

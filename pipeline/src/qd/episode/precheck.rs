@@ -28,8 +28,8 @@ pub fn precheck(
         // The TCP lies inside the object in a grasp; the hand's own parts must not.
         let probes = [
             hand.palm_box().center,
-            hand.finger_box(hand.max_width, 1.0).center,
-            hand.finger_box(hand.max_width, -1.0).center,
+            hand.finger_box(hand.max_width_m, 1.0).center,
+            hand.finger_box(hand.max_width_m, -1.0).center,
         ];
         if probes.iter().any(|p| {
             model
@@ -40,7 +40,7 @@ pub fn precheck(
         }
     }
     let shape = model.shape.as_ref();
-    let [palm, fingers @ ..] = hand.boxes(hand.max_width);
+    let [palm, fingers @ ..] = hand.boxes(hand.max_width_m);
     let checks =
         std::iter::once((palm, model.hull.as_ref())).chain(fingers.into_iter().map(|b| (b, shape)));
     for (b, against) in checks {
@@ -56,7 +56,7 @@ pub fn precheck(
             return Some(GraspStatus::Collision);
         }
     }
-    let region = hand.closing_region(hand.max_width);
+    let region = hand.closing_region(hand.max_width_m);
     let touches = query::intersection_test(
         &box_pose(world_from_hand, &region),
         &cuboid(&region),
@@ -101,7 +101,7 @@ pub fn below_table(
             c.dot(&down)
         })
         .fold(f32::MIN, f32::max);
-    hand.boxes(hand.max_width).iter().any(|b| {
+    hand.boxes(hand.max_width_m).iter().any(|b| {
         b.corners()
             .iter()
             .any(|c| (object_from_hand * c).coords.dot(&down) > floor)
@@ -143,7 +143,7 @@ pub fn approach_blocked(
     let direction = world_from_hand.rotation * Vector3::z();
     // Stop short of the grasp pose by the contact margin: the pads start right at the object.
     let travel = (physics.approach_distance_m - SWEEP_MARGIN).max(0.0);
-    hand.boxes(hand.max_width).iter().any(|b| {
+    hand.boxes(hand.max_width_m).iter().any(|b| {
         let options = query::ShapeCastOptions {
             max_time_of_impact: travel,
             stop_at_penetration: true,
@@ -176,7 +176,7 @@ pub fn finger_sweep(
 ) -> [Option<f32>; 2] {
     let object_pose = pose_from_isometry(world_from_object);
     SIDES.map(|side| {
-        let b = hand.finger_box(hand.max_width, side);
+        let b = hand.finger_box(hand.max_width_m, side);
         let direction = world_from_hand.rotation * Vector3::y() * (-side);
         let options = query::ShapeCastOptions {
             max_time_of_impact: hand.finger_travel(),

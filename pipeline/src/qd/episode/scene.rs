@@ -228,7 +228,7 @@ impl Scene {
             .can_sleep(false)
             .build();
             let col = ColliderBuilder::cuboid(b.half_extents.x, b.half_extents.y, b.half_extents.z)
-                .mass(hand.finger_mass)
+                .mass(hand.finger_mass_kg)
                 .friction(friction)
                 .collision_groups(finger_groups)
                 .build();
@@ -245,8 +245,8 @@ impl Scene {
                     .local_anchor2(Vector::ZERO)
                     .limits(JointAxis::LinY, [0.0, hand.finger_travel()])
                     .motor_model(JointAxis::LinY, MotorModel::ForceBased)
-                    .motor_velocity(JointAxis::LinY, -hand.finger_speed, 1.0e4)
-                    .motor_max_force(JointAxis::LinY, hand.max_force)
+                    .motor_velocity(JointAxis::LinY, -hand.finger_speed_m_per_s, 1.0e4)
+                    .motor_max_force(JointAxis::LinY, hand.max_force_n)
                     .contacts_enabled(false)
                     .build();
                 world.insert_impulse_joint(palm, finger, motor);
@@ -315,7 +315,7 @@ impl Scene {
         let mut out = [0.0; 2];
         for (k, side) in SIDES.into_iter().enumerate() {
             let p = palm.inverse_transform_point(world.bodies[self.fingers[k]].translation());
-            out[k] = side * p.y - 0.5 * hand.finger_thickness;
+            out[k] = side * p.y - 0.5 * hand.finger_thickness_m;
         }
         out
     }
@@ -335,7 +335,7 @@ impl Scene {
         let free_step = if driven_presses {
             0.0
         } else {
-            hand.finger_speed * world.integration_parameters.dt
+            hand.finger_speed_m_per_s * world.integration_parameters.dt
         };
         let q = (0.5 * (driven + mirrored) - free_step).max(0.0);
         let b = hand.finger_box(2.0 * q, SIDES[1]);

@@ -96,7 +96,7 @@ impl Episode {
             object_linvel: Vector3::zeros(),
             object_angvel: Vector3::zeros(),
             openings: [opening; 2],
-            finger_closing_speed: hand.finger_speed,
+            finger_closing_speed: hand.finger_speed_m_per_s,
             friction: spec.friction,
             closing: true,
         };
@@ -115,10 +115,10 @@ impl Episode {
             },
             outcome: GraspOutcome {
                 status: GraspStatus::NoContact,
-                width: 0.0,
+                width_m: 0.0,
                 contact: Point3::origin(),
-                force: 0.0,
-                slip: 0.0,
+                force_n: 0.0,
+                slip_m: 0.0,
                 steps: 0,
             },
         })
@@ -212,7 +212,7 @@ impl Episode {
                 ..
             } => {
                 let hand_from_object = scene.palm_pose(world).inverse() * scene.object_pose(world);
-                self.outcome.slip = self.outcome.slip.max(
+                self.outcome.slip_m = self.outcome.slip_m.max(
                     (hand_from_object.translation.vector - hand_from_object0.translation.vector)
                         .norm(),
                 );
@@ -225,11 +225,11 @@ impl Episode {
                 let lost_steps = (physics.lost_steps as f32 * physics.dt_s / physics.shake_dt_s)
                     .ceil()
                     .max(1.0) as u32;
-                if *lost >= lost_steps || self.outcome.slip > 0.1 {
+                if *lost >= lost_steps || self.outcome.slip_m > 0.1 {
                     self.outcome.status = GraspStatus::Dropped;
                     return Progress::Done(self.outcome.clone());
                 }
-                if self.outcome.slip >= self.slip_limit {
+                if self.outcome.slip_m >= self.slip_limit {
                     self.outcome.status = GraspStatus::Outclassed;
                     return Progress::Done(self.outcome.clone());
                 }
@@ -252,7 +252,7 @@ impl Episode {
         let scene = &self.scene;
         let q = scene.finger_openings(world, hand);
         let width = q[0] + q[1];
-        self.outcome.width = width;
+        self.outcome.width_m = width;
         if width < MIN_WIDTH || !(scene.pressing(world, 0) && scene.pressing(world, 1)) {
             return Progress::Done(self.outcome.clone());
         }
@@ -344,7 +344,7 @@ impl Episode {
         } else if scene.penetration_anomaly(world, hand, physics) {
             outcome.status = GraspStatus::Anomaly;
         } else {
-            outcome.force = hold_force;
+            outcome.force_n = hold_force;
             outcome.status = GraspStatus::Held;
         }
         outcome
@@ -484,7 +484,7 @@ mod tests {
         let palm = shaking_world.bodies[scene.palm].position();
         let target = shaking_world.bodies[scene.fingers[1]].next_position();
         let target_opening = SIDES[1] * palm.inverse_transform_point(target.translation).y
-            - 0.5 * hand.finger_thickness;
+            - 0.5 * hand.finger_thickness_m;
         let mean = 0.5 * (driven + mirrored);
         assert!(
             (target_opening - mean).abs() < 1e-5,
