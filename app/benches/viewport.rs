@@ -93,7 +93,7 @@ fn frame_time(c: &mut Criterion) {
     let frame = ViewportFrame {
         clip_from_world: clip_from_world(),
         size_px: [WIDTH, HEIGHT],
-        point_size: 3.0,
+        point_size_pt: 3.0,
         pixels_per_point: 1.0,
         background: [0.1, 0.1, 0.1, 1.0],
         point_budget: None,

@@ -503,7 +503,7 @@ fn applying_a_task_reruns_the_reasoner_and_changes_the_ranking() {
     h.state_mut().rerank();
     let after = &h.state().document.ranking[0];
     assert_eq!(after.archive_index, before.archive_index);
-    assert!((after.score - before.score - before.force).abs() < 1e-3);
+    assert!((after.score - before.score - before.force_n).abs() < 1e-3);
 
     // Export: task.json and grasps.json read back through the pipeline's run files.
     let dir = tempfile::tempdir().unwrap();
@@ -602,7 +602,7 @@ fn plan_a_top_grasp_and_play_it() {
     let end = tagrasp::gui::pipeline_jobs::plan_duration_s(app.document.plan.as_ref().unwrap());
     app.set_plan_time(end);
     // Zoom out to see the whole arm.
-    h.state_mut().viewport.camera.distance *= 5.0;
+    h.state_mut().viewport.camera.distance_m *= 5.0;
     h.state_mut().viewport.invalidate();
     h.run_steps(3);
     h.snapshot_options("mug_arm_at_grasp", &snapshot_options());

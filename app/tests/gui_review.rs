@@ -221,7 +221,7 @@ fn fit_frames_the_knife_from_every_principal_view() {
         assert!(fill > 0.6, "{kind}: the knife fills {fill} of the view");
         // Orbit away and zoom in, then F frames it again.
         h.state_mut().viewport.camera.orbit(80.0, 40.0);
-        h.state_mut().viewport.camera.distance *= 0.3;
+        h.state_mut().viewport.camera.distance_m *= 0.3;
         h.run_steps(2);
         assert!(!framed(h.state()).0, "{kind}: zoomed in, the knife is cut");
         h.key_press(egui::Key::F);

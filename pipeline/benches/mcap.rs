@@ -46,7 +46,7 @@ fn main() {
                         rng.random_range(-1.0..1.0),
                     ),
                 ),
-                width: rng.random_range(0.01..0.08),
+                width_m: rng.random_range(0.01..0.08),
                 score: 1.0 - i as f32 * 0.001,
             }
         })
@@ -57,7 +57,7 @@ fn main() {
             q[0] += 0.005 * k as f64;
             q[3] += 0.004 * k as f64;
             Waypoint {
-                t: 0.05 * k as f64,
+                t_s: 0.05 * k as f64,
                 q,
                 phase: Phase::Transit,
                 gripper_width_m: 0.06,

@@ -232,7 +232,7 @@ fn bench(c: &mut Criterion) {
                 object_from_hand: decode_genome(&model, &cfg, g),
                 world_from_object: Isometry3::identity(),
                 friction: cfg.friction,
-                slip_limit: f32::INFINITY,
+                slip_limit_m: f32::INFINITY,
             })
             .collect();
         for (label, physics) in [

@@ -109,7 +109,7 @@ fn main() {
             .hull
             .as_convex_polyhedron()
             .map_or(0, |hull| hull.points().len()),
-        model.mass,
+        model.mass_kg,
         model.mass_model
     );
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
@@ -138,7 +138,7 @@ fn main() {
                 object_from_hand: *pose,
                 world_from_object: Isometry3::identity(),
                 friction: cfg.friction,
-                slip_limit: f32::INFINITY,
+                slip_limit_m: f32::INFINITY,
             })
             .collect();
         // PROBE_CHUNK: a world per chunk of that many genomes, as the search splits a batch.

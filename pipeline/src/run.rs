@@ -46,7 +46,8 @@ pub struct StageTiming {
     /// Stage name.
     pub stage: String,
     /// Seconds.
-    pub seconds: f64,
+    #[serde(rename = "seconds")]
+    pub elapsed_s: f64,
     /// A short note (e.g. "20000 points, 3 labels").
     pub note: String,
 }
@@ -73,7 +74,7 @@ impl StageTimer {
         tracing::info!("{stage:<8} {seconds:>8.3} s  {note}");
         self.timings.push(StageTiming {
             stage: stage.to_owned(),
-            seconds,
+            elapsed_s: seconds,
             note,
         });
         Ok(out)
@@ -88,9 +89,11 @@ pub struct BestGrasp {
     /// C(g*, T).
     pub score: f32,
     /// Contact force (N).
-    pub force: f32,
+    #[serde(rename = "force")]
+    pub force_n: f32,
     /// Distance to L_task (m).
-    pub d_task: f32,
+    #[serde(rename = "d_task")]
+    pub d_task_m: f32,
     /// `object_from_hand`.
     pub pose: Pose,
 }
@@ -198,8 +201,8 @@ impl RunSummary {
             archive.grasps.get(b.archive_index).map(|g| BestGrasp {
                 archive_index: b.archive_index,
                 score: b.score,
-                force: g.force_n,
-                d_task: b.d_task,
+                force_n: g.force_n,
+                d_task_m: b.d_task_m,
                 pose: Pose::from(&g.object_from_hand),
             })
         });

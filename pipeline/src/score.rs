@@ -182,7 +182,8 @@ pub struct ScoredGrasp {
     /// L_g: label index of the point nearest to p_g.
     pub grasped_label: u32,
     /// Distance from p_g to the nearest point of L_task (m), never normalised.
-    pub d_task: f32,
+    #[serde(rename = "d_task")]
+    pub d_task_m: f32,
 }
 
 /// The ranked archive for one task.
@@ -197,12 +198,12 @@ pub struct Ranking {
     /// Every grasp, best first; equal scores keep archive order.
     pub entries: Vec<ScoredGrasp>,
     /// max F over the successful grasps (the normaliser; 0 if there are none).
-    pub max_force: f32,
+    pub max_force_n: f32,
     /// The object's bounding-box diagonal (m), the distance normaliser.
-    pub diagonal: f32,
+    pub diagonal_m: f32,
     /// The force at which a grasp is firm in the tiered scorings (N): [`FORCE_SHARE`] of the
     /// gripper's cap (of `max_force` when the archive gives no cap).
-    pub firm_force: f32,
+    pub firm_force_n: f32,
 }
 
 impl Ranking {
@@ -417,7 +418,7 @@ pub fn score_archive(
                 archive_index,
                 score,
                 grasped_label,
-                d_task,
+                d_task_m: d_task,
             }
         })
         .collect();
@@ -428,9 +429,9 @@ pub fn score_archive(
         grasp_label: grasp_label.to_owned(),
         task_label: task_label.to_owned(),
         entries,
-        max_force,
-        diagonal,
-        firm_force,
+        max_force_n: max_force,
+        diagonal_m: diagonal,
+        firm_force_n: firm_force,
     })
 }
 
@@ -557,7 +558,7 @@ mod tests {
         assert_eq!(r.entries[3].grasped_label, 1);
         let best = r.best().unwrap();
         assert_eq!(best.archive_index, 3);
-        assert!((best.d_task - 0.01).abs() < 1e-4, "{}", best.d_task);
+        assert!((best.d_task_m - 0.01).abs() < 1e-4, "{}", best.d_task_m);
         assert!((best.score - (400.0 + 0.01)).abs() < 1e-3);
         let second = &r.entries[1];
         assert!((second.score - (300.0 + 0.08)).abs() < 1e-3);
@@ -634,10 +635,10 @@ mod tests {
                 e.archive_index
             );
             assert!(
-                (e.d_task - d_task).abs() < 1e-6,
+                (e.d_task_m - d_task).abs() < 1e-6,
                 "grasp {}: d_task {} vs {d_task}",
                 e.archive_index,
-                e.d_task
+                e.d_task_m
             );
             let expected = if e.grasped_label == 0 {
                 10.0 * a.grasps[e.archive_index].force_n + d_task
@@ -666,7 +667,7 @@ mod tests {
         };
         let r = score_archive(&object, &vocabulary, &a, "handle", "head", &config).unwrap();
         let diag = object.diagonal();
-        assert!((r.max_force - 70.0).abs() < 1e-6);
+        assert!((r.max_force_n - 70.0).abs() < 1e-6);
         let e0 = r.entries.iter().find(|e| e.archive_index == 0).unwrap();
         let e1 = r.entries.iter().find(|e| e.archive_index == 1).unwrap();
         assert!((e0.score - (0.5 + 0.05 / diag)).abs() < 1e-3);
@@ -772,7 +773,7 @@ mod tests {
         )
         .unwrap();
         assert_eq!(r.best().unwrap().archive_index, 0);
-        assert!((r.firm_force - 56.0).abs() < 1e-4);
+        assert!((r.firm_force_n - 56.0).abs() < 1e-4);
         assert!(r.entries.iter().all(|e| e.score >= 1.0));
         let r = score_archive(
             &object,

@@ -102,7 +102,7 @@ fn check_plan(object: &Object, plan: &Plan, cfg: &PlanConfig) {
             .zip(&cfg.home)
             .all(|(a, b)| (a - b).abs() <= 1e-9)
     );
-    assert_eq!(first.t, 0.0);
+    assert_eq!(first.t_s, 0.0);
     let order = |p: Phase| match p {
         Phase::Transit => 0,
         Phase::Approach => 1,
@@ -110,7 +110,7 @@ fn check_plan(object: &Object, plan: &Plan, cfg: &PlanConfig) {
         Phase::Lift => 3,
     };
     for w in plan.waypoints.windows(2) {
-        assert!(w[1].t >= w[0].t, "times decrease");
+        assert!(w[1].t_s >= w[0].t_s, "times decrease");
         assert!(
             order(w[1].phase) >= order(w[0].phase),
             "phases out of order"
@@ -177,7 +177,11 @@ fn check_plan(object: &Object, plan: &Plan, cfg: &PlanConfig) {
             hit = scene.first_collision(q, width, &rules);
             hit.is_none()
         });
-        assert!(free, "{:?} segment at t={} collides: {hit:?}", b.phase, b.t);
+        assert!(
+            free,
+            "{:?} segment at t={} collides: {hit:?}",
+            b.phase, b.t_s
+        );
     }
 }
 
@@ -465,7 +469,7 @@ fn plan_file_round_trip_and_errors() {
     assert_eq!(back.waypoints.len(), plan.waypoints.len());
     for (a, b) in back.waypoints.iter().zip(&plan.waypoints) {
         assert_eq!(a.q, b.q);
-        assert_eq!(a.t, b.t);
+        assert_eq!(a.t_s, b.t_s);
         assert_eq!(a.phase, b.phase);
     }
     assert_eq!(back.to_json(), text, "a read plan writes the same bytes");

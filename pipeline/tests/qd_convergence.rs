@@ -147,7 +147,7 @@ fn batched_episodes_agree_with_solo_episodes() {
             object_from_hand: decode_genome(&model, &cfg, &random_genome(&mut rng)),
             world_from_object: Isometry3::identity(),
             friction: cfg.friction,
-            slip_limit: f32::INFINITY,
+            slip_limit_m: f32::INFINITY,
         })
         .collect();
     let solo: Vec<GraspStatus> = specs

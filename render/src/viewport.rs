@@ -78,7 +78,7 @@ pub struct ViewportFrame {
     /// Size of the viewport in physical pixels.
     pub size_px: [u32; 2],
     /// Point diameter in logical points.
-    pub point_size: f32,
+    pub point_size_pt: f32,
     /// Physical pixels per logical point (point sizes and line widths are scaled by it).
     pub pixels_per_point: f32,
     /// Background colour, RGBA in [0, 1] (display-encoded).
@@ -612,12 +612,12 @@ impl ViewportRenderer {
         let uniform = FrameUniform {
             clip_from_world: frame.clip_from_world,
             viewport_px: [size[0] as f32, size[1] as f32],
-            point_size_px: frame.point_size * frame.pixels_per_point,
+            point_size_px: frame.point_size_pt * frame.pixels_per_point,
             line_scale: frame.pixels_per_point,
         };
         queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&uniform));
         // A disc of the point size: radius r covers offsets with dx^2 + dy^2 <= r^2 + r.
-        let radius_px = ((frame.point_size * frame.pixels_per_point - 1.0) * 0.5)
+        let radius_px = ((frame.point_size_pt * frame.pixels_per_point - 1.0) * 0.5)
             .round()
             .clamp(0.0, 16.0) as u32;
         let drawn = frame

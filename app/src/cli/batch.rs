@@ -1,7 +1,7 @@
 //! `tagrasp batch`: a dataset of objects as resumable, shardable jobs (`plan`, `run`, `merge`,
 //! `slurm`, `status`), a thin layer over `tagrasp_pipeline::batch`.
 
-use super::common::{Interrupted, cancel_on_ctrl_c, gpu_renderer};
+use super::common::{Interrupted, cancel_on_ctrl_c, gpu_renderer, parse_scoring};
 use anyhow::Context as _;
 use std::path::{Path, PathBuf};
 use tagrasp_pipeline::batch::{
@@ -130,16 +130,6 @@ pub struct SlurmArgs {
     /// Prefix of the jobs' names.
     #[arg(long, value_name = "NAME", default_value = "tagrasp")]
     pub job_name: String,
-}
-
-/// `--score`'s value.
-fn parse_scoring(name: &str) -> Result<Scoring, String> {
-    Scoring::parse(name).ok_or_else(|| {
-        format!(
-            "unknown scoring {name:?}; one of {}",
-            Scoring::ALL.map(Scoring::name).join(", ")
-        )
-    })
 }
 
 /// Runs `tagrasp batch`.

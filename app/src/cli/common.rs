@@ -11,6 +11,7 @@ use tagrasp_pipeline::label::offline::OfflineLabeler;
 use tagrasp_pipeline::label::openai::OpenAiLabeler;
 use tagrasp_pipeline::llm::{self, LlmClient, LlmConfig};
 use tagrasp_pipeline::pipeline::{AdapterPreference, GpuRenderer};
+use tagrasp_pipeline::score::Scoring;
 
 /// Which object to work on: a bundled one by name (`--object mug`), or any mesh or point cloud file
 /// (`--mesh PATH --object NAME`). Subcommands `#[command(flatten)]` it.
@@ -169,6 +170,16 @@ impl LlmArgs {
 /// honoured) and the headless splat renderer on it. A clear error when no adapter exists.
 pub fn gpu_renderer() -> anyhow::Result<GpuRenderer> {
     GpuRenderer::new(AdapterPreference::Gpu).context("the render stage needs a wgpu adapter")
+}
+
+/// `--score`'s value.
+pub fn parse_scoring(name: &str) -> Result<Scoring, String> {
+    Scoring::parse(name).ok_or_else(|| {
+        format!(
+            "unknown scoring {name:?}; one of {}",
+            Scoring::ALL.map(Scoring::name).join(", ")
+        )
+    })
 }
 
 #[cfg(test)]

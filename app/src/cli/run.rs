@@ -2,7 +2,7 @@
 //! [`Pipeline::run`] and [`Pipeline::export`].
 
 use super::common::{
-    Interrupted, LabelerKind, LlmArgs, ObjectArgs, cancel_on_ctrl_c, gpu_renderer,
+    Interrupted, LabelerKind, LlmArgs, ObjectArgs, cancel_on_ctrl_c, gpu_renderer, parse_scoring,
 };
 use anyhow::Context as _;
 use std::path::{Path, PathBuf};
@@ -169,16 +169,6 @@ fn read_archive(path: &Path, object: &Object, force: bool) -> anyhow::Result<Arc
         tracing::warn!(archive = %path.display(), "{mismatch}; used anyway (--force-archive)");
     }
     Ok(archive)
-}
-
-/// `--score`'s value.
-fn parse_scoring(name: &str) -> Result<Scoring, String> {
-    Scoring::parse(name).ok_or_else(|| {
-        format!(
-            "unknown scoring {name:?}; one of {}",
-            Scoring::ALL.map(Scoring::name).join(", ")
-        )
-    })
 }
 
 /// Runs `tagrasp run`. Every input (task, output folder, archive, model server, plan

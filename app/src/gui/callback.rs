@@ -72,7 +72,7 @@ pub struct ViewportCallback {
     /// The widget's size in logical points.
     pub size_points: [f32; 2],
     /// Point diameter in logical points.
-    pub point_size: f32,
+    pub point_size_pt: f32,
     /// Background colour (display-encoded RGBA in [0, 1]).
     pub background: [f32; 4],
     /// Draw at most this many points (a seeded uniform subsample), e.g. while the camera moves.
@@ -128,7 +128,7 @@ impl egui_wgpu::CallbackTrait for ViewportCallback {
             &ViewportFrame {
                 clip_from_world: self.clip_from_world,
                 size_px,
-                point_size: self.point_size,
+                point_size_pt: self.point_size_pt,
                 pixels_per_point: ppp,
                 background: self.background,
                 point_budget: self.point_budget,

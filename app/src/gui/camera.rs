@@ -20,23 +20,23 @@ pub struct OrbitCamera {
     /// The point looked at (object frame, m).
     pub target: Point3<f32>,
     /// Azimuth of the eye around +z, from +x (rad).
-    pub yaw: f32,
+    pub yaw_rad: f32,
     /// Elevation of the eye above the xy plane (rad).
-    pub pitch: f32,
+    pub pitch_rad: f32,
     /// Rotation of the image about the line of sight (rad, counter-clockwise; 0 = +z up).
-    pub roll: f32,
+    pub roll_rad: f32,
     /// Distance from the eye to the target (m).
-    pub distance: f32,
+    pub distance_m: f32,
 }
 
 impl Default for OrbitCamera {
     fn default() -> Self {
         Self {
             target: Point3::origin(),
-            yaw: -60f32.to_radians(),
-            pitch: 25f32.to_radians(),
-            roll: 0.0,
-            distance: 0.5,
+            yaw_rad: -60f32.to_radians(),
+            pitch_rad: 25f32.to_radians(),
+            roll_rad: 0.0,
+            distance_m: 0.5,
         }
     }
 }
@@ -45,42 +45,42 @@ impl OrbitCamera {
     /// Unit vector from the target towards the eye.
     pub fn eye_direction(&self) -> Vector3<f32> {
         Vector3::new(
-            self.pitch.cos() * self.yaw.cos(),
-            self.pitch.cos() * self.yaw.sin(),
-            self.pitch.sin(),
+            self.pitch_rad.cos() * self.yaw_rad.cos(),
+            self.pitch_rad.cos() * self.yaw_rad.sin(),
+            self.pitch_rad.sin(),
         )
     }
 
     /// The eye position.
     pub fn eye(&self) -> Point3<f32> {
-        self.target + self.eye_direction() * self.distance
+        self.target + self.eye_direction() * self.distance_m
     }
 
     /// Looks at the target from `direction` (from the target towards the eye).
     pub fn look_from(&mut self, direction: &Vector3<f32>) {
         let d = direction.normalize();
-        self.yaw = d.y.atan2(d.x);
-        self.pitch = d.z.clamp(-1.0, 1.0).asin().clamp(-MAX_PITCH, MAX_PITCH);
+        self.yaw_rad = d.y.atan2(d.x);
+        self.pitch_rad = d.z.clamp(-1.0, 1.0).asin().clamp(-MAX_PITCH, MAX_PITCH);
     }
 
     /// Frames the sphere of `radius` around `centre` so that it fills the view.
     pub fn fit(&mut self, centre: Point3<f32>, radius: f32) {
         self.target = centre;
-        self.distance = (radius.max(1e-3) / (FOV_Y * 0.5).sin()) * 1.05;
+        self.distance_m = (radius.max(1e-3) / (FOV_Y * 0.5).sin()) * 1.05;
     }
 
     /// Rotates by a drag of (dx, dy) logical points (on screen, whatever the roll).
     pub fn orbit(&mut self, dx: f32, dy: f32) {
-        let (s, c) = self.roll.sin_cos();
+        let (s, c) = self.roll_rad.sin_cos();
         let (dx, dy) = (dx * c - dy * s, dx * s + dy * c);
-        self.yaw -= dx * 0.01;
-        self.pitch = (self.pitch + dy * 0.01).clamp(-MAX_PITCH, MAX_PITCH);
+        self.yaw_rad -= dx * 0.01;
+        self.pitch_rad = (self.pitch_rad + dy * 0.01).clamp(-MAX_PITCH, MAX_PITCH);
     }
 
     /// Moves the target in the view plane by a drag of (dx, dy) logical points in a view
     /// `height` points tall.
     pub fn pan(&mut self, dx: f32, dy: f32, height: f32) {
-        let metres_per_point = 2.0 * self.distance * (FOV_Y * 0.5).tan() / height.max(1.0);
+        let metres_per_point = 2.0 * self.distance_m * (FOV_Y * 0.5).tan() / height.max(1.0);
         let view = self.view_from_world();
         let right = view.inverse_transform_vector(&Vector3::x());
         let up = view.inverse_transform_vector(&Vector3::y());
@@ -89,12 +89,12 @@ impl OrbitCamera {
 
     /// Zooms by `steps` (positive = closer).
     pub fn zoom(&mut self, steps: f32) {
-        self.distance = (self.distance * (-steps * 0.1).exp()).clamp(1e-3, 1e3);
+        self.distance_m = (self.distance_m * (-steps * 0.1).exp()).clamp(1e-3, 1e3);
     }
 
     /// The world-to-camera transform (camera looks along -z, y up).
     pub fn view_from_world(&self) -> Isometry3<f32> {
-        let roll = Rotation3::from_axis_angle(&Vector3::z_axis(), self.roll);
+        let roll = Rotation3::from_axis_angle(&Vector3::z_axis(), self.roll_rad);
         nalgebra::UnitQuaternion::from(roll) * self.unrolled_view_from_world()
     }
 
@@ -123,7 +123,7 @@ impl OrbitCamera {
         let base = self.unrolled_view_from_world();
         let u = base * up;
         if u.x.hypot(u.y) > 1e-6 {
-            self.roll = u.x.atan2(u.y);
+            self.roll_rad = u.x.atan2(u.y);
         }
     }
 
@@ -163,7 +163,7 @@ impl OrbitCamera {
                 .max(d.z * 1.05 + extent * 0.02);
         }
         self.target = Point3::from(right * centre.x + up * centre.y + back * centre.z);
-        self.distance = distance.clamp(1e-3, 1e3);
+        self.distance_m = distance.clamp(1e-3, 1e3);
     }
 
     /// Looks at the object as the paper's principal-axis view `kind` does (the pipeline's
@@ -178,15 +178,15 @@ impl OrbitCamera {
         let in_world = |v: &Vector3<f32>| pca.axis(0) * v.x + pca.axis(1) * v.y + pca.axis(2) * v.z;
         let [_, up, back] = kind.camera_axes_in_pca();
         self.look_from(&in_world(&back));
-        self.roll = 0.0;
+        self.roll_rad = 0.0;
         self.roll_to_up(&in_world(&up));
         self.frame_points(points, aspect);
     }
 
     /// wgpu clip space (depth in [0, 1]) from world, for a view of `aspect` = width / height.
     pub fn clip_from_world(&self, aspect: f32) -> Matrix4<f32> {
-        let near = self.distance * 0.01;
-        let far = self.distance * 20.0;
+        let near = self.distance_m * 0.01;
+        let far = self.distance_m * 20.0;
         let f = 1.0 / (FOV_Y * 0.5).tan();
         #[rustfmt::skip]
         let clip_from_view = Matrix4::new(
@@ -313,7 +313,7 @@ mod tests {
     #[test]
     fn orbit_follows_the_drag_on_screen_whatever_the_roll() {
         let mut camera = OrbitCamera {
-            roll: std::f32::consts::FRAC_PI_2,
+            roll_rad: std::f32::consts::FRAC_PI_2,
             ..Default::default()
         };
         let before = camera.eye_direction();

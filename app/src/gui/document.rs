@@ -66,9 +66,9 @@ pub struct RankedGrasp {
     /// The label of the point nearest to the contact.
     pub grasped_label: String,
     /// Contact force F (N).
-    pub force: f32,
+    pub force_n: f32,
     /// Distance from the contact to the task part (m).
-    pub d_task: f32,
+    pub d_task_m: f32,
 }
 
 /// The document of one GUI session.

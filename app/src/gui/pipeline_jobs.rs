@@ -251,11 +251,11 @@ pub fn rank(document: &Document) -> anyhow::Result<Vec<RankedGrasp>> {
                 .get(e.grasped_label as usize)
                 .cloned()
                 .unwrap_or_default(),
-            force: archive
+            force_n: archive
                 .grasps
                 .get(e.archive_index)
                 .map_or(0.0, |g| g.force_n),
-            d_task: e.d_task,
+            d_task_m: e.d_task_m,
         })
         .collect())
 }
@@ -323,7 +323,7 @@ pub fn plan(object: &Object, archive: &Archive, archive_index: usize) -> anyhow:
 
 /// The plan's duration (s).
 pub fn plan_duration_s(plan: &Plan) -> f64 {
-    plan.waypoints.last().map_or(0.0, |w| w.t)
+    plan.waypoints.last().map_or(0.0, |w| w.t_s)
 }
 
 /// The arm's collision bodies at time `t_s` of the plan, in the object frame: each link's

@@ -29,7 +29,7 @@ pub struct SceneStyle {
     /// Dim the points outside L_grasp and L_task.
     pub emphasise_task_parts: bool,
     /// Point diameter in logical points.
-    pub point_size: f32,
+    pub point_size_pt: f32,
     /// How many of the best grasps to draw.
     pub top_k: usize,
     /// Draw the table plane.
@@ -43,7 +43,7 @@ impl Default for SceneStyle {
         Self {
             colour_mode: ColourMode::Segment,
             emphasise_task_parts: true,
-            point_size: 3.0,
+            point_size_pt: 3.0,
             top_k: 10,
             show_table: true,
             show_axes: true,

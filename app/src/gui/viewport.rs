@@ -90,7 +90,7 @@ pub struct ViewportState {
     /// The active tool.
     pub tool: Tool,
     /// Brush radius in logical points.
-    pub brush_radius: f32,
+    pub brush_radius_pt: f32,
     /// The lasso and brush select only points that face the camera.
     pub front_only: bool,
     /// The point under the cursor.
@@ -129,7 +129,7 @@ impl Default for ViewportState {
             camera: OrbitCamera::default(),
             style: SceneStyle::default(),
             tool: Tool::Navigate,
-            brush_radius: 12.0,
+            brush_radius_pt: 12.0,
             front_only: true,
             hovered: None,
             focused_grasp: None,
@@ -210,7 +210,7 @@ impl ViewportState {
             .and_then(|a| a.grasps.get(archive_index))
         {
             self.camera.target = g.contact;
-            self.camera.distance = self.camera.distance.min(0.35);
+            self.camera.distance_m = self.camera.distance_m.min(0.35);
             self.focused_grasp = Some(archive_index);
             self.lines_dirty = true;
         }
@@ -274,7 +274,7 @@ impl ViewportState {
                 &positions,
                 rect.size(),
                 Pos2::new(local.x, local.y),
-                self.style.point_size * 0.5 + 4.0,
+                self.style.point_size_pt * 0.5 + 4.0,
             );
         } else {
             self.hovered = None;
@@ -292,7 +292,7 @@ impl ViewportState {
                             else {
                                 continue;
                             };
-                            if (x - local.x).hypot(y - local.y) <= self.brush_radius
+                            if (x - local.x).hypot(y - local.y) <= self.brush_radius_pt
                                 && (!self.front_only || object.normals[i].dot(&(eye - q)) > 0.0)
                             {
                                 self.stroke.insert(i as u32);
@@ -369,7 +369,7 @@ impl ViewportState {
                 scene: self.scene.clone(),
                 clip_from_world: column_major(&clip_now),
                 size_points: [rect.width(), rect.height()],
-                point_size: self.style.point_size,
+                point_size_pt: self.style.point_size_pt,
                 background: bg,
                 point_budget: moving.then_some(MOVING_POINT_BUDGET),
             },
@@ -400,7 +400,7 @@ impl ViewportState {
             ));
         }
         if let (Tool::Brush, Some(p)) = (self.tool, pointer) {
-            painter.circle_stroke(p, self.brush_radius, Stroke::new(1.0, Color32::WHITE));
+            painter.circle_stroke(p, self.brush_radius_pt, Stroke::new(1.0, Color32::WHITE));
         }
         if let (Some(i), Some(p)) = (self.hovered, pointer)
             && let Some(label) = document.label_of_point(i)

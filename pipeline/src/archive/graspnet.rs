@@ -69,11 +69,11 @@ pub struct GraspnetGrasp {
     /// Score.
     pub score: f32,
     /// Width (m).
-    pub width: f32,
+    pub width_m: f32,
     /// Height (m).
-    pub height: f32,
+    pub height_m: f32,
     /// Depth (m).
-    pub depth: f32,
+    pub depth_m: f32,
     /// `object_from_hand` rotation recovered from graspnet's rotation.
     pub rotation: UnitQuaternion<f32>,
     /// Translation (m).
@@ -105,9 +105,9 @@ pub fn read(path: &Path) -> Result<Vec<GraspnetGrasp>, ArchiveError> {
                 Rotation3::from_matrix_unchecked(m) * hand_from_graspnet().inverse();
             GraspnetGrasp {
                 score: r[0],
-                width: r[1],
-                height: r[2],
-                depth: r[3],
+                width_m: r[1],
+                height_m: r[2],
+                depth_m: r[3],
                 rotation: UnitQuaternion::from_rotation_matrix(&object_from_hand),
                 translation: [r[13], r[14], r[15]],
                 object_id: r[16],
@@ -139,7 +139,7 @@ mod tests {
         assert_eq!(back.len(), archive.grasps.len());
         for (g, b) in archive.grasps.iter().zip(&back) {
             assert_eq!(
-                (b.score, b.width, b.object_id),
+                (b.score, b.width_m, b.object_id),
                 (g.robustness, g.width_m, 7.0)
             );
             assert!(b.rotation.angle_to(&g.object_from_hand.rotation) < 1e-4);

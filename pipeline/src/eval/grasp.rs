@@ -250,7 +250,7 @@ pub fn evaluate_best_grasps(
                 in_region,
                 contact_in_region,
                 pad_points,
-                d_task: best.as_ref().map(|b| b.d_task),
+                d_task: best.as_ref().map(|b| b.d_task_m),
                 force: grasp.map(|g| g.force_n),
             });
         }

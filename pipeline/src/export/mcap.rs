@@ -116,7 +116,7 @@ pub struct McapGrasp {
     /// The hand's TCP frame in the object frame.
     pub object_from_hand: Isometry3<f32>,
     /// Finger opening (m).
-    pub width: f32,
+    pub width_m: f32,
     /// Its score.
     pub score: f32,
 }
@@ -336,7 +336,7 @@ fn grasps_of(file: &RankingFile) -> Result<(Vec<McapGrasp>, Option<usize>), Stri
             Ok(McapGrasp {
                 archive_index: e.archive_index,
                 object_from_hand,
-                width: e.width,
+                width_m: e.width_m,
                 score: e.score,
             })
         })
@@ -458,7 +458,7 @@ pub fn encode(scene: &McapScene) -> Result<(Vec<u8>, McapSummary), McapError> {
         for w in &plan.waypoints {
             // Plan times never decrease; equal ones are spread by a nanosecond so that each
             // waypoint has its own place on the timeline.
-            let mut t = (w.t.max(0.0) * 1e9).round() as u64;
+            let mut t = (w.t_s.max(0.0) * 1e9).round() as u64;
             if let Some(prev) = last
                 && t <= prev
             {
@@ -816,11 +816,11 @@ fn best_update(g: &McapGrasp, rank: usize) -> Value {
             ("rank", rank.to_string()),
             ("archive_index", g.archive_index.to_string()),
             ("score", g.score.to_string()),
-            ("width", g.width.to_string()),
+            ("width", g.width_m.to_string()),
         ],
     );
-    e["cubes"] = Value::Array(hand_cubes(&g.object_from_hand, g.width, GREEN));
-    let glyph = hand_lines(&g.object_from_hand, g.width);
+    e["cubes"] = Value::Array(hand_cubes(&g.object_from_hand, g.width_m, GREEN));
+    let glyph = hand_lines(&g.object_from_hand, g.width_m);
     e["lines"] = json!([{
         "type": 2,
         "pose": identity_pose(),
@@ -938,7 +938,7 @@ mod tests {
                 Vector3::new(0.01 * i as f32, 0.02, 0.03),
                 Vector3::new(0.0, 0.3, 0.0),
             ),
-            width: 0.03,
+            width_m: 0.03,
             score: 1.0 - i as f32 * 0.1,
         };
         let plan = with_plan.then(|| Plan {
@@ -954,7 +954,7 @@ mod tests {
             waypoints: (0..5)
                 .map(|k| Waypoint {
                     // Two waypoints share a time.
-                    t: [0.0, 0.1, 0.1, 0.3, 0.4][k],
+                    t_s: [0.0, 0.1, 0.1, 0.3, 0.4][k],
                     q: Q_HOME,
                     phase: Phase::Transit,
                     gripper_width_m: 0.05,

@@ -107,15 +107,18 @@ pub struct RankedGraspEntry {
     /// L_g.
     pub grasped_label: String,
     /// Distance to L_task (m).
-    pub d_task: f32,
+    #[serde(rename = "d_task")]
+    pub d_task_m: f32,
     /// F (N).
-    pub force: f32,
+    #[serde(rename = "force")]
+    pub force_n: f32,
     /// p_g (object frame, m).
     pub contact: [f32; 3],
     /// `object_from_hand`.
     pub pose: Pose,
     /// Finger opening (m).
-    pub width: f32,
+    #[serde(rename = "width")]
+    pub width_m: f32,
     /// Held after the shake.
     pub success: bool,
     /// Share of noisy replays that held.
@@ -196,11 +199,11 @@ impl RankingFile {
                     archive_index: e.archive_index,
                     score: e.score,
                     grasped_label,
-                    d_task: e.d_task,
-                    force: g.force_n,
+                    d_task_m: e.d_task_m,
+                    force_n: g.force_n,
                     contact: [g.contact.x, g.contact.y, g.contact.z],
                     pose: Pose::from(&g.object_from_hand),
-                    width: g.width_m,
+                    width_m: g.width_m,
                     success: g.success,
                     robustness: g.robustness,
                 })
@@ -216,8 +219,8 @@ impl RankingFile {
             k_dist: ranking.config.k_dist,
             normalized: ranking.config.normalized,
             scoring: ranking.config.scoring,
-            max_force: ranking.max_force,
-            diagonal: ranking.diagonal,
+            max_force: ranking.max_force_n,
+            diagonal: ranking.diagonal_m,
             best: ranking.best().map(|b| b.archive_index),
             on_grasp_part: ranking.num_on_grasp_part(),
             control_group: control_group.to_vec(),

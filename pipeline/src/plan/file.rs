@@ -79,7 +79,7 @@ impl Plan {
                 .waypoints
                 .iter()
                 .map(|w| WaypointFile {
-                    t: w.t,
+                    t: w.t_s,
                     q: w.q.to_vec(),
                     phase: w.phase,
                     gripper_width: w.gripper_width_m,
@@ -152,7 +152,7 @@ impl Plan {
             }
             last_t = w.t;
             waypoints.push(Waypoint {
-                t: w.t,
+                t_s: w.t,
                 q,
                 phase: w.phase,
                 gripper_width_m: w.gripper_width,
@@ -178,7 +178,7 @@ impl Plan {
         self.waypoints
             .windows(2)
             .map(|w| {
-                let dt = w[1].t - w[0].t;
+                let dt = w[1].t_s - w[0].t_s;
                 (0..JOINT_COUNT)
                     .map(|j| {
                         let dq = (w[1].q[j] - w[0].q[j]).abs();

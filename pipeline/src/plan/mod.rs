@@ -221,7 +221,7 @@ pub enum TransitPlanner {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Waypoint {
     /// Time from the start of the plan (s).
-    pub t: f64,
+    pub t_s: f64,
     /// Joint angles (rad).
     pub q: Joints,
     /// The phase it belongs to.
@@ -258,7 +258,7 @@ pub struct Plan {
 impl Plan {
     /// Total duration (s).
     pub fn duration_s(&self) -> f64 {
-        self.waypoints.last().map_or(0.0, |w| w.t)
+        self.waypoints.last().map_or(0.0, |w| w.t_s)
     }
 
     /// The configuration at the end of a phase, if the plan has that phase.
@@ -270,21 +270,21 @@ impl Plan {
     /// phase and hand opening; for the GUI's scrubbing.
     pub fn sample(&self, t: f64) -> Option<Waypoint> {
         let first = self.waypoints.first()?;
-        if t <= first.t {
+        if t <= first.t_s {
             return Some(first.clone());
         }
-        let k = self.waypoints.partition_point(|w| w.t <= t);
+        let k = self.waypoints.partition_point(|w| w.t_s <= t);
         if k >= self.waypoints.len() {
             return self.waypoints.last().cloned();
         }
         let (a, b) = (&self.waypoints[k - 1], &self.waypoints[k]);
-        let f = if b.t > a.t {
-            (t - a.t) / (b.t - a.t)
+        let f = if b.t_s > a.t_s {
+            (t - a.t_s) / (b.t_s - a.t_s)
         } else {
             1.0
         };
         Some(Waypoint {
-            t,
+            t_s: t,
             q: rrt::interpolate(&a.q, &b.q, f),
             phase: b.phase,
             gripper_width_m: a.gripper_width_m + (b.gripper_width_m - a.gripper_width_m) * f as f32,
@@ -633,19 +633,19 @@ pub fn plan_in_scene(
     let opening_f32 = opening as f32;
     append_phase(&mut waypoints, &transit, Phase::Transit, opening_f32, cfg);
     append_phase(&mut waypoints, &approach, Phase::Approach, opening_f32, cfg);
-    let start = waypoints.last().map_or(0.0, |w| w.t);
+    let start = waypoints.last().map_or(0.0, |w| w.t_s);
     let q_grasp = approach[approach.len() - 1];
     let closing_s =
         f64::from((opening_f32 - width_m).max(0.0) / cfg.closing_speed_m_per_s.max(1e-3));
     waypoints.push(Waypoint {
-        t: start + closing_s.max(cfg.sample_dt_s),
+        t_s: start + closing_s.max(cfg.sample_dt_s),
         q: q_grasp,
         phase: Phase::Grasp,
         gripper_width_m: width_m,
     });
     append_phase(&mut waypoints, &lift, Phase::Lift, width_m, cfg);
     for w in &mut waypoints {
-        w.t = quantise(w.t);
+        w.t_s = quantise(w.t_s);
         w.q = kinematics::clamp_to_limits(&w.q.map(quantise));
     }
 
@@ -678,7 +678,7 @@ fn append_phase(
     width: f32,
     cfg: &PlanConfig,
 ) {
-    let start = waypoints.last().map_or(0.0, |w| w.t);
+    let start = waypoints.last().map_or(0.0, |w| w.t_s);
     let timed = path::time_parametrise(
         path,
         cfg.velocity_scale,
@@ -687,7 +687,7 @@ fn append_phase(
     );
     let skip = usize::from(!waypoints.is_empty());
     waypoints.extend(timed.into_iter().skip(skip).map(|(t, q)| Waypoint {
-        t: start + t,
+        t_s: start + t,
         q,
         phase,
         gripper_width_m: width,

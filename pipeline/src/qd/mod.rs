@@ -208,7 +208,7 @@ mod tests {
                 } else {
                     0.01
                 },
-                slip_limit: f32::INFINITY,
+                slip_limit_m: f32::INFINITY,
             })
             .collect();
         let batched = simulate_batch(&model, &hand, &physics, &specs, MAX_LANES);
@@ -346,7 +346,7 @@ mod tests {
             object_from_hand: Translation3::new(0.01, 0.0, 0.0) * top_down(-0.004, true),
             world_from_object: Isometry3::identity(),
             friction: 1.0,
-            slip_limit,
+            slip_limit_m: slip_limit,
         };
         let run = |slip_limit| simulate_batch(&model, &hand, &physics, &[spec(slip_limit)], 1);
         let full = run(f32::INFINITY).remove(0);

@@ -43,7 +43,7 @@ pub struct ObjectModel {
     /// Mass properties in the object frame.
     pub mass_properties: MassProperties,
     /// Mass (kg).
-    pub mass: f32,
+    pub mass_kg: f32,
     /// How the mass was computed.
     pub mass_model: MassModel,
     /// Whether the shape can answer "is this point inside" (a closed, oriented mesh or a hull).
@@ -60,7 +60,7 @@ pub struct ObjectModel {
 impl std::fmt::Debug for ObjectModel {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ObjectModel")
-            .field("mass", &self.mass)
+            .field("mass", &self.mass_kg)
             .field("mass_model", &self.mass_model)
             .field("solid", &self.solid)
             .field("points", &self.points.len())
@@ -205,7 +205,7 @@ impl ObjectModel {
             pieces,
             hull,
             mass_properties,
-            mass,
+            mass_kg: mass,
             mass_model,
             solid,
             points: object.points.clone(),

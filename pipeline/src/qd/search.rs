@@ -542,7 +542,7 @@ fn replay(
         object_from_hand: *object_from_hand,
         world_from_object: Translation3::from(com + d) * rot * Translation3::from(-com),
         friction,
-        slip_limit: f32::INFINITY,
+        slip_limit_m: f32::INFINITY,
     }
 }
 
@@ -566,7 +566,7 @@ pub fn run_search(
         .map_err(|e| QdError::BadConfig(format!("cannot start worker threads: {e}")))?;
     tracing::info!(
         object = %object.name,
-        mass_kg = model.mass,
+        mass_kg = model.mass_kg,
         mass_model = ?model.mass_model,
         threads = pool.current_num_threads(),
         "QD search"
@@ -720,7 +720,7 @@ fn decode_batch(
                 object_from_hand: pose,
                 world_from_object: Isometry3::identity(),
                 friction: cfg.friction,
-                slip_limit: if cfg.race {
+                slip_limit_m: if cfg.race {
                     grid.slip_to_beat(&cell)
                 } else {
                     f32::INFINITY
@@ -783,7 +783,7 @@ mod tests {
                 object_from_hand: decode_genome(&model, &cfg, &random_genome(&mut rng)),
                 world_from_object: Isometry3::identity(),
                 friction: cfg.friction,
-                slip_limit: f32::INFINITY,
+                slip_limit_m: f32::INFINITY,
             })
             .collect();
         let pool = rayon::ThreadPoolBuilder::new()

@@ -125,8 +125,8 @@ impl GuiApp {
                                 }
                                 ui.label(format!("{:.2}", r.score));
                                 ui.label(&r.grasped_label);
-                                ui.label(format!("{:.1}", r.force));
-                                ui.label(format!("{:.1}", r.d_task * 1e3));
+                                ui.label(format!("{:.1}", r.force_n));
+                                ui.label(format!("{:.1}", r.d_task_m * 1e3));
                                 ui.end_row();
                             }
                         });

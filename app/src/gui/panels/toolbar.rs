@@ -42,7 +42,7 @@ impl GuiApp {
             ui.selectable_value(tool, Tool::Lasso, "Lasso");
             if self.viewport.tool == Tool::Brush {
                 ui.add(
-                    egui::Slider::new(&mut self.viewport.brush_radius, 2.0..=60.0)
+                    egui::Slider::new(&mut self.viewport.brush_radius_pt, 2.0..=60.0)
                         .text("brush radius"),
                 );
             }
@@ -69,7 +69,7 @@ impl GuiApp {
                 .response
                 .widget_info(|| egui::WidgetInfo::labeled(egui::Role::ComboBox, true, "colour by"));
             ui.separator();
-            ui.add(egui::Slider::new(&mut style.point_size, 1.0..=12.0).text("point size"));
+            ui.add(egui::Slider::new(&mut style.point_size_pt, 1.0..=12.0).text("point size"));
             ui.separator();
             ui.checkbox(&mut style.emphasise_task_parts, "emphasise task parts");
             ui.checkbox(&mut style.show_table, "table");

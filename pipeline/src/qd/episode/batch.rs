@@ -17,7 +17,7 @@ pub fn simulate(
         object_from_hand: *object_from_hand,
         world_from_object: *world_from_object,
         friction,
-        slip_limit: f32::INFINITY,
+        slip_limit_m: f32::INFINITY,
     };
     simulate_batch(model, hand, physics, &[spec], 1)
         .pop()

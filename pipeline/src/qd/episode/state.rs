@@ -15,7 +15,7 @@ pub struct EpisodeSpec {
     pub friction: f32,
     /// The shake stops, [`GraspStatus::Outclassed`], once the object has slipped this far (m):
     /// the grasp can no longer beat the elite it would replace. Infinite to shake to the end.
-    pub slip_limit: f32,
+    pub slip_limit_m: f32,
 }
 
 /// Length of the hold at the end of the shake over which F is averaged (s).
@@ -107,7 +107,7 @@ impl Episode {
             scene,
             lab_from_hand,
             friction: spec.friction,
-            slip_limit: spec.slip_limit,
+            slip_limit: spec.slip_limit_m,
             phase: Phase::Closing {
                 step: 0,
                 pressed_widths: [0.0; STALL_STEPS],
@@ -470,7 +470,7 @@ mod tests {
             object_from_hand: top_down(0.015, true),
             world_from_object: Isometry3::identity(),
             friction: 1.0,
-            slip_limit: f32::INFINITY,
+            slip_limit_m: f32::INFINITY,
         };
         let mut closing_world = new_world(&physics, physics.dt_s, physics.substeps);
         let mut episode = Episode::start(&mut closing_world, 0, &model, &hand, &physics, &spec)
