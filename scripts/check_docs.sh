@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The docs are a reference, not a lab notebook. Fails (exit 1), printing file:line and the text,
-# where README.md, ARCHITECTURE.md, BENCHMARKS.md or a Rust file under app/, pipeline/, render/
+# where README.md, ARCHITECTURE.md, BENCHMARKS.md, docs/*.md or a Rust file under app/, pipeline/, render/
 # or tests/ tells dated narrative: a numbered working session, "until session ...", "this
 # hour", "a slow hour", "the previous code" (the patterns below). How a figure was reached goes in CHANGELOG.md
 # (exempt) or a commit message. Run from anywhere: `bash scripts/check_docs.sh`.
@@ -21,7 +21,7 @@ patterns=(
 )
 regex=$(IFS='|'; echo "${patterns[*]}")
 
-docs=(README.md ARCHITECTURE.md BENCHMARKS.md)
+docs=(README.md ARCHITECTURE.md BENCHMARKS.md docs/batch.md docs/conventions.md docs/models.md)
 code_dirs=(app pipeline render tests)
 for path in "${docs[@]}" "${code_dirs[@]}"; do
     if [[ ! -e $path ]]; then

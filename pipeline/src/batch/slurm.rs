@@ -173,23 +173,27 @@ mod tests {
 
     #[test]
     fn the_array_has_one_task_per_shard_and_the_merge_waits_for_it() {
-        let s = slurm_scripts(
-            Path::new("/opt/tagrasp/bin/tagrasp"),
-            Path::new("/data/ds"),
-            &options(),
-        )
-        .unwrap();
+        let root = std::env::temp_dir();
+        let (exe, ds) = (root.join("bin").join("tagrasp"), root.join("ds"));
+        let s = slurm_scripts(&exe, &ds, &options()).unwrap();
+        let (exe, ds) = (exe.display(), ds.display());
         for line in [
-            "#SBATCH --array=0-2",
-            "#SBATCH --cpus-per-task=2",
-            "#SBATCH --partition=short",
-            "#SBATCH --time=01:00:00",
-            "#SBATCH --output=/data/ds/slurm/logs/shard-%A_%a.log",
-            "exec '/opt/tagrasp/bin/tagrasp' batch run '/data/ds' --shard auto --threads \"${SLURM_CPUS_PER_TASK:-2}\"",
+            "#SBATCH --array=0-2".to_owned(),
+            "#SBATCH --cpus-per-task=2".to_owned(),
+            "#SBATCH --partition=short".to_owned(),
+            "#SBATCH --time=01:00:00".to_owned(),
+            format!("#SBATCH --output={ds}/slurm/logs/shard-%A_%a.log"),
+            format!(
+                "exec '{exe}' batch run '{ds}' --shard auto --threads \"${{SLURM_CPUS_PER_TASK:-2}}\""
+            ),
         ] {
             assert!(s.shards.lines().any(|l| l == line), "{line}\n{}", s.shards);
         }
-        assert!(s.merge.contains("batch merge '/data/ds'"), "{}", s.merge);
+        assert!(
+            s.merge.contains(&format!("batch merge '{ds}'")),
+            "{}",
+            s.merge
+        );
         assert!(
             s.submit
                 .contains("--dependency=afterok:\"$shards\" \"$dir/merge.sbatch\""),
