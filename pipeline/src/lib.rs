@@ -48,6 +48,21 @@ pub use task::TaskParts;
 pub use view::{ImagePoint, OrthoCamera, ViewImage};
 pub use vocabulary::Vocabulary;
 
+/// The error and its causes on one line; a cause whose text its context already quotes
+/// (thiserror's `{0}`) is said once.
+pub fn error_chain(err: &dyn std::error::Error) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut next: Option<&dyn std::error::Error> = Some(err);
+    while let Some(e) = next {
+        let text = e.to_string();
+        if !text.is_empty() && !parts.last().is_some_and(|p| p.contains(&text)) {
+            parts.push(text);
+        }
+        next = e.source();
+    }
+    parts.join(": ")
+}
+
 /// Atomically writes `bytes` to `path`: a temporary file in the same folder, then a rename, so a
 /// reader never sees a half-written file.
 pub fn write_atomic(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {

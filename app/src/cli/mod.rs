@@ -79,15 +79,7 @@ pub fn init_tracing(verbose: u8) {
 
 /// An error and its chain of causes on one line.
 pub fn one_line(err: &anyhow::Error) -> String {
-    let mut parts: Vec<String> = Vec::new();
-    for cause in err.chain() {
-        let text = cause.to_string();
-        // A cause whose text its context already quotes (thiserror's "{0}") is said once.
-        if !text.is_empty() && !parts.last().is_some_and(|p| p.contains(&text)) {
-            parts.push(text);
-        }
-    }
-    let line = parts.join(": ");
+    let line = tagrasp_pipeline::error_chain(err.as_ref());
     if line.chars().count() <= MAX_ERROR_CHARS {
         return line;
     }

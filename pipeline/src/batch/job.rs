@@ -10,8 +10,7 @@
 
 use super::{
     BatchError, Job, JobCheck, JobKind, JobResult, JobState, Manifest, RESULT_FILE, Shard,
-    StatusRecord, TaskOutcome, check_job, ds_path, error_chain, read_status, write_json,
-    write_status,
+    StatusRecord, TaskOutcome, check_job, ds_path, read_status, write_json, write_status,
 };
 use crate::archive::{graspnet, json};
 use crate::output::OutputDir;
@@ -147,7 +146,7 @@ pub fn run_shard(
         }
         let (state, error) = match &outcome {
             Ok(()) => (JobState::Done, None),
-            Err(e) => (JobState::Failed, Some(error_chain(e))),
+            Err(e) => (JobState::Failed, Some(crate::error_chain(e))),
         };
         write_status(
             run.ds,
