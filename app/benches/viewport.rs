@@ -1,7 +1,8 @@
 //! Viewport frame time on the software GPU (lavapipe or llvmpipe: `WGPU_BACKEND=vulkan|gl`) at
 //! 1280 x 800 (20k, 100k and 1M points with 50 grasp glyphs; 1M while the camera moves, drawing
-//! the GUI's subsample) and the time from opening an object to its first frame coloured by
-//! segment.
+//! the GUI's subsample), by both point methods in one run (`compute_splats`, the default, and
+//! the baseline `points_then_fill`), and the time from opening an object to its first frame
+//! coloured by segment.
 //!
 //! `cargo bench -p tagrasp --bench viewport`
 
@@ -13,7 +14,9 @@ use nalgebra::{Isometry3, Vector3};
 use rand::{Rng as _, SeedableRng as _};
 use std::time::{Duration, Instant};
 use tagrasp::gui::glyphs::hand_glyph;
-use tagrasp_render::viewport::{LineSegment, ViewportFrame, ViewportRenderer, ViewportTarget};
+use tagrasp_render::viewport::{
+    LineSegment, PointMethod, ViewportFrame, ViewportRenderer, ViewportTarget,
+};
 
 const WIDTH: u32 = 1280;
 const HEIGHT: u32 = 800;
@@ -66,6 +69,42 @@ fn scene(n: usize, glyphs: usize) -> (Vec<[f32; 3]>, Vec<[u8; 4]>, Vec<LineSegme
     (points, colours, lines)
 }
 
+/// What a frame's time is measured in: wall-clock time, or with `TAGRASP_BENCH_CPU_TIME=1` the
+/// CPU time of the whole process (the software GPU's threads included), which other work on the
+/// machine changes far less.
+enum Clock {
+    Wall(Instant),
+    Cpu(Duration),
+}
+
+impl Clock {
+    fn start() -> Self {
+        if std::env::var_os("TAGRASP_BENCH_CPU_TIME").is_some_and(|v| v == "1") {
+            Self::Cpu(process_cpu_time())
+        } else {
+            Self::Wall(Instant::now())
+        }
+    }
+
+    fn elapsed(&self) -> Duration {
+        match self {
+            Self::Wall(start) => start.elapsed(),
+            Self::Cpu(start) => process_cpu_time().saturating_sub(*start),
+        }
+    }
+}
+
+/// User plus system time of this process so far, from `/proc/self/stat` (Linux; 100 ticks/s).
+fn process_cpu_time() -> Duration {
+    let stat = std::fs::read_to_string("/proc/self/stat").expect("/proc/self/stat (Linux)");
+    // The fields after the parenthesised command name start at the state (field 3); utime and
+    // stime are fields 14 and 15.
+    let after_name = &stat[stat.rfind(')').expect("a stat line") + 2..];
+    let fields: Vec<&str> = after_name.split_whitespace().collect();
+    let ticks: u64 = fields[11].parse::<u64>().unwrap() + fields[12].parse::<u64>().unwrap();
+    Duration::from_millis(ticks * 10)
+}
+
 fn clip_from_world() -> [[f32; 4]; 4] {
     let mut camera = tagrasp::gui::camera::OrbitCamera::default();
     camera.fit(nalgebra::Point3::new(0.0, 0.0, 0.05), 0.08);
@@ -102,64 +141,82 @@ fn frame_time(c: &mut Criterion) {
     group
         .sample_size(20)
         .measurement_time(Duration::from_secs(8));
-    for (name, n, glyphs, point_budget) in [
-        ("empty", 0, 0, None),
-        ("points_20k_glyphs_50", 20_000, 50, None),
-        ("points_100k_glyphs_50", 100_000, 50, None),
-        ("points_1m_glyphs_50", 1_000_000, 50, None),
-        (
-            "points_1m_glyphs_50_moving",
-            1_000_000,
-            50,
-            Some(tagrasp::gui::viewport::MOVING_POINT_BUDGET),
-        ),
+    for method in [
+        PointMethod::CpuSplats,
+        PointMethod::ComputeSplats,
+        PointMethod::PointsThenFill,
     ] {
-        let frame = ViewportFrame {
-            point_budget,
-            ..frame
+        let method_name = match method {
+            PointMethod::CpuSplats => "cpu_splats",
+            PointMethod::ComputeSplats => "compute_splats",
+            PointMethod::PointsThenFill => "points_then_fill",
         };
-        let (points, colours, lines) = scene(n, glyphs);
-        let mut renderer = ViewportRenderer::new(
-            &device,
-            ViewportTarget {
-                colour_format: wgpu::TextureFormat::Rgba8Unorm,
-                depth_format: None,
-                sample_count: 1,
-            },
-        );
-        renderer.set_points(&device, &points, &colours).unwrap();
-        renderer.set_lines(&device, &queue, &lines);
-        group.bench_function(name, |b| {
-            b.iter(|| {
-                let mut encoder = device.create_command_encoder(&Default::default());
-                renderer.prepare(&device, &queue, &mut encoder, &frame);
-                {
-                    let mut pass = encoder
-                        .begin_render_pass(&wgpu::RenderPassDescriptor {
-                            label: Some("bench pass"),
-                            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                                view: &view,
-                                resolve_target: None,
-                                depth_slice: None,
-                                ops: wgpu::Operations {
-                                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                                    store: wgpu::StoreOp::Store,
-                                },
-                            })],
-                            ..Default::default()
-                        })
-                        .forget_lifetime();
-                    renderer.paint(&mut pass);
-                }
-                let submission = queue.submit(Some(encoder.finish()));
-                device
-                    .poll(wgpu::PollType::Wait {
-                        submission_index: Some(submission),
-                        timeout: Some(Duration::from_secs(30)),
-                    })
-                    .unwrap();
+        for (name, n, glyphs, point_budget) in [
+            ("empty", 0, 0, None),
+            ("glyphs_50", 0, 50, None),
+            ("points_100k", 100_000, 0, None),
+            ("points_20k_glyphs_50", 20_000, 50, None),
+            ("points_100k_glyphs_50", 100_000, 50, None),
+            ("points_1m_glyphs_50", 1_000_000, 50, None),
+            (
+                "points_1m_glyphs_50_moving",
+                1_000_000,
+                50,
+                Some(tagrasp::gui::viewport::MOVING_POINT_BUDGET),
+            ),
+        ] {
+            let frame = ViewportFrame {
+                point_budget,
+                ..frame
+            };
+            let (points, colours, lines) = scene(n, glyphs);
+            let mut renderer = ViewportRenderer::with_method(
+                &device,
+                ViewportTarget {
+                    colour_format: wgpu::TextureFormat::Rgba8Unorm,
+                    depth_format: None,
+                    sample_count: 1,
+                },
+                method,
+            );
+            renderer.set_points(&device, &points, &colours).unwrap();
+            renderer.set_lines(&device, &queue, &lines);
+            group.bench_function(format!("{method_name}/{name}"), |b| {
+                b.iter_custom(|iterations| {
+                    let clock = Clock::start();
+                    for _ in 0..iterations {
+                        let mut encoder = device.create_command_encoder(&Default::default());
+                        renderer.prepare(&device, &queue, &mut encoder, &frame);
+                        {
+                            let mut pass = encoder
+                                .begin_render_pass(&wgpu::RenderPassDescriptor {
+                                    label: Some("bench pass"),
+                                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                                        view: &view,
+                                        resolve_target: None,
+                                        depth_slice: None,
+                                        ops: wgpu::Operations {
+                                            load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                                            store: wgpu::StoreOp::Store,
+                                        },
+                                    })],
+                                    ..Default::default()
+                                })
+                                .forget_lifetime();
+                            renderer.paint(&mut pass);
+                        }
+                        let submission = queue.submit(Some(encoder.finish()));
+                        device
+                            .poll(wgpu::PollType::Wait {
+                                submission_index: Some(submission),
+                                timeout: Some(Duration::from_secs(30)),
+                            })
+                            .unwrap();
+                    }
+                    clock.elapsed()
+                });
             });
-        });
+        }
     }
     group.finish();
 }

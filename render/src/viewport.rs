@@ -4,13 +4,23 @@
 //! per frame: [`ViewportRenderer::set_points`] once per object, [`ViewportRenderer::set_point_colours`]
 //! when the colouring changes, [`ViewportRenderer::set_lines`] when the glyphs change.
 //!
-//! Each frame [`ViewportRenderer::prepare`] draws the scene with depth testing into the renderer's
-//! own offscreen colour and depth images (recording into the caller's command encoder): the lines
-//! (all in one instanced draw) and every point as a 1-pixel point, then a fullscreen fill pass
-//! (`shaders/viewport_fill.wgsl`) gives each pixel the nearest point within a disc of the point
-//! size, so a point costs one primitive whatever its size (on a software GPU a primitive's setup,
-//! not its pixels, is what a small splat costs). [`ViewportRenderer::paint`] copies the filled
-//! image into the caller's render pass, whose viewport must be the widget's rectangle.
+//! Each frame [`ViewportRenderer::prepare`] draws the scene into the renderer's own offscreen
+//! colour image (recording into the caller's command encoder), every point as a disc of the point
+//! size that takes the nearest point, the lines (all in one instanced draw) with depth testing
+//! against the points and each other, in one of two ways ([`PointMethod`]):
+//!
+//! - [`PointMethod::ComputeSplats`] (where the device has compute shaders, `splat.rs`): a compute
+//!   pass writes each point's disc into a per-pixel key buffer with `atomicMax`, and one
+//!   fullscreen pass resolves the keys to colours and draws the lines. No primitive is
+//!   rasterised per point.
+//! - [`PointMethod::PointsThenFill`]: the lines and every point as a 1-pixel point with a depth
+//!   buffer, then a fullscreen fill pass (`shaders/viewport_fill.wgsl`) gives each pixel the
+//!   nearest point within the disc.
+//!
+//! Both give the same picture, up to the compute path's depth quantisation. On a software GPU a
+//! point primitive's setup, not its pixels, is what a small splat costs, which the compute path
+//! avoids. [`ViewportRenderer::paint`] copies the offscreen image into the caller's render pass,
+//! whose viewport must be the widget's rectangle.
 //!
 //! The points are stored in a seeded shuffled order, so that any prefix is a uniform subsample:
 //! [`ViewportFrame::point_budget`] draws only that many (level of detail while the camera moves). Rendering offscreen keeps the renderer independent of whether the
@@ -20,7 +30,14 @@
 //! Camera matrices are column-major `[[f32; 4]; 4]` (`m[column][row]`), mapping world
 //! coordinates to wgpu clip space (depth in [0, 1]).
 
+mod cpu;
+mod lines;
+mod splat;
+
 use bytemuck::{Pod, Zeroable};
+use cpu::CpuSplats;
+use lines::LinesOverPoints;
+use splat::{ComputeSplats, SplatScene, SplatTarget};
 use wgpu::util::DeviceExt as _;
 
 /// The offscreen colour format; colours are written as given (display-encoded bytes).
@@ -33,13 +50,61 @@ const LINES_WGSL: &str = include_str!("../../shaders/viewport_lines.wgsl");
 const BLIT_WGSL: &str = include_str!("../../shaders/viewport_blit.wgsl");
 const FILL_WGSL: &str = include_str!("../../shaders/viewport_fill.wgsl");
 
-/// The WGSL sources of the viewport, by file name (for validation tests).
-pub const SHADERS: [(&str, &str); 4] = [
-    ("viewport_points.wgsl", POINTS_WGSL),
-    ("viewport_lines.wgsl", LINES_WGSL),
-    ("viewport_blit.wgsl", BLIT_WGSL),
-    ("viewport_fill.wgsl", FILL_WGSL),
+/// The WGSL modules of the viewport, by name (for validation tests); the resolve pass's module
+/// is `viewport_lines.wgsl` with `viewport_resolve.wgsl` appended.
+pub fn shader_sources() -> [(&'static str, String); 6] {
+    [
+        ("viewport_points.wgsl", POINTS_WGSL.to_owned()),
+        ("viewport_lines.wgsl", LINES_WGSL.to_owned()),
+        ("viewport_blit.wgsl", BLIT_WGSL.to_owned()),
+        ("viewport_fill.wgsl", FILL_WGSL.to_owned()),
+        ("viewport_splat.wgsl", splat::splat_source().to_owned()),
+        (
+            "viewport_lines.wgsl + viewport_resolve.wgsl",
+            lines::resolve_source(),
+        ),
+    ]
+}
+
+/// The vertex attributes of a [`LineSegment`] instance (`vs_line`).
+const LINE_ATTRIBUTES: [wgpu::VertexAttribute; 4] = wgpu::vertex_attr_array![
+    0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32
 ];
+
+/// How the viewport draws its points (see the module documentation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PointMethod {
+    /// The points' discs splatted on the CPU and uploaded as an image; the lines on the GPU.
+    CpuSplats,
+    /// Two compute passes write each point's disc into a key buffer and the winners' colours.
+    ComputeSplats,
+    /// 1-pixel point primitives with a depth buffer, then a fullscreen fill pass.
+    PointsThenFill,
+}
+
+impl PointMethod {
+    /// The faster method on `device`: the CPU splats on a software GPU (lavapipe, llvmpipe:
+    /// there the GPU is the same CPU, and a point primitive or a compute invocation per point
+    /// costs far more), the compute splats on a hardware GPU that has compute shaders, the CPU
+    /// splats otherwise (e.g. WebGL2).
+    pub fn for_device(device: &wgpu::Device) -> Self {
+        if device.adapter_info().device_type == wgpu::DeviceType::Cpu {
+            Self::CpuSplats
+        } else if ComputeSplats::supported(device) {
+            Self::ComputeSplats
+        } else {
+            Self::CpuSplats
+        }
+    }
+}
+
+/// The radius in whole pixels of a disc of the frame's point size: radius r covers the offsets
+/// with dx^2 + dy^2 <= r^2 + r.
+fn disc_radius_px(frame: &ViewportFrame) -> u32 {
+    ((frame.point_size_pt * frame.pixels_per_point - 1.0) * 0.5)
+        .round()
+        .clamp(0.0, 16.0) as u32
+}
 
 /// Seed of the order in which points are stored (a prefix of it is a uniform subsample).
 const POINT_ORDER_SEED: u64 = 0x7a67_7261_7370;
@@ -173,16 +238,31 @@ pub struct ViewportRenderer {
     line_count: u32,
     offscreen: Option<Offscreen>,
     uploads: u64,
+    /// The points' bounding box (min and max corners), while there are points.
+    bounds: Option<[[f32; 3]; 2]>,
+    /// The compute-splat path, when it is the method.
+    compute: Option<ComputeSplats>,
+    /// The CPU-splat path, when it is the method.
+    cpu: Option<CpuSplats>,
+    /// The lines over splatted points (both splat methods).
+    lines_over_points: Option<LinesOverPoints>,
 }
 
 impl ViewportRenderer {
-    /// Creates the pipelines for painting into a pass described by `target`.
+    /// Creates the pipelines for painting into a pass described by `target`, drawing points with
+    /// [`PointMethod::for_device`].
     pub fn new(device: &wgpu::Device, target: ViewportTarget) -> Self {
+        Self::with_method(device, target, PointMethod::for_device(device))
+    }
+
+    /// Like [`Self::new`] with a chosen [`PointMethod`] (e.g. to compare them); `device` must
+    /// support [`PointMethod::ComputeSplats`] if it is chosen.
+    pub fn with_method(device: &wgpu::Device, target: ViewportTarget, method: PointMethod) -> Self {
         let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("viewport frame"),
             entries: &[wgpu::BindGroupLayoutEntry {
                 binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
                 ty: wgpu::BindingType::Buffer {
                     ty: wgpu::BufferBindingType::Uniform,
                     has_dynamic_offset: false,
@@ -388,9 +468,7 @@ impl ViewportRenderer {
             multiview_mask: None,
             cache: None,
         });
-        let line_attributes = wgpu::vertex_attr_array![
-            0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32
-        ];
+        let line_attributes = LINE_ATTRIBUTES;
         let line_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("viewport lines"),
             layout: Some(&scene_layout),
@@ -461,7 +539,11 @@ impl ViewportRenderer {
             min_filter: wgpu::FilterMode::Nearest,
             ..Default::default()
         });
-        tracing::debug!(?target, "viewport renderer created");
+        let compute = (method == PointMethod::ComputeSplats).then(|| ComputeSplats::new(device));
+        let cpu = (method == PointMethod::CpuSplats).then(CpuSplats::default);
+        let lines_over_points = (method != PointMethod::PointsThenFill)
+            .then(|| LinesOverPoints::new(device, &frame_layout));
+        tracing::debug!(?target, ?method, "viewport renderer created");
         Self {
             point_pipeline,
             line_pipeline,
@@ -485,6 +567,21 @@ impl ViewportRenderer {
             line_count: 0,
             offscreen: None,
             uploads: 0,
+            bounds: None,
+            compute,
+            cpu,
+            lines_over_points,
+        }
+    }
+
+    /// How this renderer draws its points.
+    pub fn method(&self) -> PointMethod {
+        if self.compute.is_some() {
+            PointMethod::ComputeSplats
+        } else if self.cpu.is_some() {
+            PointMethod::CpuSplats
+        } else {
+            PointMethod::PointsThenFill
         }
     }
 
@@ -503,31 +600,50 @@ impl ViewportRenderer {
             });
         }
         self.point_count = positions.len() as u32;
+        if let Some(compute) = &mut self.compute {
+            compute.bindings_replaced();
+        }
         if positions.is_empty() {
             self.positions = None;
             self.colours = None;
+            self.bounds = None;
             self.order.clear();
             return Ok(());
         }
+        self.bounds = Some(positions.iter().fold(
+            [[f32::INFINITY; 3], [f32::NEG_INFINITY; 3]],
+            |[lo, hi], p| {
+                [
+                    [0, 1, 2].map(|i| lo[i].min(p[i])),
+                    [0, 1, 2].map(|i| hi[i].max(p[i])),
+                ]
+            },
+        ));
         self.order = shuffled_order(positions.len(), POINT_ORDER_SEED);
         let stored: Vec<[f32; 3]> = self.order.iter().map(|&i| positions[i as usize]).collect();
         let stored_colours: Vec<[u8; 4]> =
             self.order.iter().map(|&i| colours[i as usize]).collect();
+        self.uploads += 1;
+        if let Some(cpu) = &mut self.cpu {
+            cpu.set_points(stored, stored_colours);
+            return Ok(());
+        }
         self.positions = Some(
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("viewport positions"),
                 contents: bytemuck::cast_slice(&stored),
-                usage: wgpu::BufferUsages::VERTEX,
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::STORAGE,
             }),
         );
         self.colours = Some(
             device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("viewport colours"),
                 contents: bytemuck::cast_slice(&stored_colours),
-                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                usage: wgpu::BufferUsages::VERTEX
+                    | wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_DST,
             }),
         );
-        self.uploads += 1;
         Ok(())
     }
 
@@ -543,7 +659,10 @@ impl ViewportRenderer {
                 colours: colours.len(),
             });
         }
-        if let Some(buffer) = &self.colours {
+        if let Some(cpu) = &mut self.cpu {
+            cpu.set_colours(self.order.iter().map(|&i| colours[i as usize]).collect());
+            self.uploads += 1;
+        } else if let Some(buffer) = &self.colours {
             let stored: Vec<[u8; 4]> = self.order.iter().map(|&i| colours[i as usize]).collect();
             queue.write_buffer(buffer, 0, bytemuck::cast_slice(&stored));
             self.uploads += 1;
@@ -616,10 +735,7 @@ impl ViewportRenderer {
             line_scale: frame.pixels_per_point,
         };
         queue.write_buffer(&self.frame_buffer, 0, bytemuck::bytes_of(&uniform));
-        // A disc of the point size: radius r covers offsets with dx^2 + dy^2 <= r^2 + r.
-        let radius_px = ((frame.point_size_pt * frame.pixels_per_point - 1.0) * 0.5)
-            .round()
-            .clamp(0.0, 16.0) as u32;
+        let radius_px = disc_radius_px(frame);
         let drawn = frame
             .point_budget
             .map_or(self.point_count, |b| b.min(self.point_count));
@@ -633,6 +749,33 @@ impl ViewportRenderer {
         let Some(offscreen) = &self.offscreen else {
             return;
         };
+        if let Some(lines) = &self.lines_over_points {
+            let scene = SplatScene {
+                positions: self.positions.as_ref(),
+                colours: self.colours.as_ref(),
+                point_count: self.point_count,
+                drawn,
+                bounds: self.bounds,
+                lines: self
+                    .lines
+                    .as_ref()
+                    .filter(|_| self.line_count > 0)
+                    .map(|lines| (lines, self.line_count)),
+                frame_bind_group: &self.frame_bind_group,
+            };
+            let target = SplatTarget {
+                size,
+                colour_texture: &offscreen.filled,
+                colour: &offscreen.filled_view,
+                depth: &offscreen.depth_view,
+            };
+            if let Some(compute) = &mut self.compute {
+                compute.record(device, queue, encoder, frame, &scene, &target, lines);
+            } else if let Some(cpu) = &mut self.cpu {
+                cpu.record(device, queue, encoder, frame, &scene, &target, lines);
+            }
+            return;
+        }
         let [r, g, b, _] = frame.background.map(f64::from);
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -740,7 +883,13 @@ impl ViewportRenderer {
         let filled = texture(
             "viewport colour",
             OFFSCREEN_FORMAT,
-            drawn_and_read | wgpu::TextureUsages::COPY_SRC,
+            drawn_and_read
+                | wgpu::TextureUsages::COPY_SRC
+                | match self.method() {
+                    PointMethod::ComputeSplats => wgpu::TextureUsages::STORAGE_BINDING,
+                    PointMethod::CpuSplats => wgpu::TextureUsages::COPY_DST,
+                    PointMethod::PointsThenFill => wgpu::TextureUsages::empty(),
+                },
         );
         let scene_view = scene.create_view(&wgpu::TextureViewDescriptor::default());
         let depth_view = depth.create_view(&wgpu::TextureViewDescriptor::default());
@@ -878,9 +1027,9 @@ mod tests {
 
     #[test]
     fn viewport_shaders_validate() {
-        for (name, source) in SHADERS {
-            let module = naga::front::wgsl::parse_str(source)
-                .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+        for (name, source) in shader_sources() {
+            let module = naga::front::wgsl::parse_str(&source)
+                .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(&source)));
             naga::valid::Validator::new(
                 naga::valid::ValidationFlags::all(),
                 naga::valid::Capabilities::empty(),

@@ -456,10 +456,10 @@ impl GuiApp {
                     .and_then(|o| archive.check_fits(o).err());
                 match mismatch {
                     // The operator sees the grasps and decides; the CLI refuses such an archive.
-                    Some(m) => self.error(format!("{}: {m}", path.display())),
+                    Some(m) => self.error(format!("{}: {m}", pipeline_jobs::display_path(&path))),
                     None => self.notice(format!(
                         "{}: {} grasps of {:?}",
-                        path.display(),
+                        pipeline_jobs::display_path(&path),
                         archive.grasps.len(),
                         archive.object
                     )),

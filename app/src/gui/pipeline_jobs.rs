@@ -31,6 +31,17 @@ pub fn assets_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets")
 }
 
+/// `path` for the operator: a file under the bundled [`assets_dir`] as `assets/...` (where the
+/// checkout lies says nothing), any other as given.
+pub fn display_path(path: &Path) -> String {
+    let assets = std::fs::canonicalize(assets_dir()).unwrap_or_else(|_| assets_dir());
+    let full = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    match full.strip_prefix(&assets) {
+        Ok(rest) => Path::new("assets").join(rest).display().to_string(),
+        Err(_) => path.display().to_string(),
+    }
+}
+
 /// A bundled Table I object.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Deserialize)]
 pub struct BundledObject {

@@ -1,0 +1,181 @@
+//! The line segments drawn over points that were splatted outside the rasteriser
+//! ([`super::PointMethod::CpuSplats`], [`super::PointMethod::ComputeSplats`]): the splats leave
+//! the offscreen colour image and an image of the NDC depth of the point that won each pixel;
+//! this pass draws the lines into the colour image, hidden where a point is nearer and depth
+//! tested among themselves (`shaders/viewport_resolve.wgsl`).
+
+use super::{DEPTH_FORMAT, LineSegment, OFFSCREEN_FORMAT};
+
+const RESOLVE_WGSL: &str = include_str!("../../../shaders/viewport_resolve.wgsl");
+
+/// Format of the image that holds the NDC depth of the point that won each pixel.
+pub(crate) const POINT_DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Float;
+
+/// The point depth of a pixel that no point won: beyond the clip volume's far plane (1).
+pub(crate) const NO_POINT_DEPTH: f32 = 2.0;
+
+/// The WGSL of the line pass: the line shader with `viewport_resolve.wgsl` appended.
+pub(crate) fn resolve_source() -> String {
+    format!("{}\n{RESOLVE_WGSL}", super::LINES_WGSL)
+}
+
+/// The point-depth image of one size and its bind group.
+pub(crate) struct PointDepth {
+    pub size: [u32; 2],
+    pub texture: wgpu::Texture,
+    pub view: wgpu::TextureView,
+    group: wgpu::BindGroup,
+}
+
+/// The line pipeline over splatted points.
+pub(crate) struct LinesOverPoints {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+}
+
+impl LinesOverPoints {
+    /// Creates the pipeline; `frame_layout` is group 0 of the line shader.
+    pub(crate) fn new(device: &wgpu::Device, frame_layout: &wgpu::BindGroupLayout) -> Self {
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("viewport lines over splats"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
+        });
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("viewport_lines.wgsl + viewport_resolve.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(resolve_source().into()),
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("viewport lines over splats"),
+            bind_group_layouts: &[Some(frame_layout), Some(&layout)],
+            immediate_size: 0,
+        });
+        let attributes = super::LINE_ATTRIBUTES;
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("viewport lines over splats"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_line"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: size_of::<LineSegment>() as u64,
+                    step_mode: wgpu::VertexStepMode::Instance,
+                    attributes: &attributes,
+                })],
+            },
+            primitive: wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleStrip,
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::LessEqual),
+                stencil: wgpu::StencilState::default(),
+                bias: wgpu::DepthBiasState::default(),
+            }),
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_line_over_points"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: OFFSCREEN_FORMAT,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        Self { pipeline, layout }
+    }
+
+    /// A point-depth image of `size`, with `usage` besides being read by the line pass.
+    pub(crate) fn point_depth(
+        &self,
+        device: &wgpu::Device,
+        size: [u32; 2],
+        usage: wgpu::TextureUsages,
+    ) -> PointDepth {
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("viewport point depth"),
+            size: wgpu::Extent3d {
+                width: size[0],
+                height: size[1],
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: POINT_DEPTH_FORMAT,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | usage,
+            view_formats: &[],
+        });
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("viewport lines over splats"),
+            layout: &self.layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&view),
+            }],
+        });
+        PointDepth {
+            size,
+            texture,
+            view,
+            group,
+        }
+    }
+
+    /// Draws `count` lines of `lines` into `colour` (kept) over the points of `point_depth`.
+    pub(crate) fn draw(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        frame_bind_group: &wgpu::BindGroup,
+        point_depth: &PointDepth,
+        colour: &wgpu::TextureView,
+        depth: &wgpu::TextureView,
+        (lines, count): (&wgpu::Buffer, u32),
+    ) {
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("viewport lines over splats"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: colour,
+                resolve_target: None,
+                depth_slice: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: depth,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            ..Default::default()
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, frame_bind_group, &[]);
+        pass.set_bind_group(1, &point_depth.group, &[]);
+        pass.set_vertex_buffer(
+            0,
+            lines.slice(..u64::from(count) * size_of::<LineSegment>() as u64),
+        );
+        pass.draw(0..4, 0..count);
+    }
+}
