@@ -90,11 +90,17 @@ impl PointMethod {
     pub fn for_device(device: &wgpu::Device) -> Self {
         if device.adapter_info().device_type == wgpu::DeviceType::Cpu {
             Self::CpuSplats
-        } else if ComputeSplats::supported(device) {
+        } else if Self::compute_splats_supported(device) {
             Self::ComputeSplats
         } else {
             Self::CpuSplats
         }
+    }
+
+    /// Whether `device` runs [`Self::ComputeSplats`]: compute shaders with storage buffers and
+    /// storage images, not on wgpu's GL backend (its storage images stayed empty on llvmpipe).
+    pub fn compute_splats_supported(device: &wgpu::Device) -> bool {
+        device.adapter_info().backend != wgpu::Backend::Gl && ComputeSplats::supported(device)
     }
 }
 
