@@ -9,6 +9,10 @@
 // criterion_group! generates an undocumented public function.
 #![allow(missing_docs)]
 
+#[path = "../../render/benches/support/clock.rs"]
+mod clock;
+
+use clock::Clock;
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::{Isometry3, Vector3};
 use rand::{Rng as _, SeedableRng as _};
@@ -67,42 +71,6 @@ fn scene(n: usize, glyphs: usize) -> (Vec<[f32; 3]>, Vec<[u8; 4]>, Vec<LineSegme
         hand_glyph(&pose, 0.04, 0.1034, [255, 215, 0, 255], 1.5, &mut lines);
     }
     (points, colours, lines)
-}
-
-/// What a frame's time is measured in: wall-clock time, or with `TAGRASP_BENCH_CPU_TIME=1` the
-/// CPU time of the whole process (the software GPU's threads included), which other work on the
-/// machine changes far less.
-enum Clock {
-    Wall(Instant),
-    Cpu(Duration),
-}
-
-impl Clock {
-    fn start() -> Self {
-        if std::env::var_os("TAGRASP_BENCH_CPU_TIME").is_some_and(|v| v == "1") {
-            Self::Cpu(process_cpu_time())
-        } else {
-            Self::Wall(Instant::now())
-        }
-    }
-
-    fn elapsed(&self) -> Duration {
-        match self {
-            Self::Wall(start) => start.elapsed(),
-            Self::Cpu(start) => process_cpu_time().saturating_sub(*start),
-        }
-    }
-}
-
-/// User plus system time of this process so far, from `/proc/self/stat` (Linux; 100 ticks/s).
-fn process_cpu_time() -> Duration {
-    let stat = std::fs::read_to_string("/proc/self/stat").expect("/proc/self/stat (Linux)");
-    // The fields after the parenthesised command name start at the state (field 3); utime and
-    // stime are fields 14 and 15.
-    let after_name = &stat[stat.rfind(')').expect("a stat line") + 2..];
-    let fields: Vec<&str> = after_name.split_whitespace().collect();
-    let ticks: u64 = fields[11].parse::<u64>().unwrap() + fields[12].parse::<u64>().unwrap();
-    Duration::from_millis(ticks * 10)
 }
 
 fn clip_from_world() -> [[f32; 4]; 4] {

@@ -3,7 +3,8 @@
 //! 100k points at 1024 x 1024 with readback, and four single-view calls as the baseline that
 //! `render_many` is compared with, and the same with back-face culling (the path for meshes).
 //! Each with the default method (`points_then_fill`) and the round splats (`round_splats`) side by
-//! side in one run.
+//! side in one run. `TAGRASP_BENCH_CPU_TIME=1` measures the four views' process CPU time
+//! instead of wall-clock time (`clock.rs`).
 
 #![allow(missing_docs)] // `criterion_group!` generates an undocumented function.
 
@@ -18,6 +19,10 @@ use tagrasp_render::{
 #[path = "scene/mod.rs"]
 mod scene;
 
+#[path = "support/clock.rs"]
+mod clock;
+
+use clock::Clock;
 use scene::{SIZE, cameras, cloud_points};
 
 fn bench(c: &mut Criterion) {
@@ -52,12 +57,16 @@ fn bench(c: &mut Criterion) {
         group.bench_function(
             format!("{method_name}: render_many 4 views 100k points 1024px + readback"),
             |b| {
-                b.iter(|| {
-                    black_box(
-                        renderer
-                            .render_many(&cloud, &four, SIZE, SIZE)
-                            .expect("render"),
-                    )
+                b.iter_custom(|iterations| {
+                    let clock = Clock::start();
+                    for _ in 0..iterations {
+                        black_box(
+                            renderer
+                                .render_many(&cloud, &four, SIZE, SIZE)
+                                .expect("render"),
+                        );
+                    }
+                    clock.elapsed()
                 })
             },
         );

@@ -250,7 +250,7 @@ pub struct ViewportRenderer {
     compute: Option<ComputeSplats>,
     /// The CPU-splat path, when it is the method.
     cpu: Option<CpuSplats>,
-    /// The lines over splatted points (both splat methods).
+    /// The lines over the compute splats.
     lines_over_points: Option<LinesOverPoints>,
 }
 
@@ -547,7 +547,7 @@ impl ViewportRenderer {
         });
         let compute = (method == PointMethod::ComputeSplats).then(|| ComputeSplats::new(device));
         let cpu = (method == PointMethod::CpuSplats).then(CpuSplats::default);
-        let lines_over_points = (method != PointMethod::PointsThenFill)
+        let lines_over_points = (method == PointMethod::ComputeSplats)
             .then(|| LinesOverPoints::new(device, &frame_layout));
         tracing::debug!(?target, ?method, "viewport renderer created");
         Self {
@@ -679,6 +679,11 @@ impl ViewportRenderer {
     /// Replaces the line segments (grid, axes, glyphs).
     pub fn set_lines(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, lines: &[LineSegment]) {
         self.line_count = lines.len() as u32;
+        if let Some(cpu) = &mut self.cpu {
+            cpu.set_lines(lines);
+            self.uploads += 1;
+            return;
+        }
         if lines.is_empty() {
             return;
         }
@@ -755,6 +760,10 @@ impl ViewportRenderer {
         let Some(offscreen) = &self.offscreen else {
             return;
         };
+        if let Some(cpu) = &mut self.cpu {
+            cpu.record(queue, frame, drawn, &offscreen.filled);
+            return;
+        }
         if let Some(lines) = &self.lines_over_points {
             let scene = SplatScene {
                 positions: self.positions.as_ref(),
@@ -771,14 +780,11 @@ impl ViewportRenderer {
             };
             let target = SplatTarget {
                 size,
-                colour_texture: &offscreen.filled,
                 colour: &offscreen.filled_view,
                 depth: &offscreen.depth_view,
             };
             if let Some(compute) = &mut self.compute {
                 compute.record(device, queue, encoder, frame, &scene, &target, lines);
-            } else if let Some(cpu) = &mut self.cpu {
-                cpu.record(device, queue, encoder, frame, &scene, &target, lines);
             }
             return;
         }

@@ -1,19 +1,21 @@
-//! [`super::PointMethod::CpuSplats`]: the viewport's points splatted on the CPU, for software
-//! GPUs (lavapipe, llvmpipe), where the GPU is the same CPU running a rasteriser: there a point
-//! primitive, or a compute invocation per point, costs far more than this loop.
+//! [`super::PointMethod::CpuSplats`]: the viewport drawn on the CPU, for software GPUs
+//! (lavapipe, llvmpipe), where the GPU is the same CPU running a rasteriser: there a point
+//! primitive, a compute invocation per point, or a long thin line quad costs far more than these
+//! loops.
 //!
-//! The same picture as `shaders/viewport_splat.wgsl` draws, by the same steps: each drawn point
-//! is projected into the pixel that holds it, its disc of the point size keeps, per pixel, the
-//! nearest point (a key of depth, then slot), and the winner's colour is written darker towards
-//! its disc's rim. The depth is the exact NDC depth (no quantisation). The colour and point-depth
-//! images are uploaded and the lines are drawn over them on the GPU ([`LinesOverPoints`]).
+//! The same picture as the GPU methods draw, by the same rules: each drawn point is projected
+//! into the pixel that holds it, its disc of the point size keeps, per pixel, the nearest point
+//! (a key of depth, then slot), and the winner's colour is written darker towards its disc's
+//! rim; each line segment is the screen-space quad of `shaders/viewport_lines.wgsl` (the segment
+//! widened by half its width, no caps), filled where a pixel centre lies inside it, at the depth
+//! interpolated along it, unless a point or an earlier line is nearer. Depths are exact NDC
+//! depths. The finished image is uploaded into the offscreen colour image.
 //!
-//! Invariant: the work is per point plus one pass over the pixels; the image buffers are reused
-//! between frames of one size.
+//! Invariant: the work is per point, per line pixel and one pass over the image; the buffers
+//! are reused between frames of one size.
 
-use super::ViewportFrame;
-use super::lines::{LinesOverPoints, NO_POINT_DEPTH, PointDepth};
-use super::splat::{SplatScene, SplatTarget};
+use super::lines::NO_POINT_DEPTH;
+use super::{LineSegment, ViewportFrame};
 
 /// A pixel no point covers.
 const EMPTY: u64 = u64::MAX;
@@ -29,6 +31,8 @@ pub(crate) struct CpuFrame {
     pub radius_px: u32,
     /// Background RGBA8.
     pub background: [u8; 4],
+    /// Line widths are scaled by this (physical pixels per logical point).
+    pub line_scale: f32,
 }
 
 /// The splatted image: RGBA8 and NDC depth ([`NO_POINT_DEPTH`] where no point won), row-major
@@ -38,6 +42,8 @@ pub(crate) struct CpuImage {
     pub rgba: Vec<[u8; 4]>,
     pub depth: Vec<f32>,
     keys: Vec<u64>,
+    /// Depth of the nearest line per pixel (1: none), as the GPU's line depth buffer.
+    line_depth: Vec<f32>,
     /// The pixel of each drawn slot (`None`: not in view).
     centres: Vec<Option<[i32; 2]>>,
 }
@@ -127,13 +133,123 @@ impl CpuImage {
     }
 }
 
-/// The CPU-splat path: the points in their stored order and the images of the last size.
+/// A line segment on screen: its ends in pixels (y down) and NDC depths.
+struct ScreenSegment {
+    a: [f32; 2],
+    b: [f32; 2],
+    depth: [f32; 2],
+}
+
+/// `segment` on screen as `vs_line` places it; `None` when an end is behind the camera.
+fn screen_segment(
+    m: &[[f32; 4]; 4],
+    segment: &LineSegment,
+    size: [u32; 2],
+) -> Option<ScreenSegment> {
+    let clip = |p: [f32; 3]| {
+        [0, 1, 2, 3].map(|r| m[0][r] * p[0] + m[1][r] * p[1] + m[2][r] * p[2] + m[3][r])
+    };
+    let (ca, cb) = (clip(segment.a), clip(segment.b));
+    if ca[3] <= 1e-6 || cb[3] <= 1e-6 {
+        return None;
+    }
+    let pixel = |c: [f32; 4]| {
+        [
+            (c[0] / c[3] * 0.5 + 0.5) * size[0] as f32,
+            (0.5 - c[1] / c[3] * 0.5) * size[1] as f32,
+        ]
+    };
+    Some(ScreenSegment {
+        a: pixel(ca),
+        b: pixel(cb),
+        depth: [ca[2] / ca[3], cb[2] / cb[3]],
+    })
+}
+
+impl CpuImage {
+    /// Draws `lines` over the splatted points (after [`Self::draw`] for the same frame).
+    pub(crate) fn draw_lines(&mut self, lines: &[LineSegment], frame: &CpuFrame) {
+        let [width, height] = frame.size.map(|s| s as usize);
+        self.line_depth.clear();
+        self.line_depth.resize(width * height, 1.0);
+        for segment in lines {
+            let Some(screen) = screen_segment(&frame.clip_from_world, segment, frame.size) else {
+                continue;
+            };
+            let along = [screen.b[0] - screen.a[0], screen.b[1] - screen.a[1]];
+            let length = (along[0] * along[0] + along[1] * along[1]).sqrt();
+            if length < 1e-6 {
+                continue;
+            }
+            let dir = [along[0] / length, along[1] / length];
+            let normal = [-dir[1], dir[0]];
+            let half_width = 0.5 * segment.width_px * frame.line_scale;
+            // The quad: 0 <= (p - a) . dir <= length and |(p - a) . normal| <= half_width.
+            let corners = [-1.0f32, 1.0].map(|side| {
+                [0.0f32, length].map(|t| {
+                    [
+                        screen.a[0] + dir[0] * t + normal[0] * half_width * side,
+                        screen.a[1] + dir[1] * t + normal[1] * half_width * side,
+                    ]
+                })
+            });
+            let ys = corners.iter().flatten().map(|c| c[1]);
+            let (y_min, y_max) = ys.fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), y| {
+                (lo.min(y), hi.max(y))
+            });
+            let first_row = (y_min - 0.5).ceil().max(0.0) as usize;
+            let end_row = ((y_max - 0.5).floor() + 1.0).clamp(0.0, height as f32) as usize;
+            let [r, g, b, _] = segment.colour;
+            for y in first_row..end_row {
+                let cy = y as f32 + 0.5 - screen.a[1];
+                // Each bound is k * cx + c within [lo, hi], with cx = x + 0.5 - a.x.
+                let mut x_range = (f32::NEG_INFINITY, f32::INFINITY);
+                for (k, c, lo, hi) in [
+                    (dir[0], dir[1] * cy, 0.0, length),
+                    (normal[0], normal[1] * cy, -half_width, half_width),
+                ] {
+                    if k.abs() < 1e-9 {
+                        if c < lo || c > hi {
+                            x_range = (1.0, 0.0);
+                        }
+                        continue;
+                    }
+                    let (x0, x1) = ((lo - c) / k, (hi - c) / k);
+                    x_range = (x_range.0.max(x0.min(x1)), x_range.1.min(x0.max(x1)));
+                }
+                let first = (x_range.0 + screen.a[0] - 0.5).ceil().max(0.0);
+                let last = (x_range.1 + screen.a[0] - 0.5)
+                    .floor()
+                    .min(width as f32 - 1.0);
+                if !(first <= last) {
+                    continue;
+                }
+                for x in first as usize..=last as usize {
+                    let t = ((x as f32 + 0.5 - screen.a[0]) * dir[0] + cy * dir[1]) / length;
+                    let z =
+                        screen.depth[0] + t.clamp(0.0, 1.0) * (screen.depth[1] - screen.depth[0]);
+                    let index = y * width + x;
+                    if !(0.0..=1.0).contains(&z)
+                        || z > self.line_depth[index]
+                        || self.depth[index] < z
+                    {
+                        continue;
+                    }
+                    self.line_depth[index] = z;
+                    self.rgba[index] = [r, g, b, 255];
+                }
+            }
+        }
+    }
+}
+
+/// The CPU path: the points in their stored order, the lines, and the image of the last size.
 #[derive(Default)]
 pub(crate) struct CpuSplats {
     positions: Vec<[f32; 3]>,
     colours: Vec<[u8; 4]>,
+    lines: Vec<LineSegment>,
     image: CpuImage,
-    point_depth: Option<PointDepth>,
 }
 
 impl CpuSplats {
@@ -148,20 +264,22 @@ impl CpuSplats {
         self.colours = colours;
     }
 
-    /// Splats the drawn points, uploads the images into `target.colour_texture` and the
-    /// point-depth image, and records the lines over them.
+    /// Replaces the line segments.
+    pub(crate) fn set_lines(&mut self, lines: &[LineSegment]) {
+        self.lines = lines.to_vec();
+    }
+
+    /// Draws the frame's first `drawn` points and the lines and uploads the image into
+    /// `colour`, the offscreen colour image of `frame.size_px`.
     pub(crate) fn record(
         &mut self,
-        device: &wgpu::Device,
         queue: &wgpu::Queue,
-        encoder: &mut wgpu::CommandEncoder,
         frame: &ViewportFrame,
-        scene: &SplatScene<'_>,
-        target: &SplatTarget<'_>,
-        lines: &LinesOverPoints,
+        drawn: u32,
+        colour: &wgpu::Texture,
     ) {
-        let size = target.size;
-        let drawn = (scene.drawn as usize).min(self.positions.len());
+        let size = [colour.width(), colour.height()];
+        let drawn = (drawn as usize).min(self.positions.len());
         let cpu_frame = CpuFrame {
             clip_from_world: frame.clip_from_world,
             size,
@@ -169,47 +287,25 @@ impl CpuSplats {
             background: frame
                 .background
                 .map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u8),
+            line_scale: frame.pixels_per_point,
         };
         self.image
             .draw(&self.positions[..drawn], &self.colours[..drawn], &cpu_frame);
-        if self.point_depth.as_ref().map(|d| d.size) != Some(size) {
-            self.point_depth = Some(lines.point_depth(device, size, wgpu::TextureUsages::COPY_DST));
-        }
-        let Some(point_depth) = &self.point_depth else {
-            return;
-        };
-        let extent = wgpu::Extent3d {
-            width: size[0],
-            height: size[1],
-            depth_or_array_layers: 1,
-        };
-        let layout = wgpu::TexelCopyBufferLayout {
-            offset: 0,
-            bytes_per_row: Some(size[0] * 4),
-            rows_per_image: None,
-        };
+        self.image.draw_lines(&self.lines, &cpu_frame);
         queue.write_texture(
-            target.colour_texture.as_image_copy(),
+            colour.as_image_copy(),
             bytemuck::cast_slice(&self.image.rgba),
-            layout,
-            extent,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(size[0] * 4),
+                rows_per_image: None,
+            },
+            wgpu::Extent3d {
+                width: size[0],
+                height: size[1],
+                depth_or_array_layers: 1,
+            },
         );
-        queue.write_texture(
-            point_depth.texture.as_image_copy(),
-            bytemuck::cast_slice(&self.image.depth),
-            layout,
-            extent,
-        );
-        if let Some(segments) = scene.lines {
-            lines.draw(
-                encoder,
-                scene.frame_bind_group,
-                point_depth,
-                target.colour,
-                target.depth,
-                segments,
-            );
-        }
     }
 }
 
@@ -230,6 +326,7 @@ mod tests {
             size: [8, 8],
             radius_px,
             background: [10, 20, 30, 255],
+            line_scale: 1.0,
         }
     }
 
@@ -262,6 +359,40 @@ mod tests {
         image.draw(&positions, &colours, &frame(2));
         assert!(image.depth.iter().all(|&d| d == NO_POINT_DEPTH));
         assert!(image.rgba.iter().all(|&c| c == [10, 20, 30, 255]));
+    }
+
+    #[test]
+    fn a_line_fills_its_quad_unless_a_point_or_a_line_is_nearer() {
+        // From pixel (1, 4) to (7, 4) at depth 0.5, 2 px wide: the pixel centres of rows 3 and 4,
+        // columns 1 to 6.
+        let line = |depth: f32, colour| LineSegment {
+            a: [-0.75, 0.0, depth],
+            b: [0.75, 0.0, depth],
+            colour,
+            width_px: 2.0,
+        };
+        let mut image = CpuImage::default();
+        // A point nearer than the line at pixel (3, 4), one farther at (5, 3).
+        image.draw(
+            &[[-0.1, -0.1, 0.25], [0.4, 0.1, 0.75]],
+            &[[200, 0, 0, 255], [0, 0, 200, 255]],
+            &frame(0),
+        );
+        image.draw_lines(
+            &[line(0.5, [0, 255, 0, 255]), line(0.6, [255, 255, 0, 255])],
+            &frame(0),
+        );
+        let green: Vec<(usize, usize)> = (0..64)
+            .filter(|i| image.rgba[*i] == [0, 255, 0, 255])
+            .map(|i| (i % 8, i / 8))
+            .collect();
+        let expected: Vec<(usize, usize)> = [3, 4]
+            .into_iter()
+            .flat_map(|y| (1..=6).map(move |x| (x, y)))
+            .filter(|&p| p != (3, 4))
+            .collect();
+        assert_eq!(green, expected);
+        assert_eq!(image.rgba[4 * 8 + 3], [200, 0, 0, 255]);
     }
 
     #[test]

@@ -22,7 +22,6 @@ pub(crate) fn resolve_source() -> String {
 /// The point-depth image of one size and its bind group.
 pub(crate) struct PointDepth {
     pub size: [u32; 2],
-    pub texture: wgpu::Texture,
     pub view: wgpu::TextureView,
     group: wgpu::BindGroup,
 }
@@ -130,12 +129,7 @@ impl LinesOverPoints {
                 resource: wgpu::BindingResource::TextureView(&view),
             }],
         });
-        PointDepth {
-            size,
-            texture,
-            view,
-            group,
-        }
+        PointDepth { size, view, group }
     }
 
     /// Draws `count` lines of `lines` into `colour` (kept) over the points of `point_depth`.

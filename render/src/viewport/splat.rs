@@ -104,7 +104,6 @@ pub(crate) struct SplatScene<'a> {
 /// Where a frame is drawn: the offscreen colour image and the lines' depth buffer.
 pub(crate) struct SplatTarget<'a> {
     pub size: [u32; 2],
-    pub colour_texture: &'a wgpu::Texture,
     pub colour: &'a wgpu::TextureView,
     pub depth: &'a wgpu::TextureView,
 }
