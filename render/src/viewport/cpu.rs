@@ -221,7 +221,8 @@ impl CpuImage {
                 let last = (x_range.1 + screen.a[0] - 0.5)
                     .floor()
                     .min(width as f32 - 1.0);
-                if !(first <= last) {
+                // NaN-safe: an empty or undefined span draws nothing.
+                if first.partial_cmp(&last).is_none_or(|o| o.is_gt()) {
                     continue;
                 }
                 for x in first as usize..=last as usize {
