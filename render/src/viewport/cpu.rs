@@ -16,6 +16,7 @@
 
 use super::lines::NO_POINT_DEPTH;
 use super::{LineSegment, ViewportFrame};
+use rayon::prelude::*;
 
 /// A pixel no point covers.
 const EMPTY: u64 = u64::MAX;
@@ -113,23 +114,34 @@ impl CpuImage {
         let reach = (r * r + r).max(1.0);
         self.rgba.resize(pixels, frame.background);
         self.depth.resize(pixels, NO_POINT_DEPTH);
-        for (index, &key) in self.keys.iter().enumerate() {
-            if key == EMPTY {
-                self.rgba[index] = frame.background;
-                self.depth[index] = NO_POINT_DEPTH;
-                continue;
-            }
-            let slot = (key & u64::from(u32::MAX)) as usize;
-            let Some([cx, cy]) = self.centres[slot] else {
-                continue;
-            };
-            let (dx, dy) = ((index % width) as i32 - cx, (index / width) as i32 - cy);
-            let shade = 1.0 - 0.3 * (dx * dx + dy * dy) as f32 / reach;
-            let [cr, cg, cb, _] = colours[slot];
-            let shaded = |c: u8| (f32::from(c) * shade).round() as u8;
-            self.rgba[index] = [shaded(cr), shaded(cg), shaded(cb), 255];
-            self.depth[index] = f32::from_bits((key >> 32) as u32);
-        }
+        let rows = band_rows(height);
+        let centres = &self.centres;
+        self.rgba
+            .par_chunks_mut(rows * width)
+            .zip(self.depth.par_chunks_mut(rows * width))
+            .zip(self.keys.par_chunks(rows * width))
+            .enumerate()
+            .for_each(|(band, ((rgba, depth), keys))| {
+                let first = band * rows * width;
+                for (i, &key) in keys.iter().enumerate() {
+                    if key == EMPTY {
+                        rgba[i] = frame.background;
+                        depth[i] = NO_POINT_DEPTH;
+                        continue;
+                    }
+                    let slot = (key & u64::from(u32::MAX)) as usize;
+                    let Some([cx, cy]) = centres[slot] else {
+                        continue;
+                    };
+                    let index = first + i;
+                    let (dx, dy) = ((index % width) as i32 - cx, (index / width) as i32 - cy);
+                    let shade = 1.0 - 0.3 * (dx * dx + dy * dy) as f32 / reach;
+                    let [cr, cg, cb, _] = colours[slot];
+                    let shaded = |c: u8| (f32::from(c) * shade).round() as u8;
+                    rgba[i] = [shaded(cr), shaded(cg), shaded(cb), 255];
+                    depth[i] = f32::from_bits((key >> 32) as u32);
+                }
+            });
     }
 }
 
@@ -166,81 +178,152 @@ fn screen_segment(
     })
 }
 
+/// A line segment's quad on screen, as `vs_line` draws it: the pixel centres `p` with
+/// `0 <= (p - a) . dir <= length` and `|(p - a) . normal| <= half_width`.
+struct Quad {
+    a: [f32; 2],
+    dir: [f32; 2],
+    normal: [f32; 2],
+    length: f32,
+    half_width: f32,
+    depth: [f32; 2],
+    colour: [u8; 4],
+    /// The image rows it can cover.
+    rows: std::ops::Range<usize>,
+}
+
+impl Quad {
+    fn new(segment: &LineSegment, frame: &CpuFrame) -> Option<Self> {
+        let screen = screen_segment(&frame.clip_from_world, segment, frame.size)?;
+        let along = [screen.b[0] - screen.a[0], screen.b[1] - screen.a[1]];
+        let length = (along[0] * along[0] + along[1] * along[1]).sqrt();
+        if length < 1e-6 {
+            return None;
+        }
+        let dir = [along[0] / length, along[1] / length];
+        let normal = [-dir[1], dir[0]];
+        let half_width = 0.5 * segment.width_px * frame.line_scale;
+        let reach_y = normal[1].abs() * half_width;
+        let y_min = screen.a[1].min(screen.b[1]) - reach_y;
+        let y_max = screen.a[1].max(screen.b[1]) + reach_y;
+        let height = frame.size[1] as f32;
+        let first_row = (y_min - 0.5).ceil().clamp(0.0, height) as usize;
+        let end_row = ((y_max - 0.5).floor() + 1.0).clamp(0.0, height) as usize;
+        let [r, g, b, _] = segment.colour;
+        Some(Self {
+            a: screen.a,
+            dir,
+            normal,
+            length,
+            half_width,
+            depth: screen.depth,
+            colour: [r, g, b, 255],
+            rows: first_row..end_row,
+        })
+    }
+
+    /// Fills the quad's pixels in `rows` of a band of the image that starts at row `first_row`
+    /// (`rgba`, `point_depth` and `line_depth` are the band's rows), unless a point or an earlier
+    /// line is nearer.
+    fn fill(&self, band: &mut Band<'_>, rows: std::ops::Range<usize>) {
+        let width = band.width;
+        for y in rows {
+            let cy = y as f32 + 0.5 - self.a[1];
+            // Each bound is k * cx + c within [lo, hi], with cx = x + 0.5 - a.x.
+            let mut x_range = (f32::NEG_INFINITY, f32::INFINITY);
+            for (k, c, lo, hi) in [
+                (self.dir[0], self.dir[1] * cy, 0.0, self.length),
+                (
+                    self.normal[0],
+                    self.normal[1] * cy,
+                    -self.half_width,
+                    self.half_width,
+                ),
+            ] {
+                if k.abs() < 1e-9 {
+                    if c < lo || c > hi {
+                        x_range = (1.0, 0.0);
+                    }
+                    continue;
+                }
+                let (x0, x1) = ((lo - c) / k, (hi - c) / k);
+                x_range = (x_range.0.max(x0.min(x1)), x_range.1.min(x0.max(x1)));
+            }
+            let first = (x_range.0 + self.a[0] - 0.5).ceil().max(0.0);
+            let last = (x_range.1 + self.a[0] - 0.5)
+                .floor()
+                .min(width as f32 - 1.0);
+            // NaN-safe: an empty or undefined span draws nothing.
+            if first.partial_cmp(&last).is_none_or(|o| o.is_gt()) {
+                continue;
+            }
+            let row = (y - band.first_row) * width;
+            for x in first as usize..=last as usize {
+                let t =
+                    ((x as f32 + 0.5 - self.a[0]) * self.dir[0] + cy * self.dir[1]) / self.length;
+                let z = self.depth[0] + t.clamp(0.0, 1.0) * (self.depth[1] - self.depth[0]);
+                let index = row + x;
+                if !(0.0..=1.0).contains(&z)
+                    || z > band.line_depth[index]
+                    || band.point_depth[index] < z
+                {
+                    continue;
+                }
+                band.line_depth[index] = z;
+                band.rgba[index] = self.colour;
+            }
+        }
+    }
+}
+
+/// Consecutive rows of the image, drawn by one thread.
+struct Band<'a> {
+    first_row: usize,
+    width: usize,
+    rgba: &'a mut [[u8; 4]],
+    point_depth: &'a [f32],
+    line_depth: &'a mut [f32],
+}
+
+/// Rows per band of the image for `height` rows: a few bands per thread.
+fn band_rows(height: usize) -> usize {
+    height.div_ceil(4 * rayon::current_num_threads()).max(1)
+}
+
 impl CpuImage {
-    /// Draws `lines` over the splatted points (after [`Self::draw`] for the same frame).
+    /// Draws `lines` over the splatted points (after [`Self::draw`] for the same frame), the
+    /// image's bands in parallel, each band's segments in their order.
     pub(crate) fn draw_lines(&mut self, lines: &[LineSegment], frame: &CpuFrame) {
         let [width, height] = frame.size.map(|s| s as usize);
         self.line_depth.clear();
         self.line_depth.resize(width * height, 1.0);
-        for segment in lines {
-            let Some(screen) = screen_segment(&frame.clip_from_world, segment, frame.size) else {
-                continue;
-            };
-            let along = [screen.b[0] - screen.a[0], screen.b[1] - screen.a[1]];
-            let length = (along[0] * along[0] + along[1] * along[1]).sqrt();
-            if length < 1e-6 {
-                continue;
-            }
-            let dir = [along[0] / length, along[1] / length];
-            let normal = [-dir[1], dir[0]];
-            let half_width = 0.5 * segment.width_px * frame.line_scale;
-            // The quad: 0 <= (p - a) . dir <= length and |(p - a) . normal| <= half_width.
-            let corners = [-1.0f32, 1.0].map(|side| {
-                [0.0f32, length].map(|t| {
-                    [
-                        screen.a[0] + dir[0] * t + normal[0] * half_width * side,
-                        screen.a[1] + dir[1] * t + normal[1] * half_width * side,
-                    ]
-                })
-            });
-            let ys = corners.iter().flatten().map(|c| c[1]);
-            let (y_min, y_max) = ys.fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), y| {
-                (lo.min(y), hi.max(y))
-            });
-            let first_row = (y_min - 0.5).ceil().max(0.0) as usize;
-            let end_row = ((y_max - 0.5).floor() + 1.0).clamp(0.0, height as f32) as usize;
-            let [r, g, b, _] = segment.colour;
-            for y in first_row..end_row {
-                let cy = y as f32 + 0.5 - screen.a[1];
-                // Each bound is k * cx + c within [lo, hi], with cx = x + 0.5 - a.x.
-                let mut x_range = (f32::NEG_INFINITY, f32::INFINITY);
-                for (k, c, lo, hi) in [
-                    (dir[0], dir[1] * cy, 0.0, length),
-                    (normal[0], normal[1] * cy, -half_width, half_width),
-                ] {
-                    if k.abs() < 1e-9 {
-                        if c < lo || c > hi {
-                            x_range = (1.0, 0.0);
-                        }
-                        continue;
-                    }
-                    let (x0, x1) = ((lo - c) / k, (hi - c) / k);
-                    x_range = (x_range.0.max(x0.min(x1)), x_range.1.min(x0.max(x1)));
-                }
-                let first = (x_range.0 + screen.a[0] - 0.5).ceil().max(0.0);
-                let last = (x_range.1 + screen.a[0] - 0.5)
-                    .floor()
-                    .min(width as f32 - 1.0);
-                // NaN-safe: an empty or undefined span draws nothing.
-                if first.partial_cmp(&last).is_none_or(|o| o.is_gt()) {
-                    continue;
-                }
-                for x in first as usize..=last as usize {
-                    let t = ((x as f32 + 0.5 - screen.a[0]) * dir[0] + cy * dir[1]) / length;
-                    let z =
-                        screen.depth[0] + t.clamp(0.0, 1.0) * (screen.depth[1] - screen.depth[0]);
-                    let index = y * width + x;
-                    if !(0.0..=1.0).contains(&z)
-                        || z > self.line_depth[index]
-                        || self.depth[index] < z
-                    {
-                        continue;
-                    }
-                    self.line_depth[index] = z;
-                    self.rgba[index] = [r, g, b, 255];
-                }
-            }
+        let quads: Vec<Quad> = lines.iter().filter_map(|l| Quad::new(l, frame)).collect();
+        if quads.is_empty() {
+            return;
         }
+        let rows = band_rows(height);
+        self.rgba
+            .par_chunks_mut(rows * width)
+            .zip(self.line_depth.par_chunks_mut(rows * width))
+            .zip(self.depth.par_chunks(rows * width))
+            .enumerate()
+            .for_each(|(index, ((rgba, line_depth), point_depth))| {
+                let first_row = index * rows;
+                let end_row = first_row + rgba.len() / width;
+                let mut band = Band {
+                    first_row,
+                    width,
+                    rgba,
+                    point_depth,
+                    line_depth,
+                };
+                for quad in &quads {
+                    let rows = quad.rows.start.max(first_row)..quad.rows.end.min(end_row);
+                    if !rows.is_empty() {
+                        quad.fill(&mut band, rows);
+                    }
+                }
+            });
     }
 }
 
