@@ -71,6 +71,24 @@ const LINE_ATTRIBUTES: [wgpu::VertexAttribute; 4] = wgpu::vertex_attr_array![
     0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32
 ];
 
+/// The instance buffer of `vs_line`: one [`LineSegment`] per instance.
+const LINE_BUFFERS: [Option<wgpu::VertexBufferLayout<'static>>; 1] =
+    [Some(wgpu::VertexBufferLayout {
+        array_stride: size_of::<LineSegment>() as u64,
+        step_mode: wgpu::VertexStepMode::Instance,
+        attributes: &LINE_ATTRIBUTES,
+    })];
+
+/// The vertex stage of a line pipeline: `vs_line` of `module` over [`LINE_BUFFERS`].
+fn line_vertex_state(module: &wgpu::ShaderModule) -> wgpu::VertexState<'_> {
+    wgpu::VertexState {
+        module,
+        entry_point: Some("vs_line"),
+        compilation_options: Default::default(),
+        buffers: &LINE_BUFFERS,
+    }
+}
+
 /// How the viewport draws its points (see the module documentation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PointMethod {
@@ -474,20 +492,10 @@ impl ViewportRenderer {
             multiview_mask: None,
             cache: None,
         });
-        let line_attributes = LINE_ATTRIBUTES;
         let line_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("viewport lines"),
             layout: Some(&scene_layout),
-            vertex: wgpu::VertexState {
-                module: &lines_module,
-                entry_point: Some("vs_line"),
-                compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: size_of::<LineSegment>() as u64,
-                    step_mode: wgpu::VertexStepMode::Instance,
-                    attributes: &line_attributes,
-                })],
-            },
+            vertex: line_vertex_state(&lines_module),
             primitive: strip,
             depth_stencil: depth,
             multisample: wgpu::MultisampleState::default(),

@@ -1,4 +1,6 @@
-//! Every WGSL file in `shaders/` parses and validates with naga, without a GPU.
+//! Every WGSL file in `shaders/` parses and validates with naga, without a GPU; a file the
+//! renderer appends to another (`viewport_resolve.wgsl`) is validated as the module it is built
+//! into (`tagrasp_render::viewport::shader_sources`).
 
 use std::path::PathBuf;
 
@@ -34,9 +36,18 @@ fn every_wgsl_file_validates() {
         files.iter().any(|p| p.ends_with("splat_points.wgsl")),
         "the splat shader is among {files:?}"
     );
+    let modules = tagrasp_render::viewport::shader_sources();
     let mut failures = Vec::new();
     for path in &files {
-        let source = std::fs::read_to_string(path).expect("readable shader");
+        let name = path.file_name().expect("a file name").to_string_lossy();
+        let appended = format!("+ {name}");
+        let source = match modules
+            .iter()
+            .find(|(module, _)| module.ends_with(&appended))
+        {
+            Some((_, source)) => source.clone(),
+            None => std::fs::read_to_string(path).expect("readable shader"),
+        };
         if let Err(e) = validate(&source) {
             failures.push(format!("{}:\n{e}", path.display()));
         }
