@@ -16,7 +16,9 @@
 //! genomes, as the search splits its batches), `PROBE_ONLY` (only the genome of that number),
 //! `PROBE_GENOME` (`pose`: QD-Grasp-6DoF's plain 6-DoF genome instead of the contact one),
 //! `PROBE_DUMP` (a file to write each genome's number, outcome and slip in metres to, one line
-//! each, for comparing two settings genome by genome).
+//! each, for comparing two settings genome by genome), `PROBE_POSES` (a file to write the object,
+//! its mass and friction, then each genome's number, outcome and `object_from_hand` pose to,
+//! for `scripts/pybullet_replay.py`).
 
 use nalgebra::Isometry3;
 use rand::SeedableRng as _;
@@ -177,6 +179,13 @@ fn main() {
         e.2 += secs;
     }
     let total = all.elapsed().as_secs_f64();
+    if let Ok(path) = std::env::var("PROBE_POSES") {
+        let source = object.source.as_ref().map(|p| p.display().to_string());
+        if let Err(e) = write_poses(&path, &name, source, &model, cfg.friction, &poses, &results) {
+            eprintln!("PROBE_POSES {path}: {e}");
+            std::process::exit(1);
+        }
+    }
     if let Some(mut dump) = dump {
         use std::io::Write as _;
         if let Err(e) = dump.flush() {
@@ -211,4 +220,35 @@ fn main() {
             String::new()
         }
     );
+}
+
+/// The replay file of `scripts/pybullet_replay.py`: `#` lines naming the object, its mesh file,
+/// mass (kg) and friction, then `genome status x y z qx qy qz qw` (`object_from_hand`, m) per
+/// genome.
+fn write_poses(
+    path: &str,
+    name: &str,
+    source: Option<String>,
+    model: &ObjectModel,
+    friction: f32,
+    poses: &[(usize, Isometry3<f32>)],
+    results: &[(usize, GraspOutcome, f64)],
+) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let mut out = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(out, "# object {name}")?;
+    writeln!(out, "# mesh {}", source.unwrap_or_default())?;
+    writeln!(out, "# mass_kg {}", model.mass_kg)?;
+    writeln!(out, "# friction {friction}")?;
+    for ((i, pose), (j, outcome, _)) in poses.iter().zip(results) {
+        debug_assert_eq!(i, j);
+        let t = pose.translation.vector;
+        let q = pose.rotation.quaternion().coords;
+        writeln!(
+            out,
+            "{i} {:?} {} {} {} {} {} {} {}",
+            outcome.status, t.x, t.y, t.z, q.x, q.y, q.z, q.w
+        )?;
+    }
+    out.flush()
 }

@@ -4,14 +4,69 @@
 //! direction, +y the closing axis. The flange lies at `z = -flange_to_tcp`.
 //!
 //! Dimensions follow the public Franka hand data: stroke 0-80 mm (0-40 mm per finger), TCP
-//! 0.1034 m from the flange, finger pads about 19 mm wide, 70 N continuous grasp force. The
-//! housing and finger boxes are simplified to cuboids (the real housing is rounded); the numbers
-//! used are written in `assets/panda_hand/panda_hand.json`.
+//! 0.1034 m from the flange, finger pads about 19 mm wide, 70 N continuous grasp force; the
+//! numbers used are written in `assets/panda_hand/panda_hand.json`. The hand's collision
+//! geometry is the Franka description's collision meshes (`hand.obj`, `finger.obj` in
+//! `assets/panda_hand/`, bundled into the library): [`franka_meshes`] in their own frames,
+//! [`PandaHand::collision_meshes`] in the hand frame at an opening. The boxes
+//! ([`PandaHand::boxes`]) are the nominal dimensions: the fingers' contact boxes of the QD
+//! episode, and the hand drawn and exported as boxes.
 
 use crate::archive::GripperSpec;
+use crate::input::{InputError, mesh_from_obj_bytes};
 use crate::object::TriMesh;
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::OnceLock;
+
+/// The housing's collision mesh of the Franka description (`franka_panda/meshes/collision/hand.obj`
+/// of pybullet_data), in the URDF hand frame: origin on the flange, +z approach, +y closing.
+const HAND_OBJ: &[u8] = include_bytes!("../../assets/panda_hand/hand.obj");
+
+/// A finger's collision mesh of the Franka description (`finger.obj`), in the left finger's
+/// link frame.
+const FINGER_OBJ: &[u8] = include_bytes!("../../assets/panda_hand/finger.obj");
+
+/// The Franka hand's collision meshes, each in its own frame, as the URDF places them.
+#[derive(Clone, Debug)]
+pub struct FrankaMeshes {
+    /// The housing in the flange frame (the URDF's `panda_hand` frame): origin on the flange,
+    /// +z the approach, +y the closing axis. It reaches z = 0.066 m in a strip about 34 mm wide
+    /// along x, 7.6 mm beyond the finger joints.
+    pub palm: TriMesh,
+    /// The +y finger in its joint frame (the URDF's `panda_leftfinger`): origin on the finger's
+    /// joint, at the pad's inner face (y = 0), +y away from the other finger, +z the approach.
+    /// The -y finger is the same mesh turned half a turn about z.
+    pub finger: TriMesh,
+}
+
+/// The bundled Franka collision meshes, read once.
+///
+/// # Panics
+/// Never for the bundled files (a unit test reads them); the message names the file otherwise.
+pub fn franka_meshes() -> &'static FrankaMeshes {
+    static MESHES: OnceLock<FrankaMeshes> = OnceLock::new();
+    MESHES.get_or_init(|| {
+        let read = |bytes: &[u8], name: &str| -> Result<TriMesh, InputError> {
+            mesh_from_obj_bytes(bytes, Path::new(name))
+        };
+        let palm = read(HAND_OBJ, "assets/panda_hand/hand.obj");
+        let finger = read(FINGER_OBJ, "assets/panda_hand/finger.obj");
+        match (palm, finger) {
+            (Ok(palm), Ok(finger)) => FrankaMeshes { palm, finger },
+            (Err(e), _) | (_, Err(e)) => panic!("bundled Franka hand mesh: {e}"),
+        }
+    })
+}
+
+/// `mesh` with every vertex mapped by `f` (a rigid motion: the triangles stay outward).
+fn mapped(mesh: &TriMesh, f: impl Fn(&Point3<f32>) -> Point3<f32>) -> TriMesh {
+    TriMesh {
+        vertices: mesh.vertices.iter().map(f).collect(),
+        triangles: mesh.triangles.clone(),
+    }
+}
 
 /// An axis-aligned box in the hand frame (for the current finger opening).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -128,7 +183,8 @@ impl PandaHand {
         -self.flange_to_tcp_m + self.palm_height_m
     }
 
-    /// The housing as a box in the hand frame.
+    /// The housing as a box in the hand frame (nominal: the simulated housing is the hull of
+    /// its mesh, [`Self::palm_mesh`]).
     pub fn palm_box(&self) -> HandBox {
         let z0 = -self.flange_to_tcp_m;
         let z1 = self.finger_base_z();
@@ -167,7 +223,46 @@ impl PandaHand {
         }
     }
 
-    /// The hand's collision boxes at opening `width`: palm, finger +y, finger -y.
+    /// Where finger `side` (+1: the finger on +y, -1: on -y) has its joint frame's origin at
+    /// an opening `width_m` between the pads (hand frame): on the closing axis at
+    /// `side * width_m / 2`, level with the finger base.
+    pub fn finger_origin(&self, width_m: f32, side: f32) -> Point3<f32> {
+        Point3::new(0.0, side * 0.5 * width_m, self.finger_base_z())
+    }
+
+    /// A point of [`FrankaMeshes::finger`] (the +y finger's joint frame) as a point of finger
+    /// `side`'s joint frame, axis-aligned with the hand frame: unchanged for +1, turned half a
+    /// turn about z for -1.
+    pub fn finger_point(local: &Point3<f32>, side: f32) -> Point3<f32> {
+        Point3::new(side * local.x, side * local.y, local.z)
+    }
+
+    /// The housing's collision mesh in the hand frame (the flange frame moved by
+    /// [`Self::flange_to_tcp_m`]).
+    pub fn palm_mesh(&self) -> TriMesh {
+        let dz = self.flange_to_tcp_m;
+        mapped(&franka_meshes().palm, |p| Point3::new(p.x, p.y, p.z - dz))
+    }
+
+    /// Finger `side`'s collision mesh in the hand frame at opening `width_m`.
+    pub fn finger_mesh(&self, width_m: f32, side: f32) -> TriMesh {
+        let o = self.finger_origin(width_m, side).coords;
+        mapped(&franka_meshes().finger, |p| Self::finger_point(p, side) + o)
+    }
+
+    /// The hand's collision meshes in the hand frame at opening `width_m` (clamped to the
+    /// stroke): housing, finger +y, finger -y. Outward triangles; the simulation and the
+    /// pre-checks use the convex hull of each.
+    pub fn collision_meshes(&self, width_m: f32) -> [TriMesh; 3] {
+        let width_m = width_m.clamp(0.0, self.max_width_m);
+        [
+            self.palm_mesh(),
+            self.finger_mesh(width_m, 1.0),
+            self.finger_mesh(width_m, -1.0),
+        ]
+    }
+
+    /// The hand's nominal boxes at opening `width`: palm, finger +y, finger -y.
     pub fn boxes(&self, width: f32) -> [HandBox; 3] {
         [
             self.palm_box(),
@@ -236,6 +331,40 @@ mod tests {
         let text = include_str!("../../assets/panda_hand/panda_hand.json");
         let from_file: PandaHand = serde_json::from_str(text).unwrap();
         assert_eq!(from_file, PandaHand::default());
+    }
+
+    #[test]
+    fn franka_meshes_sit_where_the_urdf_puts_them() {
+        let hand = PandaHand::default();
+        let [palm, plus, minus] = hand.collision_meshes(0.05);
+        let (lo, hi) = palm.bounds().unwrap();
+        // The housing spans the flange to 66 mm beyond it: 37.4 mm short of the TCP.
+        assert!((lo.z + hand.flange_to_tcp_m).abs() < 0.03, "{lo:?}");
+        assert!(
+            (hi.z - (0.066 - hand.flange_to_tcp_m)).abs() < 5e-4,
+            "{hi:?}"
+        );
+        assert!((hi.y - 0.1).abs() < 0.005 && (lo.y + 0.104).abs() < 0.005);
+        // The pads face each other 50 mm apart and reach 9 mm beyond the TCP.
+        let (plo, phi) = plus.bounds().unwrap();
+        let (mlo, mhi) = minus.bounds().unwrap();
+        assert!((plo.y - 0.025).abs() < 3e-4, "{plo:?}");
+        assert!((mhi.y + 0.025).abs() < 3e-4, "{mhi:?}");
+        assert!((phi.z - hand.tip_beyond_tcp_m).abs() < 5e-4, "{phi:?}");
+        assert!((plo.z - hand.finger_base_z()).abs() < 1e-3, "{plo:?}");
+        assert!((mlo.z - plo.z).abs() < 1e-6 && (mhi.z - phi.z).abs() < 1e-6);
+        // Closed meshes (the finger's triangles repeat its vertices), outward.
+        for mesh in [&palm, &plus, &minus] {
+            let volume: f32 = mesh
+                .triangles
+                .iter()
+                .map(|t| {
+                    let [a, b, c] = t.map(|i| mesh.vertices[i as usize].coords);
+                    a.dot(&b.cross(&c)) / 6.0
+                })
+                .sum();
+            assert!(volume > 1e-6, "{volume}");
+        }
     }
 
     #[test]

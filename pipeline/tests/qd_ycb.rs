@@ -1,7 +1,8 @@
 //! The QD search on bundled YCB objects: enough successful grasps, on every part.
 //!
 //! The issue asks for at least 200 successes from 20,000 evaluations; these tests ask for 200
-//! from 2,000 (ten times the success rate), so that they run in the test profile in seconds.
+//! from 2,000 (ten times the success rate; the power drill from 2,500, eight times), so that
+//! they run in the test profile in seconds.
 //! With the default raced shakes, only the grasps held to the end count, not those whose shake
 //! stopped once they could no longer beat their cell's elite.
 //! `QD_EVALS=20000` runs the full budget.
@@ -12,13 +13,13 @@ use qd_common::{bundled, knife_blade, mug_handle};
 use std::sync::atomic::AtomicBool;
 use tagrasp_pipeline::qd::{QdConfig, run_search};
 
-fn run(name: &str) -> tagrasp_pipeline::qd::QdRun {
+fn run(name: &str, evaluations: u64) -> tagrasp_pipeline::qd::QdRun {
     let object = bundled(name);
     let cfg = QdConfig {
         evaluations: std::env::var("QD_EVALS")
             .ok()
             .and_then(|v| v.parse().ok())
-            .unwrap_or(2_000),
+            .unwrap_or(evaluations),
         seed: 0,
         ..QdConfig::default()
     };
@@ -48,7 +49,7 @@ fn run(name: &str) -> tagrasp_pipeline::qd::QdRun {
 
 #[test]
 fn mug_grasps_cover_handle_and_body() {
-    let run = run("mug");
+    let run = run("mug", 2_000);
     assert!(run.stats.successes >= 200, "{}", run.stats.successes);
     let on_handle = run
         .archive
@@ -66,7 +67,7 @@ fn mug_grasps_cover_handle_and_body() {
 
 #[test]
 fn knife_grasps_cover_handle_and_blade() {
-    let run = run("knife");
+    let run = run("knife", 2_000);
     assert!(run.stats.successes >= 200, "{}", run.stats.successes);
     let on_blade = run
         .archive
@@ -82,8 +83,11 @@ fn knife_grasps_cover_handle_and_blade() {
     );
 }
 
+/// The Franka housing and finger hulls rule out more of the drill's grasps than the boxes did
+/// (of 3,000 random genomes, 35 of the 127 that held start in collision with them): 191
+/// successes from 2,000 evaluations.
 #[test]
 fn power_drill_has_enough_grasps() {
-    let run = run("powerdrill");
+    let run = run("powerdrill", 2_500);
     assert!(run.stats.successes >= 200, "{}", run.stats.successes);
 }

@@ -809,3 +809,15 @@ fn object_from_cloud(
         mass_kg: None,
     })
 }
+
+/// A Wavefront OBJ mesh from bytes in memory, read as [`load_object`] reads an OBJ file (every
+/// group in one mesh, polygons triangulated); `path` only names the data in errors.
+pub fn mesh_from_obj_bytes(bytes: &[u8], path: &Path) -> Result<TriMesh, InputError> {
+    match obj::parse(bytes, path)? {
+        Raw::Mesh(mesh) => Ok(mesh),
+        Raw::Cloud { .. } => Err(InputError::DegenerateMesh {
+            path: path.to_path_buf(),
+            triangles: 0,
+        }),
+    }
+}

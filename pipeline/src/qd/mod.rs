@@ -314,14 +314,14 @@ mod tests {
         // The TCP 10 mm off the 40 mm box's mid-plane: the first finger pushes the box until the
         // other touches; the pair then holds it steady at the force limit, and the closing ends
         // well before its 0.6 s (72 steps) limit. The lift and shake take 115 steps. The box is
-        // 24 mm tall and the pads cover its whole height, so the push goes through its centre
-        // of mass: pushed above it (the TCP 15 mm below the top of a 60 mm box), the floating
-        // box tips by a few degrees before the second pad meets it, and is held tipped (2.2 mm
-        // wider than it is at any substep count).
+        // 24 mm tall and the pads (the 18 mm at the fingertips that stand proud of the finger)
+        // are centred on its mid-height, so the push goes through its centre of mass: pushed
+        // above or below it, the floating box tips by a few degrees before the second pad meets
+        // it, and is held tipped (wider than it is, with p_g off its centre).
         let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.012), 3000);
         let model = model_of(&object);
         let hand = PandaHand::default();
-        let pose = Translation3::new(0.01, 0.0, 0.0) * top_down(-0.004, true);
+        let pose = Translation3::new(0.01, 0.0, 0.0) * top_down(0.0, true);
         let out = evaluate_grasp(&model, &hand, &PhysicsConfig::default(), &pose, 1.0);
         assert_eq!(out.status, GraspStatus::Held, "{out:?}");
         assert!((out.width_m - 0.04).abs() < 5e-4, "{out:?}");

@@ -9,19 +9,21 @@
 //!
 //! - `settings`: [`PhysicsConfig`];
 //! - `outcome`: [`GraspStatus`] and [`GraspOutcome`];
+//! - `hulls`: the hand's collision shapes, the convex hulls of the Franka collision meshes;
 //! - `precheck`: the parry checks before any simulation ([`first_touch`]);
 //! - `scene`: the bodies of one episode in a world, the world's settings and collision groups;
 //! - `state`: the episode's state machine over a world's steps;
 //! - `batch`: [`simulate`] and [`simulate_batch`], episodes side by side.
 
 mod batch;
+mod hulls;
 mod outcome;
 mod precheck;
 mod scene;
 mod settings;
 mod state;
 
-use crate::hand::{HandBox, PandaHand};
+use crate::hand::{PandaHand, franka_meshes};
 use crate::qd::contact::finger_query_dispatcher;
 use crate::qd::convert::{
     isometry_from_pose, point_from_vec, pose_from_isometry, rotation_from_quat, vec_from_point,
@@ -45,4 +47,4 @@ pub use scene::{CLOSING_LANES_PER_LANE, MAX_LANES};
 pub use settings::PhysicsConfig;
 pub use state::EpisodeSpec;
 
-use self::{scene::*, state::*};
+use self::{hulls::*, scene::*, state::*};

@@ -1,18 +1,12 @@
 //! The parry checks before any simulation: the table, the open hand inside or against the
-//! object, the approach, and the fingers' exact sweep.
+//! object, the approach, and the fingers' exact sweep, with the hand's shapes of
+//! [`super::hulls`].
 
 use super::*;
 
-pub(super) fn cuboid(b: &HandBox) -> Cuboid {
-    Cuboid::new(Vector::new(
-        b.half_extents.x,
-        b.half_extents.y,
-        b.half_extents.z,
-    ))
-}
-
-pub(super) fn box_pose(world_from_hand: &Isometry3<f32>, b: &HandBox) -> Pose {
-    pose_from_isometry(&(world_from_hand * Translation3::from(b.center.coords)))
+/// A hand part's pose in the world: `world_from_hand` then the part's pose in the hand frame.
+pub(super) fn part_pose(world_from_hand: &Isometry3<f32>, hand_from_part: &Isometry3<f32>) -> Pose {
+    pose_from_isometry(&(world_from_hand * hand_from_part))
 }
 
 /// The parry checks before any simulation: `None` when the episode must be simulated.
@@ -40,13 +34,12 @@ pub fn precheck(
         }
     }
     let shape = model.shape.as_ref();
-    let [palm, fingers @ ..] = hand.boxes(hand.max_width_m);
-    let checks =
-        std::iter::once((palm, model.hull.as_ref())).chain(fingers.into_iter().map(|b| (b, shape)));
-    for (b, against) in checks {
+    // The housing against the object's hull, as in the episode; the fingers against its mesh.
+    for (k, (hand_from_part, part)) in open_hand(hand).iter().enumerate() {
+        let against = if k == 0 { model.hull.as_ref() } else { shape };
         let hit = query::intersection_test(
-            &box_pose(world_from_hand, &b),
-            &cuboid(&b),
+            &part_pose(world_from_hand, hand_from_part),
+            part.as_ref(),
             &object_pose,
             against,
         )
@@ -58,8 +51,8 @@ pub fn precheck(
     }
     let region = hand.closing_region(hand.max_width_m);
     let touches = query::intersection_test(
-        &box_pose(world_from_hand, &region),
-        &cuboid(&region),
+        &pose_from_isometry(&(world_from_hand * Translation3::from(region.center.coords))),
+        &Cuboid::new(vec_from_vector(&region.half_extents)),
         &object_pose,
         shape,
     )
@@ -78,8 +71,8 @@ pub fn precheck(
     None
 }
 
-/// Whether any corner of the open hand (`object_from_hand`, nominal object frame) lies below
-/// the table: the plane through the object's lowest bounding-box corner along gravity.
+/// Whether any vertex of the open hand's hulls (`object_from_hand`, nominal object frame) lies
+/// below the table: the plane through the object's lowest bounding-box corner along gravity.
 pub fn below_table(
     model: &ObjectModel,
     hand: &PandaHand,
@@ -101,11 +94,9 @@ pub fn below_table(
             c.dot(&down)
         })
         .fold(f32::MIN, f32::max);
-    hand.boxes(hand.max_width_m).iter().any(|b| {
-        b.corners()
-            .iter()
-            .any(|c| (object_from_hand * c).coords.dot(&down) > floor)
-    })
+    open_hand_vertices(hand)
+        .iter()
+        .any(|c| (object_from_hand * c).coords.dot(&down) > floor)
 }
 
 /// Whether [`PhysicsConfig::table`] rejects the grasp `object_from_hand` (nominal object frame):
@@ -143,16 +134,16 @@ pub fn approach_blocked(
     let direction = world_from_hand.rotation * Vector3::z();
     // Stop short of the grasp pose by the contact margin: the pads start right at the object.
     let travel = (physics.approach_distance_m - SWEEP_MARGIN).max(0.0);
-    hand.boxes(hand.max_width_m).iter().any(|b| {
+    open_hand(hand).iter().any(|(hand_from_part, part)| {
         let options = query::ShapeCastOptions {
             max_time_of_impact: travel,
             stop_at_penetration: true,
             ..Default::default()
         };
         query::cast_shapes(
-            &box_pose(&start, b),
+            &part_pose(&start, hand_from_part),
             Vector::new(direction.x, direction.y, direction.z),
-            &cuboid(b),
+            part.as_ref(),
             &object_pose,
             Vector::ZERO,
             model.shape.as_ref(),
@@ -164,7 +155,7 @@ pub fn approach_blocked(
 }
 
 /// The exact sweep of the closing fingers: how far (m) each finger (+y, -y) travels from the
-/// open hand towards the other side before its box first touches the object, `None` where
+/// open hand towards the other side before its contact box first touches the object, `None` where
 /// it meets nothing over its whole travel (half the stroke). A finger only moves along the
 /// closing axis until it touches the object, so these distances are where the simulated
 /// closing would first make contact.
@@ -175,8 +166,9 @@ pub fn finger_sweep(
     world_from_hand: &Isometry3<f32>,
 ) -> [Option<f32>; 2] {
     let object_pose = pose_from_isometry(world_from_object);
-    SIDES.map(|side| {
-        let b = hand.finger_box(hand.max_width_m, side);
+    [0, 1].map(|k| {
+        let side = SIDES[k];
+        let (finger_from_box, cuboid) = finger_box(hand, k);
         let direction = world_from_hand.rotation * Vector3::y() * (-side);
         let options = query::ShapeCastOptions {
             max_time_of_impact: hand.finger_travel(),
@@ -184,9 +176,12 @@ pub fn finger_sweep(
             ..Default::default()
         };
         query::cast_shapes(
-            &box_pose(world_from_hand, &b),
+            &part_pose(
+                world_from_hand,
+                &(finger_frame(hand, hand.max_width_m, k) * finger_from_box),
+            ),
             Vector::new(direction.x, direction.y, direction.z),
-            &cuboid(&b),
+            &cuboid,
             &object_pose,
             Vector::ZERO,
             model.shape.as_ref(),

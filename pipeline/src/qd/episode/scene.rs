@@ -188,19 +188,15 @@ impl Scene {
             .build();
         world.insert_collider(hull_col, Some(object));
 
-        let palm_box = hand.palm_box();
+        let hulls = hand_hulls();
         let palm_body = RigidBodyBuilder::fixed()
             .pose(pose_from_isometry(&world_from_hand))
             .build();
-        let palm_col = ColliderBuilder::cuboid(
-            palm_box.half_extents.x,
-            palm_box.half_extents.y,
-            palm_box.half_extents.z,
-        )
-        .translation(vec_from_point(&palm_box.center))
-        .friction(friction)
-        .collision_groups(palm_groups)
-        .build();
+        let palm_col = ColliderBuilder::new(hulls.palm.clone())
+            .position(pose_from_isometry(&palm_from_flange(hand)))
+            .friction(friction)
+            .collision_groups(palm_groups)
+            .build();
         let (palm, _) = world.insert(palm_body, palm_col);
 
         // The Panda's fingers are coupled by a rack and pinion: one opening, shared. Finger +y
@@ -211,8 +207,8 @@ impl Scene {
         let mut fingers = [palm; 2];
         let mut finger_colliders = [object_collider; 2];
         for (k, side) in SIDES.into_iter().enumerate() {
-            let b = hand.finger_box(2.0 * state.openings[k], side);
-            let pose = pose_from_isometry(&(world_from_hand * Translation3::from(b.center.coords)));
+            let frame = finger_frame(hand, 2.0 * state.openings[k], k);
+            let pose = pose_from_isometry(&(world_from_hand * frame));
             let body = if k == 0 {
                 RigidBodyBuilder::dynamic()
                     .linvel(Vector::new(0.0, -side * state.finger_closing_speed, 0.0))
@@ -227,7 +223,9 @@ impl Scene {
             .pose(pose)
             .can_sleep(false)
             .build();
-            let col = ColliderBuilder::cuboid(b.half_extents.x, b.half_extents.y, b.half_extents.z)
+            let (finger_from_box, cuboid) = finger_box(hand, k);
+            let col = ColliderBuilder::new(SharedShape::new(cuboid))
+                .position(pose_from_isometry(&finger_from_box))
                 .mass(hand.finger_mass_kg)
                 .friction(friction)
                 .collision_groups(finger_groups)
@@ -239,9 +237,9 @@ impl Scene {
                 // The gripper's motor and end stops, on the one axis the finger is free on:
                 // closing at the hand's speed with at most the force limit. The body's locked
                 // axes hold the rest, so the joint has no locked rows.
-                let closed = hand.finger_box(0.0, side);
+                let closed = hand.finger_origin(0.0, side);
                 let motor = GenericJointBuilder::new(JointAxesMask::empty())
-                    .local_anchor1(vec_from_point(&closed.center))
+                    .local_anchor1(vec_from_point(&closed))
                     .local_anchor2(Vector::ZERO)
                     .limits(JointAxis::LinY, [0.0, hand.finger_travel()])
                     .motor_model(JointAxis::LinY, MotorModel::ForceBased)
@@ -275,19 +273,14 @@ impl Scene {
     }
 
     /// The bodies' state, to rebuild them in another world.
-    pub(super) fn state(
-        &self,
-        world: &PhysicsWorld,
-        hand: &PandaHand,
-        friction: f32,
-    ) -> SceneState {
+    pub(super) fn state(&self, world: &PhysicsWorld, friction: f32) -> SceneState {
         let object = &world.bodies[self.object];
         SceneState {
             hand_from_object: self.world_from_hand.inverse() * self.object_pose(world),
             collision_shape: Some(self.collision_shape.clone()),
             object_linvel: vector_from_vec(object.linvel()),
             object_angvel: vector_from_vec(object.angvel()),
-            openings: self.finger_openings(world, hand),
+            openings: self.finger_openings(world),
             finger_closing_speed: -SIDES[0] * world.bodies[self.fingers[0]].linvel().y,
             friction,
             closing: false,
@@ -309,13 +302,14 @@ impl Scene {
         isometry_from_pose(world.bodies[self.object].position())
     }
 
-    /// Opening of each finger (m): its pad's distance from the TCP plane.
-    pub(super) fn finger_openings(&self, world: &PhysicsWorld, hand: &PandaHand) -> [f32; 2] {
+    /// Opening of each finger (m): its pad's distance from the TCP plane (the finger's joint
+    /// frame has its origin on the pad's inner face).
+    pub(super) fn finger_openings(&self, world: &PhysicsWorld) -> [f32; 2] {
         let palm = world.bodies[self.palm].position();
         let mut out = [0.0; 2];
         for (k, side) in SIDES.into_iter().enumerate() {
             let p = palm.inverse_transform_point(world.bodies[self.fingers[k]].translation());
-            out[k] = side * p.y - 0.5 * hand.finger_thickness_m;
+            out[k] = side * p.y;
         }
         out
     }
@@ -331,15 +325,14 @@ impl Scene {
     /// 70 N). The mean centres the pair within a step; the free closing step keeps the mirror
     /// level with the driven finger while it closes on air.
     pub(super) fn drive(&self, world: &mut PhysicsWorld, hand: &PandaHand, driven_presses: bool) {
-        let [driven, mirrored] = self.finger_openings(world, hand);
+        let [driven, mirrored] = self.finger_openings(world);
         let free_step = if driven_presses {
             0.0
         } else {
             hand.finger_speed_m_per_s * world.integration_parameters.dt
         };
         let q = (0.5 * (driven + mirrored) - free_step).max(0.0);
-        let b = hand.finger_box(2.0 * q, SIDES[1]);
-        let target = self.world_from_hand * Translation3::from(b.center.coords);
+        let target = self.world_from_hand * finger_frame(hand, 2.0 * q, 1);
         if let Some(body) = world.bodies.get_mut(self.fingers[1]) {
             body.set_next_kinematic_position(pose_from_isometry(&target));
         }
@@ -463,19 +456,19 @@ impl Scene {
             if self.deepest(world, k) < -physics.max_penetration_m {
                 return true;
             }
-            // Parry: the finger shrunk by the tolerance must not overlap the object.
-            let b = hand.finger_box(0.0, SIDES[k]);
-            let shrunk = Cuboid::new(Vector::new(
-                (b.half_extents.x - physics.max_penetration_m).max(1e-4),
-                (b.half_extents.y - physics.max_penetration_m).max(1e-4),
-                (b.half_extents.z - physics.max_penetration_m).max(1e-4),
-            ));
-            let finger_pose = world.bodies[self.fingers[k]].position();
+            // Parry: the finger's box shrunk by the tolerance must not overlap the object.
+            let (finger_from_box, b) = finger_box(hand, k);
+            let shrunk = Cuboid::new(
+                (b.half_extents - Vector::splat(physics.max_penetration_m))
+                    .max(Vector::splat(1e-4)),
+            );
+            let box_pose =
+                world.bodies[self.fingers[k]].position() * pose_from_isometry(&finger_from_box);
             // Checked against the collision mesh the solver used: this guards against the
             // solver and parry's geometry disagreeing, not against the decimation error.
             let object = &world.colliders[self.object_collider];
             let overlap =
-                query::intersection_test(finger_pose, &shrunk, object.position(), object.shape())
+                query::intersection_test(&box_pose, &shrunk, object.position(), object.shape())
                     .map(|r| r.intersecting)
                     .unwrap_or(false);
             if overlap {

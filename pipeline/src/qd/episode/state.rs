@@ -175,7 +175,7 @@ impl Episode {
                 pressed_steps,
             } => {
                 *step += 1;
-                let q = scene.finger_openings(world, hand);
+                let q = scene.finger_openings(world);
                 let both_press = scene.pressing(world, 0) && scene.pressing(world, 1);
                 let width = q[0] + q[1];
                 let close_steps = (physics.close_time_s / physics.dt_s).ceil() as u32;
@@ -250,7 +250,7 @@ impl Episode {
         physics: &PhysicsConfig,
     ) -> Progress {
         let scene = &self.scene;
-        let q = scene.finger_openings(world, hand);
+        let q = scene.finger_openings(world);
         let width = q[0] + q[1];
         self.outcome.width_m = width;
         if width < MIN_WIDTH || !(scene.pressing(world, 0) && scene.pressing(world, 1)) {
@@ -275,7 +275,7 @@ impl Episode {
             return Progress::Done(self.outcome.clone());
         }
         Progress::Closed(Box::new(Closed {
-            state: scene.state(world, hand, self.friction),
+            state: scene.state(world, self.friction),
             lab_from_hand: self.lab_from_hand,
             slip_limit: self.slip_limit,
             outcome: self.outcome.clone(),
@@ -337,7 +337,7 @@ impl Episode {
     ) -> GraspOutcome {
         let scene = &self.scene;
         let mut outcome = self.outcome.clone();
-        let q = scene.finger_openings(world, hand);
+        let q = scene.finger_openings(world);
         let held = scene.pressing(world, 0) && scene.pressing(world, 1) && q[0] + q[1] > MIN_WIDTH;
         if !held {
             outcome.status = GraspStatus::Dropped;
@@ -480,11 +480,10 @@ mod tests {
         let resumed = Episode::resume(&mut shaking_world, 0, &model, &hand, &physics, &closed)
             .unwrap_or_else(|outcome| panic!("not resumed: {outcome:?}"));
         let scene = &resumed.scene;
-        let [driven, mirrored] = scene.finger_openings(&shaking_world, &hand);
+        let [driven, mirrored] = scene.finger_openings(&shaking_world);
         let palm = shaking_world.bodies[scene.palm].position();
         let target = shaking_world.bodies[scene.fingers[1]].next_position();
-        let target_opening = SIDES[1] * palm.inverse_transform_point(target.translation).y
-            - 0.5 * hand.finger_thickness_m;
+        let target_opening = SIDES[1] * palm.inverse_transform_point(target.translation).y;
         let mean = 0.5 * (driven + mirrored);
         assert!(
             (target_opening - mean).abs() < 1e-5,

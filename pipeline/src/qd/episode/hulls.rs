@@ -1,0 +1,105 @@
+//! The hand's collision shapes in parry: the convex hulls of the Franka collision meshes
+//! ([`crate::hand::franka_meshes`], as pybullet simulates them), made once, and the fingers'
+//! contact boxes.
+//!
+//! The housing is its hull in the pre-checks and in the episode. The fingers meet the object
+//! in the episode as boxes ([`PandaHand::finger_box`]: the pad's inner face, width and reach,
+//! which the finger's hull matches within 2.5 mm on the inner side), through the box-triangle
+//! contacts of [`crate::qd::contact`]: with the hulls themselves, rapier's polyhedron-triangle
+//! contacts threw the pinched object about (knife, 300 random genomes: on 129 the fingers
+//! closed through it, against 17 with boxes). The pre-checks reject an open hand whose finger hulls or
+//! boxes meet the object.
+
+use super::*;
+use std::sync::OnceLock;
+
+/// Convex hulls of the housing (flange frame) and of each finger (its joint frame, the -y
+/// finger turned half a turn about z).
+pub(super) struct HandHulls {
+    pub(super) palm: SharedShape,
+    pub(super) fingers: [SharedShape; 2],
+}
+
+/// The hulls, made on first use.
+pub(super) fn hand_hulls() -> &'static HandHulls {
+    static HULLS: OnceLock<HandHulls> = OnceLock::new();
+    HULLS.get_or_init(|| {
+        let meshes = franka_meshes();
+        let hull = |points: Vec<Vector>, what: &str| {
+            SharedShape::convex_hull(&points)
+                .unwrap_or_else(|| panic!("the Franka {what} mesh has no convex hull"))
+        };
+        let palm = hull(
+            meshes.palm.vertices.iter().map(vec_from_point).collect(),
+            "hand",
+        );
+        let fingers = SIDES.map(|side| {
+            let points = meshes
+                .finger
+                .vertices
+                .iter()
+                .map(|p| vec_from_point(&PandaHand::finger_point(p, side)))
+                .collect();
+            hull(points, "finger")
+        });
+        HandHulls { palm, fingers }
+    })
+}
+
+/// The housing's pose in the hand frame: the flange at `z = -flange_to_tcp`.
+pub(super) fn palm_from_flange(hand: &PandaHand) -> Isometry3<f32> {
+    Isometry3::translation(0.0, 0.0, -hand.flange_to_tcp_m)
+}
+
+/// Finger `k`'s (side [`SIDES`]`[k]`) joint frame in the hand frame at opening `width_m`.
+pub(super) fn finger_frame(hand: &PandaHand, width_m: f32, k: usize) -> Isometry3<f32> {
+    Isometry3::from_parts(
+        Translation3::from(hand.finger_origin(width_m, SIDES[k]).coords),
+        UnitQuaternion::identity(),
+    )
+}
+
+/// Finger `k`'s contact box and its pose in the finger's joint frame.
+pub(super) fn finger_box(hand: &PandaHand, k: usize) -> (Isometry3<f32>, Cuboid) {
+    let b = hand.finger_box(0.0, SIDES[k]);
+    let center = b.center - hand.finger_origin(0.0, SIDES[k]);
+    (
+        Isometry3::translation(center.x, center.y, center.z),
+        Cuboid::new(vec_from_vector(&b.half_extents)),
+    )
+}
+
+/// The open hand's parts as (pose in the hand frame, shape): the housing's hull, then each
+/// finger's hull and box.
+pub(super) fn open_hand(hand: &PandaHand) -> [(Isometry3<f32>, SharedShape); 5] {
+    let hulls = hand_hulls();
+    let open = |k| finger_frame(hand, hand.max_width_m, k);
+    let boxed = |k| {
+        let (finger_from_box, cuboid) = finger_box(hand, k);
+        (open(k) * finger_from_box, SharedShape::new(cuboid))
+    };
+    [
+        (palm_from_flange(hand), hulls.palm.clone()),
+        (open(0), hulls.fingers[0].clone()),
+        (open(1), hulls.fingers[1].clone()),
+        boxed(0),
+        boxed(1),
+    ]
+}
+
+/// The vertices of the open hand's parts (hand frame).
+pub(super) fn open_hand_vertices(hand: &PandaHand) -> Vec<Point3<f32>> {
+    let mut out = Vec::new();
+    for (pose, shape) in open_hand(hand) {
+        if let Some(hull) = shape.as_convex_polyhedron() {
+            out.extend(hull.points().iter().map(|p| pose * point_from_vec(*p)));
+        } else if let Some(cuboid) = shape.as_cuboid() {
+            let h = cuboid.half_extents;
+            out.extend((0..8).map(|i| {
+                let sign = |bit: u32| if i & bit == 0 { -1.0 } else { 1.0 };
+                pose * Point3::new(sign(1) * h.x, sign(2) * h.y, sign(4) * h.z)
+            }));
+        }
+    }
+    out
+}
