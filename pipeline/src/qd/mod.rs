@@ -464,6 +464,24 @@ mod tests {
     }
 
     #[test]
+    fn the_housing_reaches_66_mm_from_the_flange_between_the_fingers() {
+        // A 20 mm cube between the open fingers, closed across x: the Franka housing's hull
+        // reaches 66 mm from the flange (hand z = -0.0374 m) in a 34 mm strip along the closing
+        // axis, 7.6 mm beyond the finger joints where a 58.4 mm box stopped. The cube's face
+        // towards the palm at hand z = -0.040 m is in it; at -0.036 m it clears it and is held.
+        let object = object_from_mesh("cube", box_mesh(0.01, 0.01, 0.01), 3000);
+        let model = model_of(&object);
+        let hand = PandaHand::default();
+        let physics = PhysicsConfig::default();
+        // Hand +z is the object's -z: the cube's top (object z = 0.01) is at hand z
+        // `z_tcp - 0.01`.
+        let deep = evaluate_grasp(&model, &hand, &physics, &top_down(-0.03, true), 1.0);
+        assert_eq!(deep.status, GraspStatus::Collision, "{deep:?}");
+        let clear = evaluate_grasp(&model, &hand, &physics, &top_down(-0.026, true), 1.0);
+        assert_eq!(clear.status, GraspStatus::Held, "{clear:?}");
+    }
+
+    #[test]
     fn sphere_120mm_is_never_graspable() {
         let object = object_from_mesh("ball", sphere_mesh(0.06, 24, 48), 4000);
         let model = model_of(&object);
