@@ -11,8 +11,8 @@ grasps of each outcome, the script:
 
 - builds the hand from panda.urdf's `panda_hand`, `panda_leftfinger` and `panda_rightfinger`
   (pybullet simulates each collision mesh as its convex hull), the fingers geared together;
-- builds the object from a CoACD decomposition of the same mesh (cached next to the input
-  file), with tagrasp's mass and friction;
+- builds the object from a CoACD decomposition of the same mesh (cached in `--cache`), with
+  tagrasp's mass (at least 100 g, as tagrasp simulates it) and friction;
 - places the open hand at the grasp (the URDF hand frame is tagrasp's hand frame moved
   0.1034 m back along +z: tagrasp's origin is the TCP), records whether the open hand starts
   in collision with the object (penetration deeper than 1 mm), closes the fingers at 0.1 m/s
@@ -23,7 +23,7 @@ grasps of each outcome, the script:
 
 It prints, per object and tagrasp outcome, the grasps replayed, the fraction pybullet holds and
 the fraction that start in collision; then the agreement of Held against Dropped (accuracy and
-Cohen's kappa).
+Cohen's kappa), as a Markdown table.
 """
 
 import argparse
@@ -224,8 +224,6 @@ class Replay:
                 )
             p.stepSimulation()
         held = all(len(p.getContactPoints(hand, obj, j)) > 0 for j in fingers)
-        if os.environ.get("REPLAY_DEBUG"):
-            print("joints", [p.getJointState(hand, j)[0] for j in fingers], "obj", p.getBasePositionAndOrientation(obj)[0], "hand", p.getBasePositionAndOrientation(hand)[0], held)
         return held, started_in_collision
 
 
