@@ -338,8 +338,8 @@ mod tests {
         let hand = PandaHand::default();
         let [palm, plus, minus] = hand.collision_meshes(0.05);
         let (lo, hi) = palm.bounds().unwrap();
-        // The housing spans the flange to 66 mm beyond it: 37.4 mm short of the TCP.
-        assert!((lo.z + hand.flange_to_tcp_m).abs() < 0.03, "{lo:?}");
+        // The housing spans 26 mm behind the flange to 66 mm beyond it: 37.4 mm short of the TCP.
+        assert!((lo.z + hand.flange_to_tcp_m + 0.026).abs() < 5e-4, "{lo:?}");
         assert!(
             (hi.z - (0.066 - hand.flange_to_tcp_m)).abs() < 5e-4,
             "{hi:?}"
