@@ -355,16 +355,20 @@ mod tests {
         assert!((mlo.z - plo.z).abs() < 1e-6 && (mhi.z - phi.z).abs() < 1e-6);
         // Closed meshes (the finger's triangles repeat its vertices), outward.
         for mesh in [&palm, &plus, &minus] {
-            let volume: f32 = mesh
-                .triangles
-                .iter()
-                .map(|t| {
-                    let [a, b, c] = t.map(|i| mesh.vertices[i as usize].coords);
-                    a.dot(&b.cross(&c)) / 6.0
-                })
-                .sum();
+            let volume = signed_volume(mesh);
             assert!(volume > 1e-6, "{volume}");
         }
+    }
+
+    /// The signed volume of `mesh`: positive for a closed, outward-wound mesh.
+    fn signed_volume(mesh: &TriMesh) -> f32 {
+        mesh.triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| mesh.vertices[i as usize].coords);
+                a.dot(&b.cross(&c)) / 6.0
+            })
+            .sum()
     }
 
     #[test]
@@ -372,14 +376,7 @@ mod tests {
         let mesh = visual_mesh(0.04);
         assert_eq!(mesh.triangles.len(), 4 * 12);
         // Signed volume of a closed outward mesh is positive and equals the boxes' volume.
-        let vol: f32 = mesh
-            .triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| mesh.vertices[i as usize].coords);
-                a.dot(&b.cross(&c)) / 6.0
-            })
-            .sum();
+        let vol = signed_volume(&mesh);
         let hand = PandaHand::default();
         let expected: f32 = hand
             .boxes(0.04)

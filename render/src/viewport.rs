@@ -71,6 +71,13 @@ const LINE_ATTRIBUTES: [wgpu::VertexAttribute; 4] = wgpu::vertex_attr_array![
     0 => Float32x3, 1 => Float32x3, 2 => Unorm8x4, 3 => Float32
 ];
 
+/// The colour target of the passes that draw into the offscreen image (no blending).
+const OFFSCREEN_TARGETS: [Option<wgpu::ColorTargetState>; 1] = [Some(wgpu::ColorTargetState {
+    format: OFFSCREEN_FORMAT,
+    blend: None,
+    write_mask: wgpu::ColorWrites::ALL,
+})];
+
 /// The instance buffer of `vs_line`: one [`LineSegment`] per instance.
 const LINE_BUFFERS: [Option<wgpu::VertexBufferLayout<'static>>; 1] =
     [Some(wgpu::VertexBufferLayout {
@@ -383,11 +390,7 @@ impl ViewportRenderer {
                     module: &fill_module,
                     entry_point: Some(entry_point),
                     compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: OFFSCREEN_FORMAT,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
+                    targets: &OFFSCREEN_TARGETS,
                 }),
                 multiview_mask: None,
                 cache: None,
@@ -438,11 +441,6 @@ impl ViewportRenderer {
             stencil: wgpu::StencilState::default(),
             bias: wgpu::DepthBiasState::default(),
         });
-        let offscreen_target = [Some(wgpu::ColorTargetState {
-            format: OFFSCREEN_FORMAT,
-            blend: None,
-            write_mask: wgpu::ColorWrites::ALL,
-        })];
         let strip = wgpu::PrimitiveState {
             topology: wgpu::PrimitiveTopology::TriangleStrip,
             ..Default::default()
@@ -487,7 +485,7 @@ impl ViewportRenderer {
                 module: &points_module,
                 entry_point: Some("fs_point"),
                 compilation_options: Default::default(),
-                targets: &offscreen_target,
+                targets: &OFFSCREEN_TARGETS,
             }),
             multiview_mask: None,
             cache: None,
@@ -503,7 +501,7 @@ impl ViewportRenderer {
                 module: &lines_module,
                 entry_point: Some("fs_line"),
                 compilation_options: Default::default(),
-                targets: &offscreen_target,
+                targets: &OFFSCREEN_TARGETS,
             }),
             multiview_mask: None,
             cache: None,

@@ -4,7 +4,7 @@
 //! this pass draws the lines into the colour image, hidden where a point is nearer and depth
 //! tested among themselves (`shaders/viewport_resolve.wgsl`).
 
-use super::{DEPTH_FORMAT, LineSegment, OFFSCREEN_FORMAT};
+use super::{DEPTH_FORMAT, LineSegment};
 
 const RESOLVE_WGSL: &str = include_str!("../../../shaders/viewport_resolve.wgsl");
 
@@ -77,11 +77,7 @@ impl LinesOverPoints {
                 module: &module,
                 entry_point: Some("fs_line_over_points"),
                 compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: OFFSCREEN_FORMAT,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
+                targets: &super::OFFSCREEN_TARGETS,
             }),
             multiview_mask: None,
             cache: None,
