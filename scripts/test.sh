@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The tests as CI runs them: `cargo test --workspace --all-features --locked` (extra arguments go
-# to cargo test) with a one-node Slurm cluster on this machine for app/tests/batch.rs. The
+# Runs the command it is given (by default, and in CI, `cargo test --workspace --all-features
+# --locked`) with a one-node Slurm cluster on this machine for app/tests/batch.rs. The
 # cluster of scripts/slurm_local.sh is started when it is not running (and stopped at the end),
 # or used as it is when it is (and left running). With TAGRASP_SKIP_SLURM=1 no cluster is
 # started and the Slurm test is skipped.
@@ -16,4 +16,7 @@ if [ "${TAGRASP_SKIP_SLURM:-}" != 1 ]; then
     export SLURM_CONF
 fi
 
-cargo test --workspace --all-features --locked "$@"
+if [ $# -eq 0 ]; then
+    set -- cargo test --workspace --all-features --locked
+fi
+"$@"

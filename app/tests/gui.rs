@@ -156,8 +156,11 @@ fn viewport_uploads_points_once() {
 #[test]
 fn a_missing_file_is_an_error_in_the_window() {
     let mut h = harness(GuiOptions::default());
+    let missing = std::env::temp_dir()
+        .join("tagrasp-no-such-folder")
+        .join("thing.stl");
     h.state_mut().open_object(ObjectSource::File {
-        path: "/nonexistent/thing.stl".into(),
+        path: missing,
         name: "thing".into(),
         unit: Default::default(),
     });

@@ -721,12 +721,14 @@ mod tests {
 
     #[test]
     fn relative_paths_climb_out_of_the_dataset() {
+        let root = std::env::temp_dir().join("a");
+        let dataset = root.join("ds");
         assert_eq!(
-            relative_path(Path::new("/a/meshes/m.stl"), Path::new("/a/ds")).as_deref(),
+            relative_path(&root.join("meshes").join("m.stl"), &dataset).as_deref(),
             Some("../meshes/m.stl")
         );
         assert_eq!(
-            relative_path(Path::new("/a/ds/m.stl"), Path::new("/a/ds")).as_deref(),
+            relative_path(&dataset.join("m.stl"), &dataset).as_deref(),
             Some("m.stl")
         );
     }

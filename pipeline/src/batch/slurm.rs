@@ -216,15 +216,18 @@ mod tests {
 
     #[test]
     fn values_an_sbatch_line_cannot_hold_are_refused() {
-        let e = slurm_scripts(Path::new("/bin/t"), Path::new("/my data/ds"), &options())
+        let root = std::env::temp_dir();
+        let binary = root.join("t");
+        let spaced = root.join("my data").join("ds");
+        let e = slurm_scripts(&binary, &spaced, &options())
             .unwrap_err()
             .to_string();
-        assert!(e.contains("/my data/ds") && e.contains("spaces"), "{e}");
+        assert!(e.contains("my data") && e.contains("spaces"), "{e}");
         let none = SlurmOptions {
             shards: 0,
             ..options()
         };
-        assert!(slurm_scripts(Path::new("/bin/t"), Path::new("/d"), &none).is_err());
+        assert!(slurm_scripts(&binary, &root.join("d"), &none).is_err());
         assert_eq!(shell_quote("it's"), r"'it'\''s'");
     }
 }
