@@ -1,6 +1,7 @@
 //! Viewport frame time on the software GPU (lavapipe or llvmpipe: `WGPU_BACKEND=vulkan|gl`) at
-//! 1280 x 800 (20k, 100k and 1M points with 50 grasp glyphs; 1M while the camera moves, drawing
-//! the GUI's subsample), by both point methods in one run (`compute_splats`, the default, and
+//! 1280 x 800 (20k, 100k and 1M points with 50 grasp glyphs, each the Franka hand's shaded
+//! meshes; 1M while the camera moves, drawing the GUI's subsample), by the three point methods
+//! in one run (`cpu_splats`, the software default, `compute_splats`, the hardware default, and
 //! the baseline `points_then_fill`), and the time from opening an object to its first frame
 //! coloured by segment.
 //!
@@ -18,8 +19,9 @@ use nalgebra::{Isometry3, Vector3};
 use rand::{Rng as _, SeedableRng as _};
 use std::time::{Duration, Instant};
 use tagrasp::gui::glyphs::hand_glyph;
+use tagrasp_pipeline::hand::PandaHand;
 use tagrasp_render::viewport::{
-    LineSegment, PointMethod, ViewportFrame, ViewportRenderer, ViewportTarget,
+    LineSegment, PointMethod, ShadedTriangle, ViewportFrame, ViewportRenderer, ViewportTarget,
 };
 
 const WIDTH: u32 = 1280;
@@ -42,8 +44,16 @@ fn device() -> (wgpu::Device, wgpu::Queue, String) {
     (device, queue, format!("{} ({:?})", info.name, info.backend))
 }
 
+/// What the renderer draws: points, their colours, triangles and lines.
+type Scene = (
+    Vec<[f32; 3]>,
+    Vec<[u8; 4]>,
+    Vec<ShadedTriangle>,
+    Vec<LineSegment>,
+);
+
 /// A scene: `n` points on a mug-sized cylinder and `glyphs` hand glyphs around it.
-fn scene(n: usize, glyphs: usize) -> (Vec<[f32; 3]>, Vec<[u8; 4]>, Vec<LineSegment>) {
+fn scene(n: usize, glyphs: usize) -> Scene {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let points: Vec<[f32; 3]> = (0..n)
         .map(|_| {
@@ -61,16 +71,25 @@ fn scene(n: usize, glyphs: usize) -> (Vec<[f32; 3]>, Vec<[u8; 4]>, Vec<LineSegme
             }
         })
         .collect();
-    let mut lines = Vec::new();
+    let (mut triangles, mut lines) = (Vec::new(), Vec::new());
+    let hand = PandaHand::default();
     for i in 0..glyphs {
         let a = i as f32 / glyphs as f32 * std::f32::consts::TAU;
         let pose = Isometry3::new(
             Vector3::new(0.06 * a.cos(), 0.06 * a.sin(), 0.05),
             Vector3::new(0.0, std::f32::consts::FRAC_PI_2, a),
         );
-        hand_glyph(&pose, 0.04, 0.1034, [255, 215, 0, 255], 1.5, &mut lines);
+        hand_glyph(
+            &pose,
+            &hand,
+            0.04,
+            [255, 215, 0, 255],
+            1.5,
+            &mut triangles,
+            &mut lines,
+        );
     }
-    (points, colours, lines)
+    (points, colours, triangles, lines)
 }
 
 fn clip_from_world() -> [[f32; 4]; 4] {
@@ -137,7 +156,7 @@ fn frame_time(c: &mut Criterion) {
                 point_budget,
                 ..frame
             };
-            let (points, colours, lines) = scene(n, glyphs);
+            let (points, colours, triangles, lines) = scene(n, glyphs);
             let mut renderer = ViewportRenderer::with_method(
                 &device,
                 ViewportTarget {
@@ -149,6 +168,7 @@ fn frame_time(c: &mut Criterion) {
             );
             renderer.set_points(&device, &points, &colours).unwrap();
             renderer.set_lines(&device, &queue, &lines);
+            renderer.set_triangles(&device, &queue, &triangles);
             group.bench_function(format!("{method_name}/{name}"), |b| {
                 b.iter_custom(|iterations| {
                     let clock = Clock::start();

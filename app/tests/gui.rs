@@ -529,6 +529,8 @@ fn grasps_ranked_with_g_star_highlighted_snapshot() {
     let task = h.state().document.catalogue_tasks[0].clone();
     type_and_apply_task(&mut h, &task);
     assert!(h.state().document.ranking[0].score > 0.0);
+    // Fit frames the object with g*'s hand.
+    h.get_by_label("Fit").click();
     h.run_steps(3);
     h.snapshot_options("mug_grasps_ranked", &snapshot_options());
 }

@@ -175,16 +175,18 @@ fn the_in_window_picker_opens_an_archive_and_the_new_archive_clears_the_plan() {
     );
 }
 
-/// The object's points projected with the viewport's camera into its rectangle: all inside,
-/// and how much of the width or height the object spans (the larger share).
+/// The object's points and g*'s hand model projected with the viewport's camera into its
+/// rectangle: all inside, and how much of the width or height they span (the larger share).
 fn framed(app: &GuiApp) -> (bool, f32) {
     let rect = app.viewport_rect();
     let (w, h) = (rect.width(), rect.height());
     let clip = app.viewport.camera.clip_from_world(w / h);
     let object = app.document.object.as_ref().unwrap();
+    let hand = tagrasp::gui::scene::best_hand_points(&app.document);
+    assert!(!hand.is_empty(), "g* is ranked");
     let (mut lo, mut hi) = ((f32::MAX, f32::MAX), (f32::MIN, f32::MIN));
     let mut inside = true;
-    for p in &object.points {
+    for p in object.points.iter().chain(&hand) {
         match project(&clip, &Point3::from(p.coords), w, h) {
             Some((x, y, z)) => {
                 inside &= x >= 0.0 && x <= w && y >= 0.0 && y <= h && z > 0.0 && z < 1.0;
@@ -201,7 +203,7 @@ fn framed(app: &GuiApp) -> (bool, f32) {
 fn fit_frames_the_knife_from_every_principal_view() {
     let mut h = open("knife", Some("cut"));
     let (inside, fill) = framed(h.state());
-    assert!(inside, "the object opens framed");
+    assert!(inside, "the object and g* open framed");
     assert!(fill > 0.6, "and fills the view: {fill}");
     for (k, kind) in ViewKind::ALL.into_iter().enumerate() {
         // The keys 1-6 choose the views.
@@ -217,8 +219,11 @@ fn fit_frames_the_knife_from_every_principal_view() {
         );
         h.run_steps(2);
         let (inside, fill) = framed(h.state());
-        assert!(inside, "{kind}: the 217 mm knife is cut");
-        assert!(fill > 0.6, "{kind}: the knife fills {fill} of the view");
+        assert!(inside, "{kind}: the 217 mm knife or g*'s hand is cut");
+        assert!(
+            fill > 0.6,
+            "{kind}: the knife and g* fill {fill} of the view"
+        );
         // Orbit away and zoom in, then F frames it again.
         h.state_mut().viewport.camera.orbit(80.0, 40.0);
         h.state_mut().viewport.camera.distance_m *= 0.3;
@@ -229,6 +234,67 @@ fn fit_frames_the_knife_from_every_principal_view() {
         let (inside, fill) = framed(h.state());
         assert!(inside && fill > 0.6, "{kind}, then Fit: {inside} {fill}");
     }
+}
+
+/// Whether `p` is `colour` lit by some shade in [0.3, 1] (the headlight keeps at least 0.35).
+fn shade_of(p: [u8; 4], colour: [u8; 4]) -> Option<f32> {
+    let s = f32::from(p[0]) / f32::from(colour[0].max(1));
+    let near = (0..3).all(|k| (f32::from(p[k]) - f32::from(colour[k]) * s).abs() <= 3.0);
+    (near && (0.3..=1.01).contains(&s)).then_some(s)
+}
+
+#[test]
+fn g_star_is_drawn_as_the_shaded_franka_hand_where_its_pose_puts_it() {
+    let mut h = open("knife", Some("cut"));
+    h.render().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("viewport.png");
+    h.state_mut().save_viewport_png(&path).unwrap();
+    let image = image::open(&path).unwrap().to_rgba8();
+    let app = h.state();
+    let rect = app.viewport_rect();
+    let scale = image.width() as f32 / rect.width();
+    let clip = app
+        .viewport
+        .camera
+        .clip_from_world(rect.width() / rect.height());
+    // Where g*'s hand model projects (in image pixels).
+    let (mut lo, mut hi) = ((f32::MAX, f32::MAX), (f32::MIN, f32::MIN));
+    for p in tagrasp::gui::scene::best_hand_points(&app.document) {
+        let (x, y, _) = project(&clip, &p, rect.width(), rect.height()).unwrap();
+        lo = (lo.0.min(x * scale), lo.1.min(y * scale));
+        hi = (hi.0.max(x * scale), hi.1.max(y * scale));
+    }
+    let best = tagrasp::gui::palette::BEST_GRASP;
+    let mut shades = Vec::new();
+    let mut outside = 0;
+    let (mut drawn_lo, mut drawn_hi) = ((f32::MAX, f32::MAX), (f32::MIN, f32::MIN));
+    for (x, y, p) in image.enumerate_pixels() {
+        if let Some(s) = shade_of(p.0, best) {
+            shades.push((s * 50.0).round() as u32);
+            let (x, y) = (x as f32 + 0.5, y as f32 + 0.5);
+            if x < lo.0 - 2.0 || x > hi.0 + 2.0 || y < lo.1 - 2.0 || y > hi.1 + 2.0 {
+                outside += 1;
+            }
+            drawn_lo = (drawn_lo.0.min(x), drawn_lo.1.min(y));
+            drawn_hi = (drawn_hi.0.max(x), drawn_hi.1.max(y));
+        }
+    }
+    let share = shades.len() as f32 / (image.width() * image.height()) as f32;
+    assert!(share > 0.01, "g* covers {share} of the viewport");
+    assert_eq!(outside, 0, "g*'s pixels outside its hand's projection");
+    // Its faces take several shades: a lit model, not a flat silhouette.
+    shades.sort_unstable();
+    shades.dedup();
+    assert!(shades.len() >= 4, "{shades:?}");
+    // To scale: what is drawn spans most of the hand's projection (the knife or another hand
+    // may hide some of it).
+    let spans = [
+        (drawn_hi.0 - drawn_lo.0) / (hi.0 - lo.0),
+        (drawn_hi.1 - drawn_lo.1) / (hi.1 - lo.1),
+    ];
+    println!("g*: {share:.3} of the viewport, spanning {spans:?} of its projection");
+    assert!(spans.iter().all(|&s| s > 0.7), "{spans:?}");
 }
 
 fn snapshot_options() -> SnapshotOptions {

@@ -130,7 +130,7 @@ impl Default for PipelineConfig {
             score: ScoreConfig::default(),
             control_group: 3,
             seed: 0,
-            top_n_drawn: 10,
+            top_n_drawn: 3,
             plan: PlanConfig::default(),
             plan_tries: 10,
             ply_encoding: PlyEncoding::BinaryLittleEndian,

@@ -1,23 +1,29 @@
-//! Viewport renderer: paints point clouds, lines and grasp glyphs into a caller's render pass.
+//! Viewport renderer: paints point clouds, shaded triangles (the grasps' hand models), lines and
+//! glyphs into a caller's render pass.
 //!
-//! The scene (points with colours, line segments) is uploaded to the GPU when it changes, never
-//! per frame: [`ViewportRenderer::set_points`] once per object, [`ViewportRenderer::set_point_colours`]
-//! when the colouring changes, [`ViewportRenderer::set_lines`] when the glyphs change.
+//! The scene (points with colours, triangles, line segments) is uploaded to the GPU when it
+//! changes, never per frame: [`ViewportRenderer::set_points`] once per object,
+//! [`ViewportRenderer::set_point_colours`] when the colouring changes,
+//! [`ViewportRenderer::set_triangles`] and [`ViewportRenderer::set_lines`] when the glyphs change.
 //!
 //! Each frame [`ViewportRenderer::prepare`] draws the scene into the renderer's own offscreen
-//! colour image (recording into the caller's command encoder), every point as a disc of the point
-//! size that takes the nearest point, the lines (all in one instanced draw) with depth testing
-//! against the points and each other, in one of two ways ([`PointMethod`]):
+//! colour image (recording into the caller's command encoder): every point as a disc of the point
+//! size that takes the nearest point; every triangle flat-shaded by a headlight
+//! ([`ShadedTriangle`]); the lines (all in one instanced draw); all depth tested against each
+//! other. There are three ways ([`PointMethod`]):
 //!
+//! - [`PointMethod::CpuSplats`] (`cpu.rs`): the points, triangles and lines on the CPU, one
+//!   image uploaded.
 //! - [`PointMethod::ComputeSplats`] (where the device has compute shaders, `splat.rs`): a compute
-//!   pass writes each point's disc into a per-pixel key buffer with `atomicMax`, and one
-//!   fullscreen pass resolves the keys to colours and draws the lines. No primitive is
-//!   rasterised per point.
-//! - [`PointMethod::PointsThenFill`]: the lines and every point as a 1-pixel point with a depth
-//!   buffer, then a fullscreen fill pass (`shaders/viewport_fill.wgsl`) gives each pixel the
-//!   nearest point within the disc.
+//!   pass writes each point's disc into a per-pixel key buffer with `atomicMax`, a second writes
+//!   the winners' colours, and one render pass draws the triangles and lines over them
+//!   (`over_points.rs`). No primitive is rasterised per point.
+//! - [`PointMethod::PointsThenFill`]: the triangles, the lines and every point as a 1-pixel point
+//!   with a depth buffer, then a fullscreen fill pass (`shaders/viewport_fill.wgsl`) gives each
+//!   pixel the nearest point within the disc.
 //!
-//! Both give the same picture, up to the compute path's depth quantisation. On a software GPU a
+//! They give the same picture, up to the compute path's depth quantisation and the rasterisers'
+//! rules at triangle edges. On a software GPU a
 //! point primitive's setup, not its pixels, is what a small splat costs, which the compute path
 //! avoids. [`ViewportRenderer::paint`] copies the offscreen image into the caller's render pass,
 //! whose viewport must be the widget's rectangle.
@@ -31,13 +37,16 @@
 //! coordinates to wgpu clip space (depth in [0, 1]).
 
 mod cpu;
-mod lines;
+mod over_points;
 mod splat;
+mod triangles;
 
 use bytemuck::{Pod, Zeroable};
 use cpu::CpuSplats;
-use lines::LinesOverPoints;
+use over_points::OverPoints;
 use splat::{ComputeSplats, SplatScene, SplatTarget};
+pub use triangles::ShadedTriangle;
+use triangles::{TRIANGLES_WGSL, TriangleVertex, triangle_vertex_state, triangle_vertices};
 use wgpu::util::DeviceExt as _;
 
 /// The offscreen colour format; colours are written as given (display-encoded bytes).
@@ -50,18 +59,26 @@ const LINES_WGSL: &str = include_str!("../../shaders/viewport_lines.wgsl");
 const BLIT_WGSL: &str = include_str!("../../shaders/viewport_blit.wgsl");
 const FILL_WGSL: &str = include_str!("../../shaders/viewport_fill.wgsl");
 
-/// The WGSL modules of the viewport, by name (for validation tests); the resolve pass's module
-/// is `viewport_lines.wgsl` with `viewport_resolve.wgsl` appended.
+/// The module of the triangle and line pipelines: `viewport_lines.wgsl` (the frame uniform,
+/// the lines) with `viewport_triangles.wgsl` appended.
+fn scene_source() -> String {
+    format!("{LINES_WGSL}\n{TRIANGLES_WGSL}")
+}
+
+/// The WGSL modules of the viewport, by name (for validation tests), as the renderer builds them.
 pub fn shader_sources() -> [(&'static str, String); 6] {
     [
         ("viewport_points.wgsl", POINTS_WGSL.to_owned()),
-        ("viewport_lines.wgsl", LINES_WGSL.to_owned()),
+        (
+            "viewport_lines.wgsl + viewport_triangles.wgsl",
+            scene_source(),
+        ),
         ("viewport_blit.wgsl", BLIT_WGSL.to_owned()),
         ("viewport_fill.wgsl", FILL_WGSL.to_owned()),
         ("viewport_splat.wgsl", splat::splat_source().to_owned()),
         (
-            "viewport_lines.wgsl + viewport_resolve.wgsl",
-            lines::resolve_source(),
+            "viewport_lines.wgsl + viewport_triangles.wgsl + viewport_resolve.wgsl",
+            over_points::resolve_source(),
         ),
     ]
 }
@@ -96,10 +113,48 @@ fn line_vertex_state(module: &wgpu::ShaderModule) -> wgpu::VertexState<'_> {
     }
 }
 
+/// A vertex buffer that grows to the largest contents written to it (by powers of two).
+#[derive(Default)]
+struct GrowingBuffer {
+    buffer: Option<wgpu::Buffer>,
+    capacity: u64,
+}
+
+impl GrowingBuffer {
+    /// Writes `bytes` at the start, first replacing the buffer if it is too small.
+    fn write(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, label: &str, bytes: &[u8]) {
+        if bytes.is_empty() {
+            return;
+        }
+        if self.buffer.is_none() || self.capacity < bytes.len() as u64 {
+            let capacity = (bytes.len() as u64).next_power_of_two();
+            self.buffer = Some(device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: capacity,
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }));
+            self.capacity = capacity;
+        }
+        if let Some(buffer) = &self.buffer {
+            queue.write_buffer(buffer, 0, bytes);
+        }
+    }
+
+    /// The buffer and `count` if `count` is not 0.
+    fn drawn(&self, count: u32) -> Option<(&wgpu::Buffer, u32)> {
+        self.buffer
+            .as_ref()
+            .filter(|_| count > 0)
+            .map(|b| (b, count))
+    }
+}
+
 /// How the viewport draws its points (see the module documentation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PointMethod {
-    /// The points' discs splatted on the CPU and uploaded as an image; the lines on the GPU.
+    /// The points' discs splatted, the triangles and lines rasterised, on the CPU and uploaded
+    /// as an image.
     CpuSplats,
     /// Two compute passes write each point's disc into a key buffer and the winners' colours.
     ComputeSplats,
@@ -246,6 +301,7 @@ struct Offscreen {
 pub struct ViewportRenderer {
     point_pipeline: wgpu::RenderPipeline,
     line_pipeline: wgpu::RenderPipeline,
+    triangle_pipeline: wgpu::RenderPipeline,
     blit_pipeline: wgpu::RenderPipeline,
     fill_pipeline: wgpu::RenderPipeline,
     /// The fill for radius 1 (unrolled).
@@ -264,9 +320,11 @@ pub struct ViewportRenderer {
     /// The stored order: `order[slot]` is the index of the point stored at `slot`.
     order: Vec<u32>,
     points_drawn: u32,
-    lines: Option<wgpu::Buffer>,
-    line_capacity: u64,
+    lines: GrowingBuffer,
     line_count: u32,
+    /// Three [`TriangleVertex`] per triangle.
+    triangles: GrowingBuffer,
+    triangle_count: u32,
     offscreen: Option<Offscreen>,
     uploads: u64,
     /// The points' bounding box (min and max corners), while there are points.
@@ -275,8 +333,8 @@ pub struct ViewportRenderer {
     compute: Option<ComputeSplats>,
     /// The CPU-splat path, when it is the method.
     cpu: Option<CpuSplats>,
-    /// The lines over the compute splats.
-    lines_over_points: Option<LinesOverPoints>,
+    /// The triangles and lines over the compute splats.
+    over_points: Option<OverPoints>,
 }
 
 impl ViewportRenderer {
@@ -426,9 +484,9 @@ impl ViewportRenderer {
             label: Some("viewport_points.wgsl"),
             source: wgpu::ShaderSource::Wgsl(POINTS_WGSL.into()),
         });
-        let lines_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("viewport_lines.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(LINES_WGSL.into()),
+        let scene_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("viewport_lines.wgsl + viewport_triangles.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(scene_source().into()),
         });
         let blit_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("viewport_blit.wgsl"),
@@ -493,13 +551,29 @@ impl ViewportRenderer {
         let line_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
             label: Some("viewport lines"),
             layout: Some(&scene_layout),
-            vertex: line_vertex_state(&lines_module),
+            vertex: line_vertex_state(&scene_module),
             primitive: strip,
+            depth_stencil: depth.clone(),
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &scene_module,
+                entry_point: Some("fs_line"),
+                compilation_options: Default::default(),
+                targets: &OFFSCREEN_TARGETS,
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let triangle_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("viewport triangles"),
+            layout: Some(&scene_layout),
+            vertex: triangle_vertex_state(&scene_module),
+            primitive: wgpu::PrimitiveState::default(),
             depth_stencil: depth,
             multisample: wgpu::MultisampleState::default(),
             fragment: Some(wgpu::FragmentState {
-                module: &lines_module,
-                entry_point: Some("fs_line"),
+                module: &scene_module,
+                entry_point: Some("fs_triangle"),
                 compilation_options: Default::default(),
                 targets: &OFFSCREEN_TARGETS,
             }),
@@ -553,12 +627,13 @@ impl ViewportRenderer {
         });
         let compute = (method == PointMethod::ComputeSplats).then(|| ComputeSplats::new(device));
         let cpu = (method == PointMethod::CpuSplats).then(CpuSplats::default);
-        let lines_over_points = (method == PointMethod::ComputeSplats)
-            .then(|| LinesOverPoints::new(device, &frame_layout));
+        let over_points =
+            (method == PointMethod::ComputeSplats).then(|| OverPoints::new(device, &frame_layout));
         tracing::debug!(?target, ?method, "viewport renderer created");
         Self {
             point_pipeline,
             line_pipeline,
+            triangle_pipeline,
             blit_pipeline,
             fill_pipeline,
             fill_3x3_pipeline,
@@ -574,15 +649,16 @@ impl ViewportRenderer {
             point_count: 0,
             order: Vec::new(),
             points_drawn: 0,
-            lines: None,
-            line_capacity: 0,
+            lines: GrowingBuffer::default(),
             line_count: 0,
+            triangles: GrowingBuffer::default(),
+            triangle_count: 0,
             offscreen: None,
             uploads: 0,
             bounds: None,
             compute,
             cpu,
-            lines_over_points,
+            over_points,
         }
     }
 
@@ -690,24 +766,31 @@ impl ViewportRenderer {
             self.uploads += 1;
             return;
         }
-        if lines.is_empty() {
+        self.lines
+            .write(device, queue, "viewport lines", bytemuck::cast_slice(lines));
+        self.uploads += 1;
+    }
+
+    /// Replaces the shaded triangles (the grasps' hand models).
+    pub fn set_triangles(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        triangles: &[ShadedTriangle],
+    ) {
+        self.triangle_count = triangles.len() as u32;
+        self.uploads += 1;
+        if let Some(cpu) = &mut self.cpu {
+            cpu.set_triangles(triangles);
             return;
         }
-        let bytes: &[u8] = bytemuck::cast_slice(lines);
-        if self.lines.is_none() || self.line_capacity < bytes.len() as u64 {
-            let capacity = (bytes.len() as u64).next_power_of_two();
-            self.lines = Some(device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("viewport lines"),
-                size: capacity,
-                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            }));
-            self.line_capacity = capacity;
-        }
-        if let Some(buffer) = &self.lines {
-            queue.write_buffer(buffer, 0, bytes);
-        }
-        self.uploads += 1;
+        let vertices = triangle_vertices(triangles);
+        self.triangles.write(
+            device,
+            queue,
+            "viewport triangles",
+            bytemuck::cast_slice(&vertices),
+        );
     }
 
     /// Number of points uploaded.
@@ -726,7 +809,13 @@ impl ViewportRenderer {
         self.line_count
     }
 
-    /// How many times scene data has been sent to the GPU (points, colours or lines); a frame
+    /// Number of triangles uploaded.
+    pub fn triangle_count(&self) -> u32 {
+        self.triangle_count
+    }
+
+    /// How many times scene data has been sent to the GPU (points, colours, triangles or
+    /// lines); a frame
     /// without a scene change does not increase it.
     pub fn upload_count(&self) -> u64 {
         self.uploads
@@ -770,18 +859,15 @@ impl ViewportRenderer {
             cpu.record(queue, frame, drawn, &offscreen.filled);
             return;
         }
-        if let Some(lines) = &self.lines_over_points {
+        if let Some(over_points) = &self.over_points {
             let scene = SplatScene {
                 positions: self.positions.as_ref(),
                 colours: self.colours.as_ref(),
                 point_count: self.point_count,
                 drawn,
                 bounds: self.bounds,
-                lines: self
-                    .lines
-                    .as_ref()
-                    .filter(|_| self.line_count > 0)
-                    .map(|lines| (lines, self.line_count)),
+                triangles: self.triangles.drawn(3 * self.triangle_count),
+                lines: self.lines.drawn(self.line_count),
                 frame_bind_group: &self.frame_bind_group,
             };
             let target = SplatTarget {
@@ -790,7 +876,7 @@ impl ViewportRenderer {
                 depth: &offscreen.depth_view,
             };
             if let Some(compute) = &mut self.compute {
-                compute.record(device, queue, encoder, frame, &scene, &target, lines);
+                compute.record(device, queue, encoder, frame, &scene, &target, over_points);
             }
             return;
         }
@@ -819,11 +905,17 @@ impl ViewportRenderer {
                 ..Default::default()
             });
             pass.set_bind_group(0, &self.frame_bind_group, &[]);
-            if let (Some(lines), true) = (&self.lines, self.line_count > 0) {
+            if let Some((vertices, count)) = self.triangles.drawn(3 * self.triangle_count) {
+                pass.set_pipeline(&self.triangle_pipeline);
+                let used = u64::from(count) * size_of::<TriangleVertex>() as u64;
+                pass.set_vertex_buffer(0, vertices.slice(..used));
+                pass.draw(0..count, 0..1);
+            }
+            if let Some((lines, count)) = self.lines.drawn(self.line_count) {
                 pass.set_pipeline(&self.line_pipeline);
-                let used = u64::from(self.line_count) * size_of::<LineSegment>() as u64;
+                let used = u64::from(count) * size_of::<LineSegment>() as u64;
                 pass.set_vertex_buffer(0, lines.slice(..used));
-                pass.draw(0..4, 0..self.line_count);
+                pass.draw(0..4, 0..count);
             }
             if let (Some(positions), Some(colours), true) =
                 (&self.positions, &self.colours, drawn > 0)

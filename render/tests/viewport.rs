@@ -1,9 +1,11 @@
 //! The viewport's three point methods draw the same picture on the software GPU (lavapipe on
-//! Vulkan and llvmpipe on GL): the nearest point's disc at every pixel, lines hidden exactly
-//! where a point is nearer, the point budget honoured; and the picture changes with the scene.
+//! Vulkan and llvmpipe on GL): the nearest point's disc at every pixel, shaded triangles and
+//! lines hidden exactly where a point or a triangle is nearer, the point budget honoured; and
+//! the picture changes with the scene.
 
 use tagrasp_render::viewport::{
-    LineSegment, PointMethod, ViewportFrame, ViewportImage, ViewportRenderer, ViewportTarget,
+    LineSegment, PointMethod, ShadedTriangle, ViewportFrame, ViewportImage, ViewportRenderer,
+    ViewportTarget,
 };
 use tagrasp_render::{AdapterPreference, AdapterRequest, GpuContext, create_context};
 
@@ -75,6 +77,56 @@ fn lines() -> Vec<LineSegment> {
     ]
 }
 
+/// The centre of the box in front of the sphere ([`triangles`]).
+const BOX_CENTRE: [f32; 3] = [0.55, -0.45, 1.3];
+
+/// A magenta box in front of the sphere's lower right, turned so that its faces take different
+/// shades, and a cyan quad behind the sphere (z = -1.5, y from 0.55 to 0.85), wider than it on
+/// screen.
+fn triangles() -> Vec<ShadedTriangle> {
+    let (cy, sy) = (0.5f32.cos(), 0.5f32.sin());
+    let (cx, sx) = (0.4f32.cos(), 0.4f32.sin());
+    let corner = |i: usize| {
+        let h = |bit: usize| if i & bit != 0 { 0.15 } else { -0.15 };
+        let (x, y, z) = (h(1), h(2), h(4));
+        // About y, then about x.
+        let (x, z) = (cy * x + sy * z, -sy * x + cy * z);
+        let (y, z) = (cx * y - sx * z, sx * y + cx * z);
+        [BOX_CENTRE[0] + x, BOX_CENTRE[1] + y, BOX_CENTRE[2] + z]
+    };
+    let magenta = [220, 0, 220, 255];
+    let faces = [
+        [0, 2, 3, 1],
+        [4, 5, 7, 6],
+        [0, 1, 5, 4],
+        [2, 6, 7, 3],
+        [0, 4, 6, 2],
+        [1, 3, 7, 5],
+    ];
+    let mut out: Vec<ShadedTriangle> = faces
+        .iter()
+        .flat_map(|f| {
+            [[f[0], f[1], f[2]], [f[0], f[2], f[3]]].map(|t| ShadedTriangle {
+                vertices: t.map(corner),
+                colour: magenta,
+            })
+        })
+        .collect();
+    let quad = [
+        [-3.0, 0.55, -1.5],
+        [3.0, 0.55, -1.5],
+        [3.0, 0.85, -1.5],
+        [-3.0, 0.85, -1.5],
+    ];
+    for t in [[0, 1, 2], [0, 2, 3]] {
+        out.push(ShadedTriangle {
+            vertices: t.map(|k| quad[k]),
+            colour: [0, 220, 220, 255],
+        });
+    }
+    out
+}
+
 /// The pixel that holds the projection of `p`.
 fn pixel_of(p: [f32; 3]) -> (u32, u32) {
     let m = clip_from_world();
@@ -106,6 +158,8 @@ fn draw(
     assert_eq!(renderer.method(), method);
     renderer.set_points(device, &points.0, &points.1).unwrap();
     renderer.set_lines(device, queue, &lines());
+    renderer.set_triangles(device, queue, &triangles());
+    assert_eq!(renderer.triangle_count(), 14);
     let frame = ViewportFrame {
         clip_from_world: clip_from_world(),
         size_px: [WIDTH, HEIGHT],
@@ -170,6 +224,33 @@ fn methods_agree_on(backends: wgpu::Backends, others: &[PointMethod]) {
     );
     let (beside_x, _) = pixel_of([-2.5, 0.3, -1.5]);
     assert!(yellow(beside_x), "the line behind shows beside the sphere");
+    // The box in front hides the sphere behind it, shaded: its faces take more than one shade
+    // of magenta. The quad behind shows only beside the sphere.
+    let magenta = |p: [u8; 4]| p[0] > 70 && p[1] < 20 && p[2] > 70 && p[0].abs_diff(p[2]) < 3;
+    let (x, y) = pixel_of(BOX_CENTRE);
+    assert!(magenta(pixel(&cpu, x, y)), "{:?}", pixel(&cpu, x, y));
+    let mut shades: Vec<u8> = cpu
+        .rgba
+        .chunks_exact(4)
+        .map(|p| [p[0], p[1], p[2], p[3]])
+        .filter(|&p| magenta(p))
+        .map(|p| p[0])
+        .collect();
+    shades.sort_unstable();
+    shades.dedup();
+    assert!(shades.len() >= 2, "one shade on every face: {shades:?}");
+    let cyan = |p: [u8; 4]| p[0] < 20 && p[1] > 70 && p[2] > 70;
+    let (_, quad_y) = pixel_of([0.0, 0.7, -1.5]);
+    assert!(
+        !(WIDTH / 2 - 10..WIDTH / 2 + 10).any(|x| cyan(pixel(&cpu, x, quad_y))),
+        "the quad behind the sphere shows through it"
+    );
+    let (beside_x, _) = pixel_of([-2.5, 0.7, -1.5]);
+    assert!(
+        cyan(pixel(&cpu, beside_x, quad_y)),
+        "the quad behind shows beside the sphere: {:?}",
+        pixel(&cpu, beside_x, quad_y)
+    );
     for &method in others {
         let (other, _) = draw(&context, method, &points, 3.0, None);
         let share = share_differing(&cpu, &other);

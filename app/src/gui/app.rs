@@ -6,6 +6,7 @@ use super::edits::VocabEdit;
 use super::panels::file_picker::{FilePicker, PickPurpose};
 use super::pipeline_jobs::{self, BundledObject, JobOutput, Jobs, LoadedArchive, QdProgress};
 use super::project_file::{self, ProjectFile};
+use super::scene;
 use super::viewport::{Selection, ViewportState};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -156,6 +157,9 @@ pub struct GuiApp {
     pending_task: Option<String>,
     pending_archive: Option<PathBuf>,
     pending_fit: bool,
+    /// Fit again when the first ranking of a newly opened object arrives, so that g*'s hand is
+    /// framed with the object.
+    fit_when_ranked: bool,
     archive_generation: u64,
     /// Time from asking to open the object to the first frame that shows ranked grasps.
     pub open_to_ranked_frame: Option<Duration>,
@@ -207,6 +211,7 @@ impl GuiApp {
             pending_task: options.task.clone(),
             pending_archive: options.archive.clone(),
             pending_fit: false,
+            fit_when_ranked: false,
             archive_generation: 0,
             open_to_ranked_frame: None,
             file_picker: None,
@@ -427,7 +432,13 @@ impl GuiApp {
             self.viewport.focused_grasp = None;
         }
         match pipeline_jobs::rank(&self.document) {
-            Ok(ranking) => self.document.ranking = ranking,
+            Ok(ranking) => {
+                if self.fit_when_ranked && !ranking.is_empty() {
+                    self.fit_when_ranked = false;
+                    self.pending_fit = true;
+                }
+                self.document.ranking = ranking;
+            }
             Err(err) => {
                 self.document.ranking.clear();
                 self.error(format!("{err:#}"));
@@ -464,6 +475,7 @@ impl GuiApp {
                         archive.object
                     )),
                 }
+                self.fit_when_ranked = true;
                 self.set_archive(archive, Some(path));
                 true
             }
@@ -608,6 +620,7 @@ impl GuiApp {
                 doc.object = Some(object.clone());
                 self.viewport.set_object(&self.document);
                 self.pending_fit = true;
+                self.fit_when_ranked = true;
                 self.archive_generation += 1;
                 if let Some(loaded) = archive {
                     self.take_archive(*loaded);
@@ -983,7 +996,8 @@ impl GuiApp {
         }
     }
 
-    /// What Fit frames: the object's points, and the arm's bodies while a plan is shown.
+    /// What Fit frames: the object's points, g*'s hand, and the arm's bodies while a plan is
+    /// shown.
     fn framed_points(&self) -> Vec<nalgebra::Point3<f32>> {
         let mut points = self
             .document
@@ -991,6 +1005,7 @@ impl GuiApp {
             .as_ref()
             .map(|o| o.points.clone())
             .unwrap_or_default();
+        points.extend(scene::best_hand_points(&self.document));
         if let Some(plan) = &self.document.plan {
             use tagrasp_pipeline::plan::ShapeSpec;
             for (pose, shape) in pipeline_jobs::arm_shapes_at(plan, self.document.plan_time_s) {
@@ -1034,7 +1049,8 @@ impl GuiApp {
         }
     }
 
-    /// Frames the object (and the arm while a plan is shown) from the current direction.
+    /// Frames the object and g*'s hand (and the arm while a plan is shown) from the current
+    /// direction.
     pub fn fit_view(&mut self) {
         self.fit_view_with_aspect(self.viewport_aspect());
     }

@@ -12,7 +12,7 @@ use tagrasp_render::viewport::{ViewportFrame, ViewportImage, ViewportRenderer, V
 pub struct ViewportResources {
     /// The renderer.
     pub renderer: ViewportRenderer,
-    uploaded: Option<[u64; 3]>,
+    uploaded: Option<[u64; 4]>,
 }
 
 /// Installs the viewport renderer into `render_state` (once; again replaces it).
@@ -97,6 +97,7 @@ impl egui_wgpu::CallbackTrait for ViewportCallback {
             scene.positions_version,
             scene.colours_version,
             scene.lines_version,
+            scene.triangles_version,
         ];
         let previous = resources.uploaded;
         if previous.map(|p| p[0]) != Some(versions[0]) {
@@ -114,6 +115,11 @@ impl egui_wgpu::CallbackTrait for ViewportCallback {
         }
         if previous.map(|p| p[2]) != Some(versions[2]) {
             resources.renderer.set_lines(device, queue, &scene.lines);
+        }
+        if previous.map(|p| p[3]) != Some(versions[3]) {
+            resources
+                .renderer
+                .set_triangles(device, queue, &scene.triangles);
         }
         resources.uploaded = Some(versions);
         let ppp = screen_descriptor.pixels_per_point;

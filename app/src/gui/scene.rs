@@ -1,13 +1,14 @@
 //! What the viewport shows, as the renderer's plain slices: point colours for the chosen mode,
-//! the table plane, axes and grasp glyphs.
+//! the table plane, axes, the grasps' hand models and the arm.
 
 use super::document::Document;
 use super::glyphs::hand_glyph;
 use super::palette;
 use nalgebra::{Point3, Vector3};
 use std::sync::Arc;
+use tagrasp_pipeline::hand::PandaHand;
 use tagrasp_pipeline::plan::ShapeSpec;
-use tagrasp_render::viewport::LineSegment;
+use tagrasp_render::viewport::{LineSegment, ShadedTriangle};
 
 /// How points are coloured.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -44,7 +45,7 @@ impl Default for SceneStyle {
             colour_mode: ColourMode::Segment,
             emphasise_task_parts: true,
             point_size_pt: 3.0,
-            top_k: 10,
+            top_k: 3,
             show_table: true,
             show_axes: true,
         }
@@ -67,6 +68,10 @@ pub struct SceneData {
     pub lines: Arc<Vec<LineSegment>>,
     /// Version of `lines`.
     pub lines_version: u64,
+    /// Shaded triangles (the grasps' hand models).
+    pub triangles: Arc<Vec<ShadedTriangle>>,
+    /// Version of `triangles` (changes with `lines`: both are the glyphs).
+    pub triangles_version: u64,
 }
 
 /// Per-point weight in the grasp region: 1 on L_grasp, 0 elsewhere (all 0 without task parts).
@@ -175,14 +180,49 @@ pub fn table_and_axes(document: &Document, style: &SceneStyle, out: &mut Vec<Lin
     }
 }
 
-/// The glyphs of the top-K grasps (best drawn last so that it stays on top), g* highlighted and
-/// the focused grasp (if any) in white. Without a ranking, the first K grasps of the archive in
-/// archive order.
+/// The Panda hand with `archive`'s TCP offset.
+fn archive_hand(archive: &tagrasp_pipeline::archive::Archive) -> PandaHand {
+    PandaHand {
+        flange_to_tcp_m: archive.gripper.flange_to_tcp_m,
+        ..PandaHand::default()
+    }
+}
+
+/// The corners of g*'s glyph (its hand model and approach stub) in the object frame (none
+/// without a ranking), so that framing the object keeps the best grasp in view.
+pub fn best_hand_points(document: &Document) -> Vec<Point3<f32>> {
+    let (Some(archive), Some(best)) = (&document.archive, document.ranking.first()) else {
+        return Vec::new();
+    };
+    let Some(grasp) = archive.grasps.get(best.archive_index) else {
+        return Vec::new();
+    };
+    let (mut triangles, mut lines) = (Vec::new(), Vec::new());
+    hand_glyph(
+        &grasp.object_from_hand,
+        &archive_hand(archive),
+        grasp.width_m,
+        palette::BEST_GRASP,
+        1.0,
+        &mut triangles,
+        &mut lines,
+    );
+    let corners = triangles.iter().flat_map(|t| t.vertices);
+    corners
+        .chain(lines.iter().flat_map(|l| [l.a, l.b]))
+        .map(Point3::from)
+        .collect()
+}
+
+/// The hand models of the top-K grasps, each in its rank's colour, g* in its own and the
+/// focused grasp (if any) in white, with the archive's TCP offset. Without a ranking, the first
+/// K grasps of the archive in archive order.
 pub fn grasp_glyphs(
     document: &Document,
     style: &SceneStyle,
     focused: Option<usize>,
-    out: &mut Vec<LineSegment>,
+    triangles: &mut Vec<ShadedTriangle>,
+    lines: &mut Vec<LineSegment>,
 ) {
     let Some(archive) = &document.archive else {
         return;
@@ -194,7 +234,8 @@ pub fn grasp_glyphs(
     };
     let shown: Vec<usize> = order.into_iter().take(style.top_k).collect();
     let ranked = !document.ranking.is_empty();
-    for (rank, &index) in shown.iter().enumerate().rev() {
+    let hand = archive_hand(archive);
+    for (rank, &index) in shown.iter().enumerate() {
         let Some(grasp) = archive.grasps.get(index) else {
             continue;
         };
@@ -207,11 +248,12 @@ pub fn grasp_glyphs(
         };
         hand_glyph(
             &grasp.object_from_hand,
+            &hand,
             grasp.width_m,
-            archive.gripper.flange_to_tcp_m,
             colour,
             width_px,
-            out,
+            triangles,
+            lines,
         );
     }
 }

@@ -223,12 +223,20 @@ impl ViewportState {
             self.colours_dirty = false;
         }
         if self.lines_dirty {
-            let mut lines = Vec::new();
+            let (mut lines, mut triangles) = (Vec::new(), Vec::new());
             scene::table_and_axes(document, &self.style, &mut lines);
-            scene::grasp_glyphs(document, &self.style, self.focused_grasp, &mut lines);
+            scene::grasp_glyphs(
+                document,
+                &self.style,
+                self.focused_grasp,
+                &mut triangles,
+                &mut lines,
+            );
             scene::arm_glyphs(document, &mut lines);
             self.scene.lines = Arc::new(lines);
             self.scene.lines_version = self.version();
+            self.scene.triangles = Arc::new(triangles);
+            self.scene.triangles_version = self.scene.lines_version;
             self.lines_dirty = false;
         }
     }

@@ -2,20 +2,25 @@
 //! grasps drawn and labelled, a legend naming L_grasp, L_task, g* and the rank scale) and
 //! `summary.png` (the object, its parts and g* for the task side by side).
 //!
-//! Every colour comes from [`super::palette`], the palette the GUI uses. A picture is a canvas
-//! around the view's render, grown to hold every glyph with a margin, so nothing touches the
-//! border; a view that shows less than [`MIN_VIEW_SHARE`] of the largest view's projected area
-//! (a knife seen end on) is not drawn.
+//! Every colour comes from [`super::palette`], the palette the GUI uses. A grasp is drawn as the
+//! Franka hand's meshes ([`crate::hand::PandaHand::collision_meshes`]) to scale at its pose,
+//! flat-shaded by the view's direction, outlined, and hidden where the object is nearer (the
+//! view's depth image), as the GUI draws it. A picture is a canvas around the view's render,
+//! grown to hold every hand with a margin, so nothing touches the border; a view that shows less
+//! than [`MIN_VIEW_SHARE`] of the largest view's projected area (a knife seen end on) is not
+//! drawn.
 
 use super::draw::font;
 use super::palette::{self, BEST_GRASP};
+use crate::hand::PandaHand;
 use crate::score::Ranking;
 use crate::view::NO_POINT;
 use crate::{Archive, TaskParts, ViewImage, Vocabulary};
 use ab_glyph::{Font as _, PxScale, ScaleFont as _};
 use image::{Rgba, RgbaImage};
-use nalgebra::{Isometry3, Point3};
+use nalgebra::{Point3, Vector3};
 use std::path::{Path, PathBuf};
+use tagrasp_render::raster::ScreenTriangle;
 
 /// A view is drawn when its projected area is at least this share of the largest view's.
 pub const MIN_VIEW_SHARE: f32 = 0.25;
@@ -23,23 +28,14 @@ pub const MIN_VIEW_SHARE: f32 = 0.25;
 /// How many of the best grasps carry their rank as text ("g*", "2", "3", ...).
 pub const LABELLED_RANKS: usize = 3;
 
-/// Length of a Panda finger drawn in the grasp glyphs (m).
-const FINGER_LENGTH_M: f32 = 0.045;
+/// The share of a face's colour it keeps when seen edge-on (the viewport's headlight ambient).
+const AMBIENT: f32 = 0.35;
 
 /// How opaque the part colours are over the render.
 const PART_ALPHA: f32 = 0.65;
 
 /// Text colour.
 const INK: [u8; 3] = [20, 20, 24];
-
-/// A segment in the object frame.
-pub type Segment3 = (Point3<f32>, Point3<f32>);
-
-/// A segment in pixels.
-type Segment2 = ((f32, f32), (f32, f32));
-
-/// A glyph in pixels: its segments and where its label goes.
-type Glyph2 = (Vec<Segment2>, (f32, f32));
 
 /// A piece of text drawn on a picture, with its box (pixels: x, y, width, height).
 #[derive(Clone, Debug, PartialEq)]
@@ -88,27 +84,121 @@ pub fn views_worth_drawing(views: &[ViewImage]) -> Vec<&ViewImage> {
         .collect()
 }
 
-/// The segments of a Panda-hand glyph in the object frame (two fingers along the approach axis,
-/// the palm between them, the wrist back to the flange) and the flange's end, where its label
-/// goes.
-pub fn hand_glyph(
-    object_from_hand: &Isometry3<f32>,
-    width: f32,
-    flange_to_tcp: f32,
-) -> (Vec<Segment3>, Point3<f32>) {
-    let half = (width * 0.5).max(0.005);
-    let p = |y: f32, z: f32| object_from_hand * Point3::new(0.0, y, z);
-    let palm_z = -FINGER_LENGTH_M;
-    let flange_z = -flange_to_tcp.max(FINGER_LENGTH_M + 0.01);
-    (
-        vec![
-            (p(half, 0.0), p(half, palm_z)),
-            (p(-half, 0.0), p(-half, palm_z)),
-            (p(half, palm_z), p(-half, palm_z)),
-            (p(0.0, palm_z), p(0.0, flange_z)),
-        ],
-        p(0.0, flange_z),
-    )
+/// How far behind the housing a grasp's label stands on its approach axis (m).
+const LABEL_BEHIND_M: f32 = 0.04;
+
+/// A grasp's hand as a view sees it: each triangle's corners (pixels and depth in metres) with
+/// its shade, the back of the housing, and the point on the approach axis behind it where the
+/// label goes.
+struct HandPicture {
+    triangles: Vec<([[f32; 3]; 3], f32)>,
+    back: (f32, f32),
+    label_at: (f32, f32),
+}
+
+impl HandPicture {
+    /// The hand `hand` at the pose and opening of `grasp`, projected by `view`'s camera.
+    fn new(view: &ViewImage, hand: &PandaHand, grasp: &crate::archive::Grasp) -> Self {
+        let camera = &view.camera;
+        let meshes = hand.collision_meshes(grasp.width_m);
+        let back = meshes[0]
+            .vertices
+            .iter()
+            .map(|p| p.z)
+            .fold(0.0f32, f32::min);
+        let project = |p: &Point3<f32>| {
+            let q = camera.project(&(grasp.object_from_hand * p));
+            [q.x_px, q.y_px, q.depth_m]
+        };
+        let mut triangles = Vec::new();
+        for mesh in &meshes {
+            let corners: Vec<[f32; 3]> = mesh.vertices.iter().map(project).collect();
+            for t in &mesh.triangles {
+                let [a, b, c] = t.map(|k| mesh.vertices[k as usize]);
+                let normal: Vector3<f32> =
+                    camera.camera_from_object * (grasp.object_from_hand * (b - a).cross(&(c - a)));
+                let cosine = normal.z.abs() / normal.norm().max(1e-12);
+                triangles.push((
+                    t.map(|k| corners[k as usize]),
+                    AMBIENT + (1.0 - AMBIENT) * cosine,
+                ));
+            }
+        }
+        let [bx, by, _] = project(&Point3::new(0.0, 0.0, back));
+        let [x, y, _] = project(&Point3::new(0.0, 0.0, back - LABEL_BEHIND_M));
+        Self {
+            triangles,
+            back: (bx, by),
+            label_at: (x, y),
+        }
+    }
+
+    /// The smallest and largest pixel coordinates of its corners.
+    fn extent(&self) -> ((f32, f32), (f32, f32)) {
+        self.triangles.iter().flat_map(|(t, _)| t.iter()).fold(
+            ((f32::MAX, f32::MAX), (f32::MIN, f32::MIN)),
+            |(lo, hi), p| {
+                (
+                    (lo.0.min(p[0]), lo.1.min(p[1])),
+                    (hi.0.max(p[0]), hi.1.max(p[1])),
+                )
+            },
+        )
+    }
+}
+
+/// Draws `hands` (best first) into `img` with their colours, depth tested against each other and
+/// against `depth` (metres per canvas pixel, infinite where nothing is), each outlined in a darker
+/// shade; the picture is offset by `shift` pixels from the view's.
+fn draw_hands(
+    img: &mut RgbaImage,
+    depth: &mut [f32],
+    hands: &[(HandPicture, [u8; 3])],
+    shift: (f32, f32),
+) {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let mut owner: Vec<Option<usize>> = vec![None; w * h];
+    for (k, (hand, colour)) in hands.iter().enumerate() {
+        for (corners, shade) in &hand.triangles {
+            let Some(screen) = ScreenTriangle::new(
+                corners.map(|c| [c[0] + shift.0, c[1] + shift.1]),
+                corners.map(|c| c[2]),
+            ) else {
+                continue;
+            };
+            let shaded = colour.map(|c| (f32::from(c) * shade).round() as u8);
+            for y in screen.span(1, h) {
+                screen.cover_row(y, screen.span(0, w), |x, z| {
+                    let i = y * w + x;
+                    if z < depth[i] {
+                        depth[i] = z;
+                        owner[i] = Some(k);
+                        img.put_pixel(x as u32, y as u32, rgba(shaded));
+                    }
+                });
+            }
+        }
+    }
+    let edges: Vec<(usize, usize)> = (0..w * h)
+        .filter_map(|i| {
+            let k = owner[i]?;
+            let (x, y) = (i % w, i / w);
+            let differs = |j: usize| owner[j] != Some(k);
+            let edge = x == 0
+                || y == 0
+                || x + 1 == w
+                || y + 1 == h
+                || differs(i - 1)
+                || differs(i + 1)
+                || differs(i - w)
+                || differs(i + w);
+            edge.then_some((i, k))
+        })
+        .collect();
+    for (i, k) in edges {
+        let dark = hands[k].1.map(|c| (f32::from(c) * 0.3) as u8);
+        img.put_pixel((i % w) as u32, (i / w) as u32, rgba(dark));
+    }
 }
 
 fn rgba(c: [u8; 3]) -> Rgba<u8> {
@@ -287,25 +377,17 @@ fn grasp_canvas(view: &ViewImage, scene: &GraspScene<'_>, scale: f32) -> Figure 
     let bg = background(view);
     let base = parts_image(view, scene.vocabulary);
     let shown = scene.shown();
-    let project = |p: &Point3<f32>| {
-        let q = view.camera.project(p);
-        (q.x_px, q.y_px)
+    let hand = PandaHand {
+        flange_to_tcp_m: scene.archive.gripper.flange_to_tcp_m,
+        ..PandaHand::default()
     };
-    let glyphs: Vec<Glyph2> = shown
+    let pictures: Vec<(HandPicture, [u8; 3])> = shown
         .iter()
-        .map(|&i| {
-            let g = &scene.archive.grasps[i];
-            let (segments, flange) = hand_glyph(
-                &g.object_from_hand,
-                g.width_m,
-                scene.archive.gripper.flange_to_tcp_m,
-            );
+        .enumerate()
+        .map(|(rank, &i)| {
             (
-                segments
-                    .iter()
-                    .map(|(a, b)| (project(a), project(b)))
-                    .collect(),
-                project(&flange),
+                HandPicture::new(view, &hand, &scene.archive.grasps[i]),
+                palette::rank_colour(rank, shown.len()),
             )
         })
         .collect();
@@ -315,58 +397,60 @@ fn grasp_canvas(view: &ViewImage, scene: &GraspScene<'_>, scale: f32) -> Figure 
         (0.0f32, 0.0f32),
         (view.width() as f32, view.height() as f32),
     );
-    for (segments, flange) in &glyphs {
-        for &(a, b) in segments {
-            for p in [a, b] {
-                lo = (lo.0.min(p.0), lo.1.min(p.1));
-                hi = (hi.0.max(p.0), hi.1.max(p.1));
-            }
-        }
-        lo = (lo.0.min(flange.0 - tag_w), lo.1.min(flange.1 - tag_h));
+    for (picture, _) in &pictures {
+        let (p_lo, p_hi) = picture.extent();
+        let at = picture.label_at;
+        lo = (
+            lo.0.min(p_lo.0).min(at.0 - tag_w),
+            lo.1.min(p_lo.1).min(at.1 - tag_h),
+        );
         hi = (
-            hi.0.max(flange.0 + 2.0 * tag_w),
-            hi.1.max(flange.1 + 2.0 * tag_h),
+            hi.0.max(p_hi.0).max(at.0 + 2.0 * tag_w),
+            hi.1.max(p_hi.1).max(at.1 + 2.0 * tag_h),
         );
     }
     let margin = 12.0 * scale;
-    let (ox, oy) = (margin - lo.0, margin - lo.1);
+    let (ox, oy) = ((margin - lo.0).round(), (margin - lo.1).round());
     let (cw, ch) = (
         (hi.0 - lo.0 + 2.0 * margin).ceil() as u32,
         (hi.1 - lo.1 + 2.0 * margin).ceil() as u32,
     );
     let mut img = RgbaImage::from_pixel(cw, ch, rgba(bg));
-    image::imageops::overlay(&mut img, &base, ox.round() as i64, oy.round() as i64);
-    let shift = |p: (f32, f32)| (p.0 + ox, p.1 + oy);
-    let mut texts = Vec::new();
-    for (rank, (segments, _)) in glyphs.iter().enumerate().rev() {
-        let colour = palette::rank_colour(rank, shown.len());
-        let radius = if rank == 0 { 2.2 * scale } else { 1.0 * scale };
-        if rank == 0 {
-            for &(a, b) in segments {
-                line(
-                    &mut img,
-                    shift(a),
-                    shift(b),
-                    radius + 1.2 * scale,
-                    [0, 0, 0],
-                );
+    image::imageops::overlay(&mut img, &base, ox as i64, oy as i64);
+    let mut depth = vec![f32::INFINITY; (cw * ch) as usize];
+    for y in 0..view.height() {
+        for x in 0..view.width() {
+            let (cx, cy) = (i64::from(x) + ox as i64, i64::from(y) + oy as i64);
+            if cx >= 0 && cy >= 0 && cx < i64::from(cw) && cy < i64::from(ch) {
+                depth[(cy as u32 * cw + cx as u32) as usize] =
+                    view.depth[(y * view.width() + x) as usize];
             }
         }
-        for &(a, b) in segments {
-            line(&mut img, shift(a), shift(b), radius, colour);
-        }
-        let g = &scene.archive.grasps[shown[rank]];
-        let (cx, cy) = shift(project(&g.contact));
+    }
+    draw_hands(&mut img, &mut depth, &pictures, (ox, oy));
+    let shift = |p: (f32, f32)| (p.0 + ox, p.1 + oy);
+    let mut texts = Vec::new();
+    for (rank, &index) in shown.iter().enumerate().rev() {
+        let colour = palette::rank_colour(rank, shown.len());
+        let radius = if rank == 0 { 2.2 * scale } else { 1.0 * scale };
+        let g = &scene.archive.grasps[index];
+        let q = view.camera.project(&g.contact);
+        let (cx, cy) = shift((q.x_px, q.y_px));
         disc(&mut img, cx, cy, radius + 2.0 * scale, [0, 0, 0]);
         disc(&mut img, cx, cy, radius + 1.0 * scale, colour);
     }
-    for (rank, (_, flange)) in glyphs.iter().enumerate().take(LABELLED_RANKS) {
+    for (picture, colour) in pictures.iter().take(LABELLED_RANKS).rev() {
+        let (a, b) = (shift(picture.back), shift(picture.label_at));
+        line(&mut img, a, b, 1.6 * scale, [0, 0, 0]);
+        line(&mut img, a, b, 0.8 * scale, *colour);
+    }
+    for (rank, (picture, _)) in pictures.iter().enumerate().take(LABELLED_RANKS) {
         let name = if rank == 0 {
             "g*".to_owned()
         } else {
             (rank + 1).to_string()
         };
-        let (fx, fy) = shift(*flange);
+        let (fx, fy) = shift(picture.label_at);
         let colour = palette::rank_colour(rank, shown.len());
         texts.push(tag(&mut img, &name, fx + 2.0, fy + 2.0, size, colour, INK));
     }
@@ -691,7 +775,7 @@ mod tests {
     use super::*;
     use crate::score::{ScoreConfig, score_archive};
     use crate::{Object, OrthoCamera};
-    use nalgebra::Vector3;
+    use nalgebra::{Isometry3, Vector3};
 
     /// A rod along x (handle x < 0.1, head beyond), three grasps, and a front view whose point
     /// ids cover the rod.
@@ -747,6 +831,18 @@ mod tests {
         })
     }
 
+    /// The shades (in 1/50 steps) of `colour` lit by the headlight, pixel by pixel.
+    fn shades_of(img: &RgbaImage, colour: [u8; 3]) -> Vec<u32> {
+        img.pixels()
+            .filter_map(|p| {
+                let s = f32::from(p.0[0]) / f32::from(colour[0].max(1));
+                let near =
+                    (0..3).all(|k| (f32::from(p.0[k]) - f32::from(colour[k]) * s).abs() <= 2.0);
+                (near && (AMBIENT - 0.01..=1.0).contains(&s)).then(|| (s * 50.0).round() as u32)
+            })
+            .collect()
+    }
+
     fn border_is_background(figure: &Figure, band: u32) -> bool {
         let img = &figure.image;
         let (w, h) = img.dimensions();
@@ -783,6 +879,30 @@ mod tests {
         }
         // g* is drawn in its colour and labelled; the second grasp on the handle is labelled 2.
         assert!(has_colour(&figure.image, BEST_GRASP, 0.0));
+        // g* is the shaded Franka hand: many pixels, several shades, a dark outline.
+        let mut shades = shades_of(&figure.image, BEST_GRASP);
+        let drawn = shades.len();
+        assert!(drawn > 400, "{drawn} pixels of g*");
+        shades.sort_unstable();
+        shades.dedup();
+        assert!(shades.len() >= 3, "{shades:?}");
+        assert!(has_colour(
+            &figure.image,
+            BEST_GRASP.map(|c| (f32::from(c) * 0.3) as u8),
+            0.0
+        ));
+        // Where the rod is nearer than the hand, it hides the hand.
+        let mut near_rod = view.clone();
+        for (d, id) in near_rod.depth.iter_mut().zip(&near_rod.point_id) {
+            if *id != NO_POINT {
+                *d = 0.5;
+            }
+        }
+        let hidden = shades_of(&draw_grasp_view(&near_rod, &scene).image, BEST_GRASP).len();
+        assert!(
+            hidden < drawn,
+            "{hidden} of {drawn} pixels of g* with the rod in front"
+        );
         let g = figure.text_rect("g*").expect("g* is labelled");
         let (w, h) = figure.image.dimensions();
         assert!(g[0] >= 0.0 && g[1] >= 0.0 && g[0] + g[2] <= w as f32 && g[1] + g[3] <= h as f32);

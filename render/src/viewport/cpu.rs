@@ -6,16 +6,21 @@
 //! The same picture as the GPU methods draw, by the same rules: each drawn point is projected
 //! into the pixel that holds it, its disc of the point size keeps, per pixel, the nearest point
 //! (a key of depth, then slot), and the winner's colour is written darker towards its disc's
-//! rim; each line segment is the screen-space quad of `shaders/viewport_lines.wgsl` (the segment
-//! widened by half its width, no caps), filled where a pixel centre lies inside it, at the depth
-//! interpolated along it, unless a point or an earlier line is nearer. Depths are exact NDC
-//! depths. The finished image is uploaded into the offscreen colour image.
+//! rim; each triangle is filled where a pixel centre lies inside it (edges included), at the
+//! depth interpolated over it, in its colour times the headlight shade of
+//! `shaders/viewport_triangles.wgsl`, unless a point or an earlier triangle is nearer; each line
+//! segment is the screen-space quad of `shaders/viewport_lines.wgsl` (the segment widened by
+//! half its width, no caps), filled where a pixel centre lies inside it, at the depth
+//! interpolated along it, unless a point, a triangle or an earlier line is nearer. Depths are
+//! exact NDC depths. The finished image is uploaded into the offscreen colour image.
 //!
-//! Invariant: the work is per point, per line pixel and one pass over the image; the buffers
-//! are reused between frames of one size.
+//! Invariant: the work is per point, per triangle or line pixel and one pass over the image; the
+//! buffers are reused between frames of one size.
 
-use super::lines::NO_POINT_DEPTH;
-use super::{LineSegment, ViewportFrame};
+use super::over_points::NO_POINT_DEPTH;
+use super::triangles::headlight_shade;
+use super::{LineSegment, ShadedTriangle, ViewportFrame};
+use crate::raster::ScreenTriangle;
 use rayon::prelude::*;
 
 /// A pixel no point covers.
@@ -36,8 +41,8 @@ pub(crate) struct CpuFrame {
     pub line_scale: f32,
 }
 
-/// The splatted image: RGBA8 and NDC depth ([`NO_POINT_DEPTH`] where no point won), row-major
-/// from the top-left pixel.
+/// The splatted image: RGBA8 and NDC depth of the nearest point or triangle ([`NO_POINT_DEPTH`]
+/// where there is none), row-major from the top-left pixel.
 #[derive(Default)]
 pub(crate) struct CpuImage {
     pub rgba: Vec<[u8; 4]>,
@@ -145,6 +150,71 @@ impl CpuImage {
     }
 }
 
+/// A triangle on screen (pixels, NDC depths) with its shaded colour and the image rows and
+/// columns it can cover.
+struct ShadedScreenTriangle {
+    screen: ScreenTriangle,
+    colour: [u8; 4],
+    rows: std::ops::Range<usize>,
+    columns: std::ops::Range<usize>,
+}
+
+impl ShadedScreenTriangle {
+    /// `triangle` on screen for `frame`; `None` when a corner is behind the camera or it has no
+    /// area.
+    fn new(triangle: &ShadedTriangle, frame: &CpuFrame) -> Option<Self> {
+        let m = &frame.clip_from_world;
+        let size = [frame.size[0] as f32, frame.size[1] as f32];
+        let mut corners = [[0.0; 2]; 3];
+        let mut depth = [0.0; 3];
+        for (k, p) in triangle.vertices.iter().enumerate() {
+            let clip =
+                [0, 1, 2, 3].map(|r| m[0][r] * p[0] + m[1][r] * p[1] + m[2][r] * p[2] + m[3][r]);
+            if clip[3] <= 1e-6 {
+                return None;
+            }
+            corners[k] = [
+                (clip[0] / clip[3] * 0.5 + 0.5) * size[0],
+                (0.5 - clip[1] / clip[3] * 0.5) * size[1],
+            ];
+            depth[k] = clip[2] / clip[3];
+        }
+        let screen = ScreenTriangle::new(corners, depth)?;
+        let shade = headlight_shade(m, triangle.normal(), triangle.vertices[0]);
+        let [r, g, b, _] = triangle.colour;
+        let shaded = |c: u8| (f32::from(c) * shade).round().clamp(0.0, 255.0) as u8;
+        Some(Self {
+            screen,
+            colour: [shaded(r), shaded(g), shaded(b), 255],
+            rows: screen.span(1, frame.size[1] as usize),
+            columns: screen.span(0, frame.size[0] as usize),
+        })
+    }
+
+    /// Fills its pixels in `rows` of `band` where it is nearer than what the band's depth holds
+    /// (points and earlier triangles), and records its depth there.
+    fn fill(&self, band: &mut TriangleBand<'_>, rows: std::ops::Range<usize>) {
+        for y in rows {
+            let row = (y - band.first_row) * band.width;
+            self.screen.cover_row(y, self.columns.clone(), |x, z| {
+                let index = row + x;
+                if (0.0..=1.0).contains(&z) && z <= band.depth[index] {
+                    band.depth[index] = z;
+                    band.rgba[index] = self.colour;
+                }
+            });
+        }
+    }
+}
+
+/// Consecutive rows of the image, drawn by one thread: the triangles' view of it.
+struct TriangleBand<'a> {
+    first_row: usize,
+    width: usize,
+    rgba: &'a mut [[u8; 4]],
+    depth: &'a mut [f32],
+}
+
 /// A line segment on screen: its ends in pixels (y down) and NDC depths.
 struct ScreenSegment {
     a: [f32; 2],
@@ -223,8 +293,8 @@ impl Quad {
     }
 
     /// Fills the quad's pixels in `rows` of a band of the image that starts at row `first_row`
-    /// (`rgba`, `point_depth` and `line_depth` are the band's rows), unless a point or an earlier
-    /// line is nearer.
+    /// (`rgba`, `point_depth` and `line_depth` are the band's rows), unless a point, a triangle
+    /// or an earlier line is nearer.
     fn fill(&self, band: &mut Band<'_>, rows: std::ops::Range<usize>) {
         let width = band.width;
         for y in rows {
@@ -291,8 +361,44 @@ fn band_rows(height: usize) -> usize {
 }
 
 impl CpuImage {
-    /// Draws `lines` over the splatted points (after [`Self::draw`] for the same frame), the
-    /// image's bands in parallel, each band's segments in their order.
+    /// Draws `triangles` over the splatted points (after [`Self::draw`] for the same frame), the
+    /// image's bands in parallel, each band's triangles in their order.
+    pub(crate) fn draw_triangles(&mut self, triangles: &[ShadedTriangle], frame: &CpuFrame) {
+        let [width, height] = frame.size.map(|s| s as usize);
+        let screen: Vec<ShadedScreenTriangle> = triangles
+            .iter()
+            .filter_map(|t| ShadedScreenTriangle::new(t, frame))
+            .filter(|t| !t.rows.is_empty() && !t.columns.is_empty())
+            .collect();
+        if screen.is_empty() || width == 0 {
+            return;
+        }
+        let rows = band_rows(height);
+        self.rgba
+            .par_chunks_mut(rows * width)
+            .zip(self.depth.par_chunks_mut(rows * width))
+            .enumerate()
+            .for_each(|(index, (rgba, depth))| {
+                let first_row = index * rows;
+                let end_row = first_row + rgba.len() / width;
+                let mut band = TriangleBand {
+                    first_row,
+                    width,
+                    rgba,
+                    depth,
+                };
+                for triangle in &screen {
+                    let rows = triangle.rows.start.max(first_row)..triangle.rows.end.min(end_row);
+                    if !rows.is_empty() {
+                        triangle.fill(&mut band, rows);
+                    }
+                }
+            });
+    }
+
+    /// Draws `lines` over the splatted points and the triangles (after [`Self::draw`] and
+    /// [`Self::draw_triangles`] for the same frame), the image's bands in parallel, each band's
+    /// segments in their order.
     pub(crate) fn draw_lines(&mut self, lines: &[LineSegment], frame: &CpuFrame) {
         let [width, height] = frame.size.map(|s| s as usize);
         self.line_depth.clear();
@@ -327,11 +433,13 @@ impl CpuImage {
     }
 }
 
-/// The CPU path: the points in their stored order, the lines, and the image of the last size.
+/// The CPU path: the points in their stored order, the triangles, the lines, and the image of
+/// the last size.
 #[derive(Default)]
 pub(crate) struct CpuSplats {
     positions: Vec<[f32; 3]>,
     colours: Vec<[u8; 4]>,
+    triangles: Vec<ShadedTriangle>,
     lines: Vec<LineSegment>,
     image: CpuImage,
 }
@@ -348,12 +456,17 @@ impl CpuSplats {
         self.colours = colours;
     }
 
+    /// Replaces the triangles.
+    pub(crate) fn set_triangles(&mut self, triangles: &[ShadedTriangle]) {
+        self.triangles = triangles.to_vec();
+    }
+
     /// Replaces the line segments.
     pub(crate) fn set_lines(&mut self, lines: &[LineSegment]) {
         self.lines = lines.to_vec();
     }
 
-    /// Draws the frame's first `drawn` points and the lines and uploads the image into
+    /// Draws the frame's first `drawn` points, the triangles and the lines and uploads the image into
     /// `colour`, the offscreen colour image of `frame.size_px`.
     pub(crate) fn record(
         &mut self,
@@ -375,6 +488,7 @@ impl CpuSplats {
         };
         self.image
             .draw(&self.positions[..drawn], &self.colours[..drawn], &cpu_frame);
+        self.image.draw_triangles(&self.triangles, &cpu_frame);
         self.image.draw_lines(&self.lines, &cpu_frame);
         queue.write_texture(
             colour.as_image_copy(),
@@ -395,6 +509,7 @@ impl CpuSplats {
 
 #[cfg(test)]
 mod tests {
+    use super::super::triangles::AMBIENT;
     use super::*;
 
     const IDENTITY: [[f32; 4]; 4] = [
@@ -477,6 +592,76 @@ mod tests {
             .collect();
         assert_eq!(green, expected);
         assert_eq!(image.rgba[4 * 8 + 3], [200, 0, 0, 255]);
+    }
+
+    #[test]
+    fn a_triangle_covers_the_pixel_centres_inside_it_unless_a_point_is_nearer() {
+        // Facing the (orthographic, identity) camera: lit head-on, so its colour is unshaded.
+        // Corners at pixels (0, 0), (8, 0) and (0, 8): the centres with x + y + 1 <= 8.
+        let triangle = |depth: f32, colour| ShadedTriangle {
+            vertices: [[-1.0, 1.0, depth], [1.0, 1.0, depth], [-1.0, -1.0, depth]],
+            colour,
+        };
+        let mut image = CpuImage::default();
+        image.draw(&[[0.1, 0.6, 0.25]], &[[200, 0, 0, 255]], &frame(0));
+        image.draw_triangles(
+            &[
+                triangle(0.5, [0, 250, 0, 255]),
+                triangle(0.75, [0, 0, 250, 255]),
+            ],
+            &frame(0),
+        );
+        let green: Vec<(usize, usize)> = (0..64)
+            .filter(|i| image.rgba[*i] == [0, 250, 0, 255])
+            .map(|i| (i % 8, i / 8))
+            .collect();
+        let expected: Vec<(usize, usize)> = (0..8)
+            .flat_map(|y| (0..8).map(move |x| (x, y)))
+            .filter(|&(x, y)| x + y < 8 && (x, y) != (4, 1))
+            .collect();
+        assert_eq!(green, expected);
+        // The nearer point at (4, 1) stays; the farther triangle shows nowhere.
+        assert_eq!(image.rgba[8 + 4], [200, 0, 0, 255]);
+        assert!(image.rgba.iter().all(|&c| c != [0, 0, 250, 255]));
+        assert_eq!(image.depth[7 * 8], 0.5);
+        // A line behind the triangle is hidden by it, one beside it is not.
+        image.draw_lines(
+            &[LineSegment {
+                a: [-1.0, -0.75, 0.6],
+                b: [1.0, -0.75, 0.6],
+                colour: [255, 255, 0, 255],
+                width_px: 1.0,
+            }],
+            &frame(0),
+        );
+        let yellow: Vec<usize> = (0..8)
+            .filter(|x| image.rgba[7 * 8 + x] == [255, 255, 0, 255])
+            .collect();
+        assert_eq!(yellow, (1..8).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_tilted_triangle_is_shaded_by_the_cosine_to_the_camera_ray() {
+        // Its normal (0, 1.5, -2) makes cos = 0.8 with the identity camera's ray (0, 0, 1).
+        let triangle = ShadedTriangle {
+            vertices: [[-1.0, 0.5, 0.9], [1.0, 0.5, 0.9], [-1.0, -0.5, 0.15]],
+            colour: [200, 100, 0, 255],
+        };
+        let mut image = CpuImage::default();
+        image.draw(&[], &[], &frame(0));
+        image.draw_triangles(&[triangle], &frame(0));
+        let shade = AMBIENT + (1.0 - AMBIENT) * 0.8;
+        let lit = image.rgba[3 * 8];
+        assert_eq!(
+            lit,
+            [
+                (200.0 * shade).round() as u8,
+                (100.0 * shade).round() as u8,
+                0,
+                255
+            ]
+        );
+        assert_eq!(image.rgba[0], [10, 20, 30, 255], "row 0 is outside it");
     }
 
     #[test]

@@ -3,17 +3,17 @@
 //! Per frame: a clear pass sets the offscreen colour to the background and the point-depth image
 //! to "no point"; `cs_splat` (`shaders/viewport_splat.wgsl`) writes every drawn point's disc into
 //! a per-pixel key buffer with `atomicMax`, `cs_shade` lets the point that won each pixel write
-//! its shaded colour and depth there, and a render pass draws the line segments over them
+//! its shaded colour and depth there, and a render pass draws the triangles and line segments over them
 //! (`shaders/viewport_resolve.wgsl`), into the offscreen image that
 //! [`super::ViewportRenderer::paint`] copies. A key is the point's depth, quantised over the
 //! scene's depth range, above its slot ([`index_bits`]); so a pixel keeps the nearest point, as
 //! one depth test would, ties (within the quantisation) going to the smaller slot.
 //!
 //! Invariants: both compute passes project a point with the same function, so `cs_shade` finds
-//! exactly the pixels `cs_splat` wrote; the work is per point and per line fragment, never a
+//! exactly the pixels `cs_splat` wrote; the work is per point and per triangle or line fragment, never a
 //! shader invocation per pixel (a software GPU's cost is there).
 
-use super::lines::{LinesOverPoints, NO_POINT_DEPTH, POINT_DEPTH_FORMAT, PointDepth};
+use super::over_points::{Drawn, NO_POINT_DEPTH, OverPoints, POINT_DEPTH_FORMAT, PointDepth};
 use super::{OFFSCREEN_FORMAT, ViewportFrame};
 use bytemuck::{Pod, Zeroable};
 
@@ -97,11 +97,14 @@ pub(crate) struct SplatScene<'a> {
     pub point_count: u32,
     pub drawn: u32,
     pub bounds: Option<[[f32; 3]; 2]>,
-    pub lines: Option<(&'a wgpu::Buffer, u32)>,
+    /// The triangles' vertex buffer and vertex count, if there are any.
+    pub triangles: Drawn<'a>,
+    /// The lines' instance buffer and count, if there are any.
+    pub lines: Drawn<'a>,
     pub frame_bind_group: &'a wgpu::BindGroup,
 }
 
-/// Where a frame is drawn: the offscreen colour image and the lines' depth buffer.
+/// Where a frame is drawn: the offscreen colour image and the depth buffer of the triangles and lines.
 pub(crate) struct SplatTarget<'a> {
     pub size: [u32; 2],
     pub colour: &'a wgpu::TextureView,
@@ -214,7 +217,7 @@ impl ComputeSplats {
 
     fn sized_targets(
         device: &wgpu::Device,
-        lines: &LinesOverPoints,
+        over_points: &OverPoints,
         size: [u32; 2],
     ) -> SizedTargets {
         let keys = device.create_buffer(&wgpu::BufferDescriptor {
@@ -223,7 +226,7 @@ impl ComputeSplats {
             usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let point_depth = lines.point_depth(
+        let point_depth = over_points.point_depth(
             device,
             size,
             wgpu::TextureUsages::STORAGE_BINDING | wgpu::TextureUsages::RENDER_ATTACHMENT,
@@ -232,7 +235,7 @@ impl ComputeSplats {
     }
 
     /// Records this frame: clears, splats and shades the drawn points into `target.colour` and
-    /// draws the lines over them.
+    /// draws the triangles and lines over them.
     pub(crate) fn record(
         &mut self,
         device: &wgpu::Device,
@@ -241,11 +244,11 @@ impl ComputeSplats {
         frame: &ViewportFrame,
         scene: &SplatScene<'_>,
         target: &SplatTarget<'_>,
-        lines: &LinesOverPoints,
+        over_points: &OverPoints,
     ) {
         let size = target.size;
         if self.sized.as_ref().map(|s| s.point_depth.size) != Some(size) {
-            self.sized = Some(Self::sized_targets(device, lines, size));
+            self.sized = Some(Self::sized_targets(device, over_points, size));
             self.splat_group = None;
         }
         let Some(sized) = &self.sized else {
@@ -332,16 +335,15 @@ impl ComputeSplats {
             pass.set_pipeline(&self.shade_pipeline);
             pass.dispatch_workgroups(groups, 1, 1);
         }
-        if let Some(segments) = scene.lines {
-            lines.draw(
-                encoder,
-                scene.frame_bind_group,
-                &sized.point_depth,
-                target.colour,
-                target.depth,
-                segments,
-            );
-        }
+        over_points.draw(
+            encoder,
+            scene.frame_bind_group,
+            &sized.point_depth,
+            target.colour,
+            target.depth,
+            scene.triangles,
+            scene.lines,
+        );
     }
 }
 
