@@ -1,6 +1,6 @@
 //! Viewport frame time on the software GPU (lavapipe or llvmpipe: `WGPU_BACKEND=vulkan|gl`) at
 //! 1280 x 800 (20k, 100k and 1M points with 50 grasp glyphs, each the Franka hand's shaded
-//! meshes; 1M while the camera moves, drawing the GUI's subsample), by the three point methods
+//! meshes, and 100k with the GUI's default 3; 1M while the camera moves, drawing the GUI's subsample), by the three point methods
 //! in one run (`cpu_splats`, the software default, `compute_splats`, the hardware default, and
 //! the baseline `points_then_fill`), and the time from opening an object to its first frame
 //! coloured by segment.
@@ -143,6 +143,7 @@ fn frame_time(c: &mut Criterion) {
             ("glyphs_50", 0, 50, None),
             ("points_100k", 100_000, 0, None),
             ("points_20k_glyphs_50", 20_000, 50, None),
+            ("points_100k_glyphs_3", 100_000, 3, None),
             ("points_100k_glyphs_50", 100_000, 50, None),
             ("points_1m_glyphs_50", 1_000_000, 50, None),
             (

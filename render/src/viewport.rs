@@ -95,6 +95,18 @@ const OFFSCREEN_TARGETS: [Option<wgpu::ColorTargetState>; 1] = [Some(wgpu::Color
     write_mask: wgpu::ColorWrites::ALL,
 })];
 
+/// How triangles are assembled: lists, counter-clockwise in front, backs culled
+/// ([`ShadedTriangle`]).
+const TRIANGLE_PRIMITIVE: wgpu::PrimitiveState = wgpu::PrimitiveState {
+    topology: wgpu::PrimitiveTopology::TriangleList,
+    strip_index_format: None,
+    front_face: wgpu::FrontFace::Ccw,
+    cull_mode: Some(wgpu::Face::Back),
+    unclipped_depth: false,
+    polygon_mode: wgpu::PolygonMode::Fill,
+    conservative: false,
+};
+
 /// The instance buffer of `vs_line`: one [`LineSegment`] per instance.
 const LINE_BUFFERS: [Option<wgpu::VertexBufferLayout<'static>>; 1] =
     [Some(wgpu::VertexBufferLayout {
@@ -568,7 +580,7 @@ impl ViewportRenderer {
             label: Some("viewport triangles"),
             layout: Some(&scene_layout),
             vertex: triangle_vertex_state(&scene_module),
-            primitive: wgpu::PrimitiveState::default(),
+            primitive: TRIANGLE_PRIMITIVE,
             depth_stencil: depth,
             multisample: wgpu::MultisampleState::default(),
             fragment: Some(wgpu::FragmentState {

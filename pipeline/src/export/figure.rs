@@ -163,7 +163,8 @@ fn draw_hands(
             let Some(screen) = ScreenTriangle::new(
                 corners.map(|c| [c[0] + shift.0, c[1] + shift.1]),
                 corners.map(|c| c[2]),
-            ) else {
+            )
+            .filter(ScreenTriangle::is_front_facing) else {
                 continue;
             };
             let shaded = colour.map(|c| (f32::from(c) * shade).round() as u8);

@@ -160,8 +160,8 @@ struct ShadedScreenTriangle {
 }
 
 impl ShadedScreenTriangle {
-    /// `triangle` on screen for `frame`; `None` when a corner is behind the camera or it has no
-    /// area.
+    /// `triangle` on screen for `frame`; `None` when a corner is behind the camera, it has no
+    /// area, or it shows its back.
     fn new(triangle: &ShadedTriangle, frame: &CpuFrame) -> Option<Self> {
         let m = &frame.clip_from_world;
         let size = [frame.size[0] as f32, frame.size[1] as f32];
@@ -179,7 +179,7 @@ impl ShadedScreenTriangle {
             ];
             depth[k] = clip[2] / clip[3];
         }
-        let screen = ScreenTriangle::new(corners, depth)?;
+        let screen = ScreenTriangle::new(corners, depth).filter(ScreenTriangle::is_front_facing)?;
         let shade = headlight_shade(m, triangle.normal(), triangle.vertices[0]);
         let [r, g, b, _] = triangle.colour;
         let shaded = |c: u8| (f32::from(c) * shade).round().clamp(0.0, 255.0) as u8;
@@ -599,7 +599,7 @@ mod tests {
         // Facing the (orthographic, identity) camera: lit head-on, so its colour is unshaded.
         // Corners at pixels (0, 0), (8, 0) and (0, 8): the centres with x + y + 1 <= 8.
         let triangle = |depth: f32, colour| ShadedTriangle {
-            vertices: [[-1.0, 1.0, depth], [1.0, 1.0, depth], [-1.0, -1.0, depth]],
+            vertices: [[-1.0, 1.0, depth], [-1.0, -1.0, depth], [1.0, 1.0, depth]],
             colour,
         };
         let mut image = CpuImage::default();
@@ -624,6 +624,12 @@ mod tests {
         assert_eq!(image.rgba[8 + 4], [200, 0, 0, 255]);
         assert!(image.rgba.iter().all(|&c| c != [0, 0, 250, 255]));
         assert_eq!(image.depth[7 * 8], 0.5);
+        // Its back is not drawn: the same triangle wound the other way, nearest of all.
+        let mut back = triangle(0.1, [250, 250, 250, 255]);
+        back.vertices.swap(1, 2);
+        let before = image.rgba.clone();
+        image.draw_triangles(&[back], &frame(0));
+        assert_eq!(image.rgba, before);
         // A line behind the triangle is hidden by it, one beside it is not.
         image.draw_lines(
             &[LineSegment {
@@ -644,7 +650,7 @@ mod tests {
     fn a_tilted_triangle_is_shaded_by_the_cosine_to_the_camera_ray() {
         // Its normal (0, 1.5, -2) makes cos = 0.8 with the identity camera's ray (0, 0, 1).
         let triangle = ShadedTriangle {
-            vertices: [[-1.0, 0.5, 0.9], [1.0, 0.5, 0.9], [-1.0, -0.5, 0.15]],
+            vertices: [[-1.0, 0.5, 0.9], [-1.0, -0.5, 0.15], [1.0, 0.5, 0.9]],
             colour: [200, 100, 0, 255],
         };
         let mut image = CpuImage::default();

@@ -71,15 +71,12 @@ impl OverPoints {
             stencil: wgpu::StencilState::default(),
             bias: wgpu::DepthBiasState::default(),
         });
-        let pipeline = |label, vertex, topology, fragment_entry| {
+        let pipeline = |label, vertex, primitive, fragment_entry| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(label),
                 layout: Some(&pipeline_layout),
                 vertex,
-                primitive: wgpu::PrimitiveState {
-                    topology,
-                    ..Default::default()
-                },
+                primitive,
                 depth_stencil: depth_stencil.clone(),
                 multisample: wgpu::MultisampleState::default(),
                 fragment: Some(wgpu::FragmentState {
@@ -95,13 +92,16 @@ impl OverPoints {
         let line_pipeline = pipeline(
             "viewport lines over splats",
             super::line_vertex_state(&module),
-            wgpu::PrimitiveTopology::TriangleStrip,
+            wgpu::PrimitiveState {
+                topology: wgpu::PrimitiveTopology::TriangleStrip,
+                ..Default::default()
+            },
             "fs_line_over_points",
         );
         let triangle_pipeline = pipeline(
             "viewport triangles over splats",
             triangle_vertex_state(&module),
-            wgpu::PrimitiveTopology::TriangleList,
+            super::TRIANGLE_PRIMITIVE,
             "fs_triangle_over_points",
         );
         Self {

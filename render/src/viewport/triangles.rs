@@ -12,7 +12,9 @@ pub(crate) const AMBIENT: f32 = 0.35;
 
 /// A triangle in world coordinates with one colour, drawn flat-shaded by a headlight (brightest
 /// where the face looks at the camera, [`AMBIENT`] of its colour edge-on) and depth tested
-/// against the points, the lines and the other triangles. Either winding.
+/// against the points, the lines and the other triangles. Its corners run counter-clockwise
+/// seen from its front, as the outward faces of a closed mesh do; its back is not drawn (for a
+/// closed mesh, half the pixels to fill).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Pod, Zeroable)]
 pub struct ShadedTriangle {
