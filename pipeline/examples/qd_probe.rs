@@ -5,7 +5,9 @@
 //! `cargo run -p tagrasp-pipeline --example qd_probe -- knife 300`. Overrides, for trying
 //! settings without editing code: `PROBE_HZ` (steps per second), `PROBE_SUB` (substeps),
 //! `PROBE_SHAKE_HZ` and `PROBE_SHAKE_SUB` (the same for the lift and shake),
-//! `PROBE_STAB` (relaxation passes per substep), `PROBE_FBIAS` (0 or 1: friction in the
+//! `PROBE_STAB` (relaxation passes per substep), `PROBE_PGS` (velocity passes per substep),
+//! `PROBE_CONFIRM` (substeps factor of the confirming run of dropped grasps, 1: none),
+//! `PROBE_FBIAS` (0 or 1: friction in the
 //! position-correcting pass), `PROBE_CLUSTER` (0 or 1: contact clustering), `PROBE_TIGHT` (0
 //! or 1: fingers meet only the triangles that can touch them), `PROBE_CHZ` (contact
 //! stiffness, Hz), `PROBE_PRED` (prediction distance, m), `PROBE_RECYCLE` (contact recycle
@@ -73,6 +75,12 @@ fn main() {
     }
     if let Some(v) = env("PROBE_STAB") {
         cfg.physics.stabilization_iterations = v as usize;
+    }
+    if let Some(v) = env("PROBE_CONFIRM") {
+        cfg.physics.confirm_drops_factor = v as usize;
+    }
+    if let Some(v) = env("PROBE_PGS") {
+        cfg.physics.pgs_iterations = v as usize;
     }
     if let Some(v) = env("PROBE_FBIAS") {
         cfg.physics.friction_in_bias_pass = v != 0.0;

@@ -27,6 +27,17 @@ fn reference_shake_substeps(physics: &PhysicsConfig) -> usize {
     (REFERENCE_SUBSTEPS as f32 * physics.shake_dt_s / physics.dt_s).round() as usize
 }
 
+/// The reference's settings: [`REFERENCE_SUBSTEPS`], the plain finer solver (its drops not
+/// confirmed again).
+fn reference_physics(physics: &PhysicsConfig) -> PhysicsConfig {
+    PhysicsConfig {
+        substeps: REFERENCE_SUBSTEPS,
+        shake_substeps: reference_shake_substeps(physics),
+        confirm_drops_factor: 1,
+        ..physics.clone()
+    }
+}
+
 fn held(
     model: &ObjectModel,
     cfg: &QdConfig,
@@ -58,11 +69,7 @@ fn outcomes_agree_with_reference(name: &str, n: usize, reference_error: Option<f
     let reference_error = reference_error.unwrap_or(COLLISION_MESH_ERROR);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let genomes: Vec<Genome> = (0..n).map(|_| random_genome(&mut rng)).collect();
-    let reference = PhysicsConfig {
-        substeps: REFERENCE_SUBSTEPS,
-        shake_substeps: reference_shake_substeps(&cfg.physics),
-        ..cfg.physics.clone()
-    };
+    let reference = reference_physics(&cfg.physics);
     let by_default = held(&model, &cfg, &cfg.physics, &genomes);
     let by_reference = held(reference_model, &cfg, &reference, &genomes);
     let reference_held = by_reference.iter().filter(|&&h| h).count();
@@ -99,6 +106,86 @@ fn outcomes_agree_with_reference(name: &str, n: usize, reference_error: Option<f
         extra <= 0.1,
         "{name}: {default_only} grasps held that the reference drops"
     );
+}
+
+/// The first `wanted` random genomes of `name` that the default settings drop, run as the search
+/// runs them (chunks of 32 side by side), then run again side by side at the reference's
+/// settings: asserts that at least `min_share` of them fail there too (are not held: a failure
+/// stays a failure, whether it drops or its fingers end without contact).
+fn drops_agree_with_reference(name: &str, wanted: usize, min_share: f64) {
+    let object = bundled(name);
+    let cfg = QdConfig::default();
+    let model = ObjectModel::new(&object, cfg.physics.density_kg_per_m3).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut dropped: Vec<EpisodeSpec> = Vec::new();
+    let mut drawn = 0;
+    while dropped.len() < wanted && drawn < 40_000 {
+        let specs: Vec<EpisodeSpec> = (0..512)
+            .map(|_| EpisodeSpec {
+                object_from_hand: decode_genome(&model, &cfg, &random_genome(&mut rng)),
+                world_from_object: Isometry3::identity(),
+                friction: cfg.friction,
+                slip_limit_m: f32::INFINITY,
+            })
+            .collect();
+        drawn += specs.len();
+        let outcomes: Vec<GraspStatus> = specs
+            .par_chunks(32)
+            .flat_map_iter(|chunk| {
+                simulate_batch(&model, &cfg.hand, &cfg.physics, chunk, MAX_LANES)
+                    .into_iter()
+                    .map(|o| o.status)
+            })
+            .collect();
+        dropped.extend(
+            specs
+                .into_iter()
+                .zip(outcomes)
+                .filter(|(_, status)| *status == GraspStatus::Dropped)
+                .map(|(spec, _)| spec),
+        );
+    }
+    dropped.truncate(wanted);
+    assert_eq!(dropped.len(), wanted, "{name}: {drawn} genomes drawn");
+    let reference = reference_physics(&cfg.physics);
+    let again: Vec<GraspStatus> = dropped
+        .par_chunks(8)
+        .flat_map_iter(|chunk| {
+            simulate_batch(&model, &cfg.hand, &reference, chunk, MAX_LANES)
+                .into_iter()
+                .map(|o| o.status)
+        })
+        .collect();
+    let still = again.iter().filter(|s| **s == GraspStatus::Dropped).count();
+    let held = again.iter().filter(|s| **s == GraspStatus::Held).count();
+    eprintln!(
+        "{name}: of {wanted} grasps dropped by the default ({drawn} genomes drawn), {still} drop \
+         at {REFERENCE_SUBSTEPS} / {} substeps, {held} are held",
+        reference.shake_substeps
+    );
+    let failed = wanted - held;
+    assert!(
+        failed as f64 >= min_share * wanted as f64,
+        "{name}: {held} of {wanted} dropped grasps are held with many more substeps"
+    );
+}
+
+/// A drop is confirmed with three times the substeps ([`PhysicsConfig::confirm_drops_factor`]):
+/// without that, five times the substeps held 45 of the mug's 125 dropped random grasps (36 %).
+/// On 10,000 genomes five times the substeps hold 8 % of the confirmed drops (BENCHMARKS.md,
+/// "Dropped verdicts"); here 3 of 40 (without the confirmation, 15).
+#[test]
+fn mug_drops_agree_with_many_more_substeps() {
+    drops_agree_with_reference("mug", 40, 0.85);
+}
+
+/// Five times the substeps hold 20 % of the knife's confirmed drops on 4,000 random genomes,
+/// where that reference, run again with other neighbours side by side, holds 15 % of its own:
+/// the grasps at the edge of holding decide by the solver's order. Here 5 of 40 (without the
+/// confirmation, 20).
+#[test]
+fn knife_drops_agree_with_many_more_substeps() {
+    drops_agree_with_reference("knife", 40, 0.75);
 }
 
 /// Collision mesh accuracy of the finer reference (m): a quarter of the default's, with about

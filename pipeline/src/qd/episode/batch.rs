@@ -65,7 +65,44 @@ pub(super) fn step_slots(
 /// solver's order differs with the neighbours, so a grasp at the edge of holding can end
 /// differently (as it can between two substep counts). For a given list and `lanes` the
 /// outcomes are deterministic.
+///
+/// A [`GraspStatus::Dropped`] verdict is confirmed: with
+/// [`PhysicsConfig::confirm_drops_factor`] above 1, the dropped grasps run again, side by side,
+/// with that many times the substeps, and their outcomes are those. A grasp drops at the edge of
+/// holding, where the outcome depends on the solver's convergence; the held ones already agree
+/// with the finer solver.
 pub fn simulate_batch(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    specs: &[EpisodeSpec],
+    lanes: usize,
+) -> Vec<GraspOutcome> {
+    let mut outcomes = simulate_batch_once(model, hand, physics, specs, lanes);
+    if physics.confirm_drops_factor <= 1 {
+        return outcomes;
+    }
+    let dropped: Vec<usize> = (0..outcomes.len())
+        .filter(|&i| outcomes[i].status == GraspStatus::Dropped)
+        .collect();
+    if dropped.is_empty() {
+        return outcomes;
+    }
+    let finer = physics.finer(physics.confirm_drops_factor);
+    let again: Vec<EpisodeSpec> = dropped.iter().map(|&i| specs[i].clone()).collect();
+    let confirmed = simulate_batch_once(model, hand, &finer, &again, lanes);
+    for (&i, outcome) in dropped.iter().zip(confirmed) {
+        let first_steps = outcomes[i].steps;
+        outcomes[i] = GraspOutcome {
+            steps: first_steps + outcome.steps,
+            ..outcome
+        };
+    }
+    outcomes
+}
+
+/// [`simulate_batch`] without confirming the drops.
+fn simulate_batch_once(
     model: &ObjectModel,
     hand: &PandaHand,
     physics: &PhysicsConfig,

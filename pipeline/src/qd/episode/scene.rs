@@ -79,6 +79,7 @@ pub(super) fn new_world(physics: &PhysicsConfig, dt: f32, substeps: usize) -> Ph
     p.normalized_allowed_linear_error = 0.001;
     p.contact_clustering = physics.contact_clustering;
     p.num_internal_stabilization_iterations = physics.stabilization_iterations;
+    p.num_internal_pgs_iterations = physics.pgs_iterations.max(1);
     p.friction_in_bias_pass = physics.friction_in_bias_pass;
     world
 }

@@ -34,6 +34,16 @@ pub struct PhysicsConfig {
     /// a fraction of a substep's cost.
     #[serde(default = "stabilization_iterations_default")]
     pub stabilization_iterations: usize,
+    /// How many times the substeps a grasp that dropped runs again with, to confirm it (1: not
+    /// confirmed). A drop happens at the edge of holding, where the verdict depends on the
+    /// solver's convergence: of the mug's random grasps dropped with the default substeps, five
+    /// times the substeps hold 36 %, and 8 % of those confirmed with three times; an evaluation
+    /// costs 12-17 % more (see BENCHMARKS.md, "Dropped verdicts").
+    #[serde(default = "confirm_drops_factor_default")]
+    pub confirm_drops_factor: usize,
+    /// Velocity passes per substep (rapier's internal PGS iterations; 1 is rapier's default).
+    #[serde(default = "pgs_iterations_default")]
+    pub pgs_iterations: usize,
     /// Whether friction is solved in the position-correcting pass of each substep as well as
     /// in the relaxation passes. Off (rapier's default), the pads press the object back into
     /// place without friction, and a pinched object creeps a little each substep: with it on,
@@ -127,12 +137,33 @@ pub(super) fn stabilization_iterations_default() -> usize {
     PhysicsConfig::default().stabilization_iterations
 }
 
+pub(super) fn confirm_drops_factor_default() -> usize {
+    PhysicsConfig::default().confirm_drops_factor
+}
+
+pub(super) fn pgs_iterations_default() -> usize {
+    PhysicsConfig::default().pgs_iterations
+}
+
 pub(super) fn friction_in_bias_pass_default() -> bool {
     PhysicsConfig::default().friction_in_bias_pass
 }
 
 pub(super) fn tight_finger_triangles_default() -> bool {
     PhysicsConfig::default().tight_finger_triangles
+}
+
+impl PhysicsConfig {
+    /// These settings with `factor` times the substeps of the closing and of the shake, and
+    /// drops not confirmed again.
+    pub fn finer(&self, factor: usize) -> Self {
+        Self {
+            substeps: self.substeps * factor,
+            shake_substeps: self.shake_substeps * factor,
+            confirm_drops_factor: 3,
+            ..self.clone()
+        }
+    }
 }
 
 impl Default for PhysicsConfig {
@@ -144,6 +175,8 @@ impl Default for PhysicsConfig {
             shake_substeps: 24,
             contact_clustering: true,
             stabilization_iterations: 2,
+            pgs_iterations: 1,
+            confirm_drops_factor: 3,
             friction_in_bias_pass: true,
             tight_finger_triangles: true,
             contact_hz: 600.0,
