@@ -89,7 +89,7 @@ pub fn simulate_batch(
         return outcomes;
     }
     let finer = physics.finer(physics.confirm_drops_factor);
-    let again: Vec<EpisodeSpec> = dropped.iter().map(|&i| specs[i].clone()).collect();
+    let again: Vec<EpisodeSpec> = dropped.iter().map(|&i| specs[i]).collect();
     let confirmed = simulate_batch_once(model, hand, &finer, &again, lanes);
     for (&i, outcome) in dropped.iter().zip(confirmed) {
         let first_steps = outcomes[i].steps;
