@@ -20,6 +20,7 @@ import math
 import os
 import struct
 import sys
+from pathlib import Path
 
 try:
     from mcap.reader import make_reader
@@ -227,9 +228,23 @@ def main():
             meta = {m["key"]: m["value"] for m in entity["metadata"]}
             if entity["id"] != "g*" or meta.get("archive_index") != str(best["archive_index"]):
                 problem(f"/grasps/best: {entity['id']} {meta}, g* is archive #{best['archive_index']}")
-            if len(entity["cubes"]) != 3:
-                problem(f"/grasps/best: {len(entity['cubes'])} cubes, expected palm and two fingers")
             pose = poses[best["rank"]]
+            # The Franka meshes: housing and two fingers, each as many vertices as its OBJ file.
+            meshes = Path(__file__).resolve().parent.parent / "assets" / "panda_hand"
+            def obj_vertices(name):
+                return sum(1 for line in open(meshes / name) if line.startswith("v "))
+            expected_vertices = [obj_vertices("hand.obj")] + [obj_vertices("finger.obj")] * 2
+            lists = entity["triangles"]
+            if [len(t["points"]) for t in lists] != expected_vertices:
+                problem(f"/grasps/best: triangle lists of {[len(t['points']) for t in lists]} "
+                        f"vertices, the Franka housing and fingers have {expected_vertices}")
+            tcp = xyz(pose["position"])
+            for t in lists:
+                if len(t["indices"]) % 3 or not t["indices"]:
+                    problem(f"/grasps/best: {len(t['indices'])} indices, not triangles")
+                far = max(sum((a - b) ** 2 for a, b in zip(xyz(q), tcp)) ** 0.5 for q in t["points"])
+                if far > 0.2:
+                    problem(f"/grasps/best: a hand vertex {far:.3f} m from g*'s TCP")
             print(f"check_mcap: g* archive #{best['archive_index']} at "
                   f"{[round(v, 6) for v in xyz(pose['position'])]} matches grasps.json")
 

@@ -7,7 +7,7 @@
 //! | `/object/mesh` | `foxglove.SceneUpdate` | 1 when the object has a mesh: a triangle list in `object` |
 //! | `/object/parts` | `foxglove.SceneUpdate` | 1: each part's name at its centroid (L_grasp, L_task marked) and a legend |
 //! | `/grasps` | `foxglove.PosesInFrame` | 1 with a ranking: every grasp's `object_from_hand`, best first |
-//! | `/grasps/best` | `foxglove.SceneUpdate` | 1 with a g*: the Panda hand (palm and finger cubes, glyph lines) in `object` |
+//! | `/grasps/best` | `foxglove.SceneUpdate` | 1 with a g*: the Panda hand (the Franka meshes as triangle lists, glyph lines) in `object` |
 //! | `/tf` | `foxglove.FrameTransforms` | 1 per plan waypoint: `panda_link0` -> `object`, the link chain to `panda_hand_tcp` and the fingers |
 //! | `/plan/arm` | `foxglove.SceneUpdate` | 1 per plan waypoint: the arm's links as a line strip, the hand at its opening |
 //! | `/plan/targets` | `foxglove.PosesInFrame` | 1 with a plan: pre-grasp, grasp and lift TCP poses in `panda_link0` |
@@ -22,9 +22,10 @@ mod schemas;
 pub use schemas::{FRAME_TRANSFORMS, POINT_CLOUD, POSES_IN_FRAME, SCENE_UPDATE, schema_text};
 
 use super::label_colour;
+use super::palette::BEST_GRASP;
 use super::run::{RankingFile, TaskFile};
 use super::segmentation::{SegmentationCloud, read_vocabulary};
-use crate::hand::{HandBox, PandaHand};
+use crate::hand::PandaHand;
 use crate::pipeline::RunOutputs;
 use crate::plan::kinematics::{FLANGE_D, FLANGE_TO_TCP, JOINT_COUNT, flange_from_hand, forward};
 use crate::plan::{Plan, read_plan};
@@ -768,21 +769,26 @@ fn parts_update(scene: &McapScene) -> Value {
     scene_update(entities)
 }
 
-fn cube(frame_from_box: &Isometry3<f32>, b: &HandBox, colour: [u8; 3], alpha: f32) -> Value {
-    let centre = frame_from_box * b.center;
-    json!({
-        "pose": pose_json(&Isometry3::from_parts(centre.coords.into(), frame_from_box.rotation)),
-        "size": vec3(&(b.half_extents * 2.0)),
-        "color": rgba(colour, alpha),
-    })
-}
-
-/// The Panda hand's palm and finger cubes at opening `width`, in the frame of `frame_from_hand`.
-fn hand_cubes(frame_from_hand: &Isometry3<f32>, width: f32, colour: [u8; 3]) -> Vec<Value> {
-    let hand = PandaHand::default();
-    hand.boxes(width.clamp(0.0, hand.max_width_m))
+/// The Panda hand at opening `width` as the Franka description's meshes (housing, finger +y,
+/// finger -y: one triangle list each), in the frame of `frame_from_hand`, as the GUI and the
+/// pictures draw it.
+fn hand_triangles(frame_from_hand: &Isometry3<f32>, width: f32, colour: [u8; 3]) -> Vec<Value> {
+    PandaHand::default()
+        .collision_meshes(width)
         .iter()
-        .map(|b| cube(frame_from_hand, b, colour, 0.8))
+        .map(|mesh| {
+            json!({
+                "pose": identity_pose(),
+                "points": mesh
+                    .vertices
+                    .iter()
+                    .map(|p| point(&(frame_from_hand * p)))
+                    .collect::<Vec<_>>(),
+                "color": rgba(colour, 1.0),
+                "colors": [],
+                "indices": mesh.triangles.iter().flatten().collect::<Vec<_>>(),
+            })
+        })
         .collect()
 }
 
@@ -806,7 +812,7 @@ fn hand_lines(frame_from_hand: &Isometry3<f32>, width: f32) -> Vec<(Point3<f32>,
 }
 
 fn best_update(g: &McapGrasp, rank: usize) -> Value {
-    const GREEN: [u8; 3] = [20, 200, 60];
+    let gold = [BEST_GRASP[0], BEST_GRASP[1], BEST_GRASP[2]];
     let mut e = entity(
         "g*",
         OBJECT_FRAME,
@@ -819,7 +825,7 @@ fn best_update(g: &McapGrasp, rank: usize) -> Value {
             ("width", g.width_m.to_string()),
         ],
     );
-    e["cubes"] = Value::Array(hand_cubes(&g.object_from_hand, g.width_m, GREEN));
+    e["triangles"] = Value::Array(hand_triangles(&g.object_from_hand, g.width_m, gold));
     let glyph = hand_lines(&g.object_from_hand, g.width_m);
     e["lines"] = json!([{
         "type": 2,
@@ -827,7 +833,7 @@ fn best_update(g: &McapGrasp, rank: usize) -> Value {
         "thickness": 3.0,
         "scale_invariant": true,
         "points": glyph.iter().flat_map(|(a, b)| [point(a), point(b)]).collect::<Vec<_>>(),
-        "color": rgba(GREEN, 1.0),
+        "color": rgba(gold, 1.0),
         "colors": [],
         "indices": [],
     }]);
@@ -917,7 +923,7 @@ fn arm_update(q: &[f64; JOINT_COUNT], width: f32, ns: u64) -> Value {
         "indices": [],
     }]);
     let mut hand = entity("hand", TCP_FRAME, ns, true, &[("width", width.to_string())]);
-    hand["cubes"] = Value::Array(hand_cubes(&Isometry3::identity(), width, GREY));
+    hand["triangles"] = Value::Array(hand_triangles(&Isometry3::identity(), width, GREY));
     scene_update(vec![arm, hand])
 }
 
