@@ -1,4 +1,4 @@
-//! The Franka Panda hand: dimensions, collision shapes and a visual mesh.
+//! The Franka Panda hand: dimensions and collision shapes.
 //!
 //! Everything is in the hand frame: origin at the TCP between the fingertips, +z the approach
 //! direction, +y the closing axis. The flange lies at `z = -flange_to_tcp`.
@@ -8,9 +8,9 @@
 //! numbers used are written in `assets/panda_hand/panda_hand.json`. The hand's collision
 //! geometry is the Franka description's collision meshes (`hand.obj`, `finger.obj` in
 //! `assets/panda_hand/`, bundled into the library): [`franka_meshes`] in their own frames,
-//! [`PandaHand::collision_meshes`] in the hand frame at an opening. The boxes
-//! ([`PandaHand::boxes`]) are the nominal dimensions: the fingers' contact boxes of the QD
-//! episode, and the hand drawn and exported as boxes.
+//! [`PandaHand::collision_meshes`] in the hand frame at an opening, also what the GUI, the
+//! pictures and the MCAP export draw. The boxes ([`PandaHand::boxes`]) are the nominal
+//! dimensions: the fingers' contact boxes of the QD episode.
 
 use crate::archive::GripperSpec;
 use crate::input::{InputError, mesh_from_obj_bytes};
@@ -270,44 +270,6 @@ impl PandaHand {
             self.finger_box(width, -1.0),
         ]
     }
-
-    /// A triangle mesh of the hand at opening `width` in the hand frame, for drawing (the
-    /// collision boxes plus a flange disc's square stand-in). Outward-facing triangles.
-    pub fn visual_mesh(&self, width: f32) -> TriMesh {
-        let mut mesh = TriMesh::default();
-        let width = width.clamp(0.0, self.max_width_m);
-        let flange = HandBox {
-            center: Point3::new(0.0, 0.0, -self.flange_to_tcp_m - 0.005),
-            half_extents: Vector3::new(0.035, 0.035, 0.005),
-        };
-        for b in self.boxes(width).iter().chain(std::iter::once(&flange)) {
-            push_box(&mut mesh, b);
-        }
-        mesh
-    }
-}
-
-/// The Panda hand's visual mesh at opening `width` (hand frame), with the default dimensions.
-pub fn visual_mesh(width: f32) -> TriMesh {
-    PandaHand::default().visual_mesh(width)
-}
-
-fn push_box(mesh: &mut TriMesh, b: &HandBox) {
-    let base = mesh.vertices.len() as u32;
-    mesh.vertices.extend_from_slice(&b.corners());
-    // Corner index bits: 1 = +x, 2 = +y, 4 = +z. Faces counter-clockwise seen from outside.
-    const FACES: [[u32; 4]; 6] = [
-        [0, 2, 3, 1], // -z
-        [4, 5, 7, 6], // +z
-        [0, 1, 5, 4], // -y
-        [2, 6, 7, 3], // +y
-        [0, 4, 6, 2], // -x
-        [1, 3, 7, 5], // +x
-    ];
-    for [a, b2, c, d] in FACES {
-        mesh.triangles.push([base + a, base + b2, base + c]);
-        mesh.triangles.push([base + a, base + c, base + d]);
-    }
 }
 
 #[cfg(test)]
@@ -369,21 +331,5 @@ mod tests {
                 a.dot(&b.cross(&c)) / 6.0
             })
             .sum()
-    }
-
-    #[test]
-    fn visual_mesh_is_closed_and_outward() {
-        let mesh = visual_mesh(0.04);
-        assert_eq!(mesh.triangles.len(), 4 * 12);
-        // Signed volume of a closed outward mesh is positive and equals the boxes' volume.
-        let vol = signed_volume(&mesh);
-        let hand = PandaHand::default();
-        let expected: f32 = hand
-            .boxes(0.04)
-            .iter()
-            .map(|b| 8.0 * b.half_extents.x * b.half_extents.y * b.half_extents.z)
-            .sum::<f32>()
-            + 0.07 * 0.07 * 0.01;
-        assert!((vol - expected).abs() < 1e-7, "{vol} vs {expected}");
     }
 }
