@@ -32,7 +32,6 @@
 
 use cpu_time::ProcessTime;
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::Isometry3;
 use rand::SeedableRng as _;
 use std::cell::Cell;
 use std::collections::BTreeMap;
@@ -228,12 +227,7 @@ fn bench(c: &mut Criterion) {
         );
         let specs: Vec<EpisodeSpec> = genomes
             .iter()
-            .map(|g| EpisodeSpec {
-                object_from_hand: decode_genome(&model, &cfg, g),
-                world_from_object: Isometry3::identity(),
-                friction: cfg.friction,
-                slip_limit_m: f32::INFINITY,
-            })
+            .map(|g| EpisodeSpec::nominal(decode_genome(&model, &cfg, g), cfg.friction))
             .collect();
         for (label, physics) in [
             ("", cfg.physics.clone()),

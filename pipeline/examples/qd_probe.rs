@@ -144,12 +144,7 @@ fn main() {
     let results: Vec<(usize, GraspOutcome, f64)> = if lanes > 0 {
         let specs: Vec<EpisodeSpec> = poses
             .iter()
-            .map(|(_, pose)| EpisodeSpec {
-                object_from_hand: *pose,
-                world_from_object: Isometry3::identity(),
-                friction: cfg.friction,
-                slip_limit_m: f32::INFINITY,
-            })
+            .map(|(_, pose)| EpisodeSpec::nominal(*pose, cfg.friction))
             .collect();
         // PROBE_CHUNK: a world per chunk of that many genomes, as the search splits a batch.
         let chunk = env("PROBE_CHUNK").map_or(specs.len().max(1), |v| (v as usize).max(1));

@@ -9,7 +9,6 @@
 
 mod qd_common;
 
-use nalgebra::Isometry3;
 use qd_common::bundled;
 use rand::SeedableRng as _;
 use rayon::prelude::*;
@@ -108,6 +107,18 @@ fn outcomes_agree_with_reference(name: &str, n: usize, reference_error: Option<f
     );
 }
 
+/// `n` random genomes' grasps on `model` at its nominal pose, shaken to the end.
+fn random_specs(
+    model: &ObjectModel,
+    cfg: &QdConfig,
+    rng: &mut rand_chacha::ChaCha8Rng,
+    n: usize,
+) -> Vec<EpisodeSpec> {
+    (0..n)
+        .map(|_| EpisodeSpec::nominal(decode_genome(model, cfg, &random_genome(rng)), cfg.friction))
+        .collect()
+}
+
 /// The first `wanted` random genomes of `name` that the default settings drop, run as the search
 /// runs them (chunks of 32 side by side), then run again side by side at the reference's
 /// settings: asserts that at least `min_share` of them fail there too (are not held: a failure
@@ -120,14 +131,7 @@ fn drops_agree_with_reference(name: &str, wanted: usize, min_share: f64) {
     let mut dropped: Vec<EpisodeSpec> = Vec::new();
     let mut drawn = 0;
     while dropped.len() < wanted && drawn < 40_000 {
-        let specs: Vec<EpisodeSpec> = (0..512)
-            .map(|_| EpisodeSpec {
-                object_from_hand: decode_genome(&model, &cfg, &random_genome(&mut rng)),
-                world_from_object: Isometry3::identity(),
-                friction: cfg.friction,
-                slip_limit_m: f32::INFINITY,
-            })
-            .collect();
+        let specs = random_specs(&model, &cfg, &mut rng, 512);
         drawn += specs.len();
         let outcomes: Vec<GraspStatus> = specs
             .par_chunks(32)
@@ -229,14 +233,7 @@ fn batched_episodes_agree_with_solo_episodes() {
     let cfg = QdConfig::default();
     let model = ObjectModel::new(&object, cfg.physics.density_kg_per_m3).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
-    let specs: Vec<EpisodeSpec> = (0..120)
-        .map(|_| EpisodeSpec {
-            object_from_hand: decode_genome(&model, &cfg, &random_genome(&mut rng)),
-            world_from_object: Isometry3::identity(),
-            friction: cfg.friction,
-            slip_limit_m: f32::INFINITY,
-        })
-        .collect();
+    let specs = random_specs(&model, &cfg, &mut rng, 120);
     let solo: Vec<GraspStatus> = specs
         .par_iter()
         .map(|s| {

@@ -779,11 +779,11 @@ mod tests {
         let model = ObjectModel::new(&object, cfg.physics.density_kg_per_m3).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let specs: Vec<EpisodeSpec> = (0..96)
-            .map(|_| EpisodeSpec {
-                object_from_hand: decode_genome(&model, &cfg, &random_genome(&mut rng)),
-                world_from_object: Isometry3::identity(),
-                friction: cfg.friction,
-                slip_limit_m: f32::INFINITY,
+            .map(|_| {
+                EpisodeSpec::nominal(
+                    decode_genome(&model, &cfg, &random_genome(&mut rng)),
+                    cfg.friction,
+                )
             })
             .collect();
         let pool = rayon::ThreadPoolBuilder::new()

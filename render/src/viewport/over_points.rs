@@ -44,16 +44,10 @@ impl OverPoints {
     pub(crate) fn new(device: &wgpu::Device, frame_layout: &wgpu::BindGroupLayout) -> Self {
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("viewport over splats"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: false,
-                },
-                count: None,
-            }],
+            entries: &[super::fragment_texture(
+                0,
+                wgpu::TextureSampleType::Float { filterable: false },
+            )],
         });
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("viewport scene + viewport_resolve.wgsl"),

@@ -18,6 +18,18 @@ pub struct EpisodeSpec {
     pub slip_limit_m: f32,
 }
 
+impl EpisodeSpec {
+    /// The grasp `object_from_hand` on the object at its nominal pose, shaken to the end.
+    pub fn nominal(object_from_hand: Isometry3<f32>, friction: f32) -> Self {
+        Self {
+            object_from_hand,
+            world_from_object: Isometry3::identity(),
+            friction,
+            slip_limit_m: f32::INFINITY,
+        }
+    }
+}
+
 /// Length of the hold at the end of the shake over which F is averaged (s).
 pub(super) const HOLD_TIME_S: f32 = 0.1;
 
@@ -466,12 +478,7 @@ mod tests {
         let model = ObjectModel::new(&object, physics.density_kg_per_m3).unwrap();
         let hand = PandaHand::default();
         // Top down, closing across the 40 mm width, TCP 15 mm below the top face.
-        let spec = EpisodeSpec {
-            object_from_hand: top_down(0.015, true),
-            world_from_object: Isometry3::identity(),
-            friction: 1.0,
-            slip_limit_m: f32::INFINITY,
-        };
+        let spec = EpisodeSpec::nominal(top_down(0.015, true), 1.0);
         let mut closing_world = new_world(&physics, physics.dt_s, physics.substeps);
         let mut episode = Episode::start(&mut closing_world, 0, &model, &hand, &physics, &spec)
             .unwrap_or_else(|outcome| panic!("rejected: {outcome:?}"));
