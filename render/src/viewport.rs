@@ -23,9 +23,8 @@
 //!   pixel the nearest point within the disc.
 //!
 //! They give the same picture, up to the compute path's depth quantisation and the rasterisers'
-//! rules at triangle edges. On a software GPU a
-//! point primitive's setup, not its pixels, is what a small splat costs, which the compute path
-//! avoids. [`ViewportRenderer::paint`] copies the offscreen image into the caller's render pass,
+//! rules at triangle edges. On a software GPU a point primitive's setup, not its pixels, is what
+//! a small splat costs, which the splat paths avoid. [`ViewportRenderer::paint`] copies the offscreen image into the caller's render pass,
 //! whose viewport must be the widget's rectangle.
 //!
 //! The points are stored in a seeded shuffled order, so that any prefix is a uniform subsample:
