@@ -174,7 +174,9 @@ impl Catalogue {
     }
 
     /// The assets folder: `$TAGRASP_ASSETS` when set (it must hold `objects.json`), else the
-    /// repository's `assets/`.
+    /// first `assets/` holding `objects.json` in the current folder or one above it, then beside
+    /// the running executable or above it (a checkout's `target/<profile>/tagrasp`). Nothing is
+    /// looked up at a path fixed when the binary was built, so a moved checkout still works.
     pub fn assets_dir() -> Result<PathBuf, CatalogueError> {
         if let Some(dir) = std::env::var_os(ASSETS_ENV).filter(|d| !d.is_empty()) {
             let dir = PathBuf::from(dir);
@@ -185,12 +187,25 @@ impl Catalogue {
                 tried: format!("{ASSETS_ENV}={}", dir.display()),
             });
         }
-        let built_in = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../assets"));
-        if built_in.join(CATALOGUE_FILE).is_file() {
-            return Ok(built_in);
+        let starts = [
+            std::env::current_dir().ok(),
+            std::env::current_exe()
+                .ok()
+                .and_then(|exe| exe.parent().map(Path::to_path_buf)),
+        ];
+        let mut tried = vec![format!("{ASSETS_ENV} (unset)")];
+        for start in starts.into_iter().flatten() {
+            if let Some(dir) = start
+                .ancestors()
+                .map(|d| d.join("assets"))
+                .find(|d| d.join(CATALOGUE_FILE).is_file())
+            {
+                return Ok(dir);
+            }
+            tried.push(format!("assets/ in {} and above", start.display()));
         }
         Err(CatalogueError::NoAssets {
-            tried: format!("{ASSETS_ENV} (unset), {}", built_in.display()),
+            tried: tried.join(", "),
         })
     }
 

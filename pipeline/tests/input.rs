@@ -1171,3 +1171,14 @@ fn corrupted_files_give_errors_never_panics() {
         "only {failures} of 600 corrupted files were refused"
     );
 }
+
+/// The bundled assets are found from the current folder (tests run in the package's folder,
+/// `assets/` one above it), not at a path fixed when the library was built.
+#[test]
+fn the_assets_are_found_from_the_current_folder() {
+    let found = std::fs::canonicalize(Catalogue::assets_dir().unwrap()).unwrap();
+    let expected =
+        std::fs::canonicalize(std::env::current_dir().unwrap().join("../assets")).unwrap();
+    assert_eq!(found, expected);
+    assert!(found.join("objects.json").is_file());
+}

@@ -13,6 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::pipeline::{ArchiveSource, Rendered, Scored};
 use tagrasp_pipeline::plan::{Plan, ShapeSpec};
 use tagrasp_pipeline::qd::QdConfig;
@@ -23,12 +24,10 @@ use tagrasp_pipeline::{
     TaskParts, Vocabulary,
 };
 
-/// The repository's `assets/` folder: `$TAGRASP_ASSETS`, else next to the workspace.
+/// The bundled `assets/` folder ([`Catalogue::assets_dir`]); `assets` in the current folder
+/// when none is found (opening a bundled object then names the missing file).
 pub fn assets_dir() -> PathBuf {
-    if let Some(dir) = std::env::var_os("TAGRASP_ASSETS") {
-        return PathBuf::from(dir);
-    }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets")
+    Catalogue::assets_dir().unwrap_or_else(|_| PathBuf::from("assets"))
 }
 
 /// `path` for the operator: a file under the bundled [`assets_dir`] as `assets/...` (where the
@@ -55,7 +54,7 @@ pub struct BundledObject {
 
 /// The bundled objects of `assets/objects.json` (the pipeline's catalogue).
 pub fn bundled_objects() -> anyhow::Result<Vec<BundledObject>> {
-    let catalogue = tagrasp_pipeline::catalogue::Catalogue::bundled()?;
+    let catalogue = Catalogue::bundled()?;
     Ok(catalogue
         .entries
         .into_iter()
@@ -73,7 +72,7 @@ pub fn load_object(source: &ObjectSource) -> anyhow::Result<(Object, Vec<String>
     use tagrasp_pipeline::input::LoadOptions;
     match source {
         ObjectSource::Bundled(name) => {
-            let catalogue = tagrasp_pipeline::catalogue::Catalogue::bundled()?;
+            let catalogue = Catalogue::bundled()?;
             let entry = catalogue.find(name)?;
             let options = LoadOptions::default();
             let object = tagrasp_pipeline::input::load_object(&entry.mesh, &entry.name, &options)?;
