@@ -549,38 +549,36 @@ impl ViewportRenderer {
             multiview_mask: None,
             cache: None,
         });
-        let line_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("viewport lines"),
-            layout: Some(&scene_layout),
-            vertex: line_vertex_state(&scene_module),
-            primitive: strip,
-            depth_stencil: depth.clone(),
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &scene_module,
-                entry_point: Some("fs_line"),
-                compilation_options: Default::default(),
-                targets: &OFFSCREEN_TARGETS,
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
-        let triangle_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("viewport triangles"),
-            layout: Some(&scene_layout),
-            vertex: triangle_vertex_state(&scene_module),
-            primitive: TRIANGLE_PRIMITIVE,
-            depth_stencil: depth,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &scene_module,
-                entry_point: Some("fs_triangle"),
-                compilation_options: Default::default(),
-                targets: &OFFSCREEN_TARGETS,
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let scene_pipeline = |label, vertex, primitive, fragment_entry| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&scene_layout),
+                vertex,
+                primitive,
+                depth_stencil: depth.clone(),
+                multisample: wgpu::MultisampleState::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &scene_module,
+                    entry_point: Some(fragment_entry),
+                    compilation_options: Default::default(),
+                    targets: &OFFSCREEN_TARGETS,
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let line_pipeline = scene_pipeline(
+            "viewport lines",
+            line_vertex_state(&scene_module),
+            strip,
+            "fs_line",
+        );
+        let triangle_pipeline = scene_pipeline(
+            "viewport triangles",
+            triangle_vertex_state(&scene_module),
+            TRIANGLE_PRIMITIVE,
+            "fs_triangle",
+        );
         let blit_entry = if target.colour_format.is_srgb() {
             "fs_blit_srgb"
         } else {
