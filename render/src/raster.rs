@@ -4,6 +4,10 @@
 
 use std::ops::Range;
 
+/// The share of a face's colour it keeps when seen edge-on under the headlight that the
+/// viewport and the figures shade triangles by (`AMBIENT` of `shaders/viewport_triangles.wgsl`).
+pub const HEADLIGHT_AMBIENT: f32 = 0.35;
+
 /// A triangle on screen: corners in pixels (x right, y down, pixel centres at half-integers),
 /// any winding, and a depth per corner, interpolated linearly across the screen (right for NDC
 /// depth under any projection, and for metric depth under an orthographic one).

@@ -6,7 +6,6 @@ use super::glyphs::hand_glyph;
 use super::palette;
 use nalgebra::{Point3, Vector3};
 use std::sync::Arc;
-use tagrasp_pipeline::hand::PandaHand;
 use tagrasp_pipeline::plan::ShapeSpec;
 use tagrasp_render::viewport::{LineSegment, ShadedTriangle};
 
@@ -180,14 +179,6 @@ pub fn table_and_axes(document: &Document, style: &SceneStyle, out: &mut Vec<Lin
     }
 }
 
-/// The Panda hand with `archive`'s TCP offset.
-fn archive_hand(archive: &tagrasp_pipeline::archive::Archive) -> PandaHand {
-    PandaHand {
-        flange_to_tcp_m: archive.gripper.flange_to_tcp_m,
-        ..PandaHand::default()
-    }
-}
-
 /// The corners of g*'s glyph (its hand model and approach stub) in the object frame (none
 /// without a ranking), so that framing the object keeps the best grasp in view.
 pub fn best_hand_points(document: &Document) -> Vec<Point3<f32>> {
@@ -200,7 +191,7 @@ pub fn best_hand_points(document: &Document) -> Vec<Point3<f32>> {
     let (mut triangles, mut lines) = (Vec::new(), Vec::new());
     hand_glyph(
         &grasp.object_from_hand,
-        &archive_hand(archive),
+        &archive.hand(),
         grasp.width_m,
         palette::BEST_GRASP,
         1.0,
@@ -234,7 +225,7 @@ pub fn grasp_glyphs(
     };
     let shown: Vec<usize> = order.into_iter().take(style.top_k).collect();
     let ranked = !document.ranking.is_empty();
-    let hand = archive_hand(archive);
+    let hand = archive.hand();
     for (rank, &index) in shown.iter().enumerate() {
         let Some(grasp) = archive.grasps.get(index) else {
             continue;

@@ -99,6 +99,15 @@ pub enum ArchiveMismatch {
 }
 
 impl Archive {
+    /// The Panda hand that made these grasps: the default hand with the archive's TCP offset,
+    /// for drawing them where the hand stood.
+    pub fn hand(&self) -> crate::hand::PandaHand {
+        crate::hand::PandaHand {
+            flange_to_tcp_m: self.gripper.flange_to_tcp_m,
+            ..crate::hand::PandaHand::default()
+        }
+    }
+
     /// Checks that the archive fits `object`: made for an object of the same name (compared
     /// without case, spaces, `_` or `-`), and every grasp's contact point within
     /// half the grasp's opening plus [`MAX_CONTACT_OFFSET`] (or three point spacings of a sparse

@@ -20,16 +20,13 @@ use ab_glyph::{Font as _, PxScale, ScaleFont as _};
 use image::{Rgba, RgbaImage};
 use nalgebra::{Point3, Vector3};
 use std::path::{Path, PathBuf};
-use tagrasp_render::raster::ScreenTriangle;
+use tagrasp_render::raster::{HEADLIGHT_AMBIENT, ScreenTriangle};
 
 /// A view is drawn when its projected area is at least this share of the largest view's.
 pub const MIN_VIEW_SHARE: f32 = 0.25;
 
 /// How many of the best grasps carry their rank as text ("g*", "2", "3", ...).
 pub const LABELLED_RANKS: usize = 3;
-
-/// The share of a face's colour it keeps when seen edge-on (the viewport's headlight ambient).
-const AMBIENT: f32 = 0.35;
 
 /// How opaque the part colours are over the render.
 const PART_ALPHA: f32 = 0.65;
@@ -120,7 +117,7 @@ impl HandPicture {
                 let cosine = normal.z.abs() / normal.norm().max(1e-12);
                 triangles.push((
                     t.map(|k| corners[k as usize]),
-                    AMBIENT + (1.0 - AMBIENT) * cosine,
+                    HEADLIGHT_AMBIENT + (1.0 - HEADLIGHT_AMBIENT) * cosine,
                 ));
             }
         }
@@ -378,10 +375,7 @@ fn grasp_canvas(view: &ViewImage, scene: &GraspScene<'_>, scale: f32) -> Figure 
     let bg = background(view);
     let base = parts_image(view, scene.vocabulary);
     let shown = scene.shown();
-    let hand = PandaHand {
-        flange_to_tcp_m: scene.archive.gripper.flange_to_tcp_m,
-        ..PandaHand::default()
-    };
+    let hand = scene.archive.hand();
     let pictures: Vec<(HandPicture, [u8; 3])> = shown
         .iter()
         .enumerate()
@@ -839,7 +833,8 @@ mod tests {
                 let s = f32::from(p.0[0]) / f32::from(colour[0].max(1));
                 let near =
                     (0..3).all(|k| (f32::from(p.0[k]) - f32::from(colour[k]) * s).abs() <= 2.0);
-                (near && (AMBIENT - 0.01..=1.0).contains(&s)).then(|| (s * 50.0).round() as u32)
+                (near && (HEADLIGHT_AMBIENT - 0.01..=1.0).contains(&s))
+                    .then(|| (s * 50.0).round() as u32)
             })
             .collect()
     }

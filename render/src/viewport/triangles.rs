@@ -8,7 +8,7 @@ use bytemuck::{Pod, Zeroable};
 pub(crate) const TRIANGLES_WGSL: &str = include_str!("../../../shaders/viewport_triangles.wgsl");
 
 /// The share of a triangle's colour it keeps when lit edge-on (`AMBIENT` of the shader).
-pub(crate) const AMBIENT: f32 = 0.35;
+pub(crate) const AMBIENT: f32 = crate::raster::HEADLIGHT_AMBIENT;
 
 /// A triangle in world coordinates with one colour, drawn flat-shaded by a headlight (brightest
 /// where the face looks at the camera, [`AMBIENT`] of its colour edge-on) and depth tested
