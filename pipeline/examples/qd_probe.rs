@@ -9,7 +9,8 @@
 //! `PROBE_CONFIRM` (substeps factor of the confirming run of dropped grasps, 1: none),
 //! `PROBE_FBIAS` (0 or 1: friction in the
 //! position-correcting pass), `PROBE_CLUSTER` (0 or 1: contact clustering), `PROBE_TIGHT` (0
-//! or 1: fingers meet only the triangles that can touch them), `PROBE_CHZ` (contact
+//! or 1: fingers meet only the triangles that can touch them), `PROBE_HULL` (0 or 1: the fingers as
+//! their Franka hulls, not boxes), `PROBE_CHZ` (contact
 //! stiffness, Hz), `PROBE_PRED` (prediction distance, m), `PROBE_RECYCLE` (contact recycle
 //! distance, m), `PROBE_ERR` (collision mesh accuracy, m), `PROBE_TABLE=1` (the object on a
 //! table), `PROBE_SHAKE` (scale of the shake periods), `PROBE_XMAX` (only poses with the TCP at
@@ -20,7 +21,9 @@
 //! `PROBE_DUMP` (a file to write each genome's number, outcome and slip in metres to, one line
 //! each, for comparing two settings genome by genome), `PROBE_POSES` (a file to write the object,
 //! its mass and friction, then each genome's number, outcome and `object_from_hand` pose to,
-//! for `scripts/pybullet_replay.py`).
+//! for `scripts/pybullet_replay.py`), `PROBE_ARCHIVE` (an archive file of the object: its grasps
+//! in place of random genomes, to see which still pass the pre-checks and hold), `PROBE_MESH` (the
+//! mesh of an object that is not bundled).
 
 use nalgebra::Isometry3;
 use rand::SeedableRng as _;
@@ -41,7 +44,8 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let name = args.next().unwrap_or_else(|| "mug".to_owned());
     let n: usize = args.next().and_then(|v| v.parse().ok()).unwrap_or(300);
-    let object = match resolve_object(&name, None, &LoadOptions::default()) {
+    let mesh = std::env::var_os("PROBE_MESH").map(std::path::PathBuf::from);
+    let object = match resolve_object(&name, mesh.as_deref(), &LoadOptions::default()) {
         Ok(object) => object,
         Err(e) => {
             eprintln!("{name}: {e}");
@@ -60,6 +64,9 @@ fn main() {
     }
     if let Some(v) = env("PROBE_TIGHT") {
         cfg.physics.tight_finger_triangles = v != 0.0;
+    }
+    if let Some(v) = env("PROBE_HULL") {
+        cfg.physics.finger_hulls = v != 0.0;
     }
     if let Some(v) = env("PROBE_HZ") {
         cfg.physics.dt_s = 1.0 / v;
@@ -132,8 +139,22 @@ fn main() {
     });
     // The genomes to run, numbered as drawn (PROBE_XMAX skips some, keeping the numbers).
     let (xmax, only) = (env("PROBE_XMAX"), env("PROBE_ONLY"));
-    let poses: Vec<(usize, Isometry3<f32>)> = (0..n)
-        .map(|i| (i, decode_genome(&model, &cfg, &random_genome(&mut rng))))
+    let drawn: Vec<Isometry3<f32>> = match std::env::var("PROBE_ARCHIVE") {
+        Ok(path) => match tagrasp_pipeline::archive::json::read(std::path::Path::new(&path)) {
+            Ok(archive) => archive.grasps.iter().map(|g| g.object_from_hand).collect(),
+            Err(e) => {
+                eprintln!("PROBE_ARCHIVE: {e}");
+                std::process::exit(1);
+            }
+        },
+        Err(_) => (0..n)
+            .map(|_| decode_genome(&model, &cfg, &random_genome(&mut rng)))
+            .collect(),
+    };
+    let n = drawn.len();
+    let poses: Vec<(usize, Isometry3<f32>)> = drawn
+        .into_iter()
+        .enumerate()
         .filter(|(_, pose)| xmax.is_none_or(|xmax| pose.translation.x <= xmax))
         .filter(|(i, _)| only.is_none_or(|only| *i == only as usize))
         .collect();

@@ -12,6 +12,7 @@
 //! contacts are those parry computes; only the triangles that cannot have any are left out.
 //! Every other pair goes to parry's default dispatcher (see [`finger_query_dispatcher`]).
 
+use crate::qd::hull_triangle::hull_triangle_manifold;
 use rapier3d::parry::bounding_volume::BoundingVolume;
 use rapier3d::parry::math::{Matrix, Pose, Real, Vector};
 use rapier3d::parry::partitioning::BvhNode;
@@ -22,7 +23,7 @@ use rapier3d::parry::query::{
     ShapeCastHit, ShapeCastOptions, ShapeDistance, ShapeIntersection, TypedWorkspaceData,
     Unsupported, WorkspaceData,
 };
-use rapier3d::parry::shape::{Cuboid, Shape, TriMesh};
+use rapier3d::parry::shape::{ConvexPolyhedron, Cuboid, Shape, TriMesh};
 
 /// Box-against-mesh manifolds for the triangles that can touch; answers nothing else (chain it
 /// before parry's default dispatcher, as [`finger_query_dispatcher`] does).
@@ -115,15 +116,22 @@ where
         manifolds: &mut Vec<ContactManifold<ManifoldData, ContactData>>,
         workspace: &mut Option<ContactManifoldsWorkspace>,
     ) -> Result<(), Unsupported> {
-        if let (Some(mesh), Some(cuboid)) = (g1.as_trimesh(), g2.as_cuboid()) {
-            finger_manifolds(pos12, mesh, cuboid, false, prediction, manifolds, workspace);
+        fn finger(g: &dyn Shape) -> Option<Finger<'_>> {
+            if let Some(cuboid) = g.as_cuboid() {
+                Some(Finger::Box(*cuboid))
+            } else {
+                g.as_convex_polyhedron().map(Finger::Hull)
+            }
+        }
+        if let (Some(mesh), Some(f)) = (g1.as_trimesh(), finger(g2)) {
+            finger_manifolds(pos12, mesh, f, false, prediction, manifolds, workspace);
             Ok(())
-        } else if let (Some(cuboid), Some(mesh)) = (g1.as_cuboid(), g2.as_trimesh()) {
-            let mesh_from_box = pos12.inverse();
+        } else if let (Some(f), Some(mesh)) = (finger(g1), g2.as_trimesh()) {
+            let mesh_from_finger = pos12.inverse();
             finger_manifolds(
-                &mesh_from_box,
+                &mesh_from_finger,
                 mesh,
-                cuboid,
+                f,
                 true,
                 prediction,
                 manifolds,
@@ -164,6 +172,30 @@ impl WorkspaceData for FingerMeshWorkspace {
 
     fn clone_dyn(&self) -> Box<dyn WorkspaceData> {
         Box::new(self.clone())
+    }
+}
+
+/// A finger's shape: a box, or a convex hull (see [`crate::qd::hull_triangle`]).
+#[derive(Clone, Copy)]
+enum Finger<'a> {
+    Box(Cuboid),
+    Hull(&'a ConvexPolyhedron),
+}
+
+impl Finger<'_> {
+    /// The box that culls the mesh's triangles for the finger, and its pose in the finger's
+    /// frame: the box itself, or the hull's bounding box.
+    fn bounds(&self) -> (Pose, Cuboid) {
+        match self {
+            Finger::Box(cuboid) => (Pose::IDENTITY, *cuboid),
+            Finger::Hull(hull) => {
+                let aabb = hull.local_aabb();
+                (
+                    Pose::from_translation(aabb.center()),
+                    Cuboid::new(aabb.half_extents()),
+                )
+            }
+        }
     }
 }
 
@@ -223,9 +255,9 @@ impl BoxCulling {
 /// into `manifolds` in triangle order, each triangle keeping its manifold of the last step.
 /// `box_first`: the pair's first shape is the box (parry's manifold frames follow the pair).
 fn finger_manifolds<ManifoldData, ContactData>(
-    mesh_from_box: &Pose,
+    mesh_from_finger: &Pose,
     mesh: &TriMesh,
-    cuboid: &Cuboid,
+    finger: Finger<'_>,
     box_first: bool,
     prediction: Real,
     manifolds: &mut Vec<ContactManifold<ManifoldData, ContactData>>,
@@ -249,8 +281,12 @@ fn finger_manifolds<ManifoldData, ContactData>(
     else {
         return;
     };
+    let (finger_from_box, cuboid) = finger.bounds();
+    let cuboid = &cuboid;
+    let mesh_from_box = mesh_from_finger * finger_from_box;
     let box_from_mesh = mesh_from_box.inverse();
-    let query = BvhNode::leaf(cuboid.aabb(mesh_from_box).loosened(prediction), 0);
+    let finger_from_mesh = mesh_from_finger.inverse();
+    let query = BvhNode::leaf(cuboid.aabb(&mesh_from_box).loosened(prediction), 0);
     let culling = BoxCulling::new(&box_from_mesh, cuboid, prediction);
     ws.triangles.clear();
     ws.triangles.extend(
@@ -282,28 +318,41 @@ fn finger_manifolds<ManifoldData, ContactData>(
         let triangle = mesh.triangle(id);
         let constraints = mesh.triangle_normal_constraints(id);
         let constraints = constraints.as_ref().map(|c| c as &dyn NormalConstraints);
-        // Box-triangle pairs are always supported by parry's default dispatcher.
-        let _ = if box_first {
-            DefaultQueryDispatcher.contact_manifold_convex_convex(
-                &box_from_mesh,
-                cuboid,
+        match finger {
+            Finger::Hull(hull) => hull_triangle_manifold(
+                &finger_from_mesh,
+                hull,
                 &triangle,
-                None,
                 constraints,
                 prediction,
                 &mut manifold,
-            )
-        } else {
-            DefaultQueryDispatcher.contact_manifold_convex_convex(
-                mesh_from_box,
-                &triangle,
-                cuboid,
-                constraints,
-                None,
-                prediction,
-                &mut manifold,
-            )
-        };
+                !box_first,
+            ),
+            // Box-triangle pairs are always supported by parry's default dispatcher.
+            Finger::Box(ref cuboid) => {
+                let _ = if box_first {
+                    DefaultQueryDispatcher.contact_manifold_convex_convex(
+                        &finger_from_mesh,
+                        cuboid,
+                        &triangle,
+                        None,
+                        constraints,
+                        prediction,
+                        &mut manifold,
+                    )
+                } else {
+                    DefaultQueryDispatcher.contact_manifold_convex_convex(
+                        mesh_from_finger,
+                        &triangle,
+                        cuboid,
+                        constraints,
+                        None,
+                        prediction,
+                        &mut manifold,
+                    )
+                };
+            }
+        }
         manifolds.push(manifold);
     }
 }

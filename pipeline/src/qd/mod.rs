@@ -11,6 +11,7 @@ pub(crate) mod contact;
 pub(crate) mod convert;
 pub mod episode;
 pub(crate) mod frame;
+pub(crate) mod hull_triangle;
 mod map_elites;
 pub mod model;
 pub mod search;
@@ -307,6 +308,33 @@ mod tests {
             "force {}",
             out.force_n
         );
+    }
+
+    #[test]
+    fn the_finger_hulls_hold_the_40mm_box_on_their_pads() {
+        // As above, with the fingers as the Franka hulls: the pads (the last 18 mm of each
+        // finger, where its inner face is the plane of the pad) press the box, and the finger
+        // recedes from it towards the joint, so p_g lies on the pads, lower than the boxes'.
+        let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
+        let model = model_of(&object);
+        let hand = PandaHand::default();
+        let pose = top_down(0.015, true);
+        let hulls = PhysicsConfig {
+            finger_hulls: true,
+            ..PhysicsConfig::default()
+        };
+        let out = evaluate_grasp(&model, &hand, &hulls, &pose, 1.0);
+        assert_eq!(out.status, GraspStatus::Held, "{out:?}");
+        assert!((out.width_m - 0.04).abs() < 0.002, "width {}", out.width_m);
+        assert!(
+            (out.force_n - hand.max_force_n).abs() < 0.1 * hand.max_force_n,
+            "force {}",
+            out.force_n
+        );
+        // The TCP is 15 mm below the top; the pads reach 8.8 mm either side of it.
+        assert!((out.contact.z - 0.015).abs() < 0.0088, "{:?}", out.contact);
+        let boxes = evaluate_grasp(&model, &hand, &PhysicsConfig::default(), &pose, 1.0);
+        assert!(out.contact.z < boxes.contact.z - 0.003, "{out:?} {boxes:?}");
     }
 
     #[test]

@@ -2,13 +2,12 @@
 //! ([`crate::hand::franka_meshes`], as pybullet simulates them), made once, and the fingers'
 //! contact boxes.
 //!
-//! The housing is its hull in the pre-checks and in the episode. The fingers meet the object
-//! in the episode as boxes ([`PandaHand::finger_box`]: the pad's inner face, width and reach,
-//! which the finger's hull matches within 2.5 mm on the inner side), through the box-triangle
-//! contacts of [`crate::qd::contact`]: with the hulls themselves, rapier's polyhedron-triangle
-//! contacts threw the pinched object about (knife, 300 random genomes: on 129 the fingers
-//! closed through it, against 17 with boxes). The pre-checks reject an open hand whose finger hulls or
-//! boxes meet the object.
+//! The housing is its hull in the pre-checks and in the episode. The fingers meet the object in
+//! the episode as boxes ([`PandaHand::finger_box`]: the pad's inner face, width and reach,
+//! within 2.5 mm of the hull on the inner side), or as their hulls with
+//! [`PhysicsConfig::finger_hulls`], through the separating-axis manifolds of
+//! [`crate::qd::hull_triangle`]. The pre-checks reject an open hand whose finger hulls or boxes
+//! meet the object.
 
 use super::*;
 use std::sync::OnceLock;
@@ -67,6 +66,58 @@ pub(super) fn finger_box(hand: &PandaHand, k: usize) -> (Isometry3<f32>, Cuboid)
         Isometry3::translation(center.x, center.y, center.z),
         Cuboid::new(vec_from_vector(&b.half_extents)),
     )
+}
+
+/// Finger `k`'s shape in the episode and its pose in the finger's joint frame: its hull with
+/// [`PhysicsConfig::finger_hulls`], else its contact box.
+pub(super) fn finger_shape(
+    physics: &PhysicsConfig,
+    hand: &PandaHand,
+    k: usize,
+) -> (Isometry3<f32>, SharedShape) {
+    if physics.finger_hulls {
+        (Isometry3::identity(), hand_hulls().fingers[k].clone())
+    } else {
+        let (finger_from_box, cuboid) = finger_box(hand, k);
+        (finger_from_box, SharedShape::new(cuboid))
+    }
+}
+
+/// Finger `k`'s episode shape ([`finger_shape`]) moved inwards by at least `inset_m` on
+/// every side: the box shrunk, or the hull scaled about its centroid.
+pub(super) fn finger_shape_inset(
+    physics: &PhysicsConfig,
+    hand: &PandaHand,
+    k: usize,
+    inset_m: f32,
+) -> (Isometry3<f32>, SharedShape) {
+    let (pose, shape) = finger_shape(physics, hand, k);
+    if let Some(cuboid) = shape.as_cuboid() {
+        let half = (cuboid.half_extents - Vector::splat(inset_m)).max(Vector::splat(1e-4));
+        return (pose, SharedShape::cuboid(half.x, half.y, half.z));
+    }
+    let Some(hull) = shape.as_convex_polyhedron() else {
+        return (pose, shape);
+    };
+    let points = hull.points();
+    let centroid = points.iter().copied().sum::<Vector>() / points.len() as f32;
+    // Every face moves in by at least the inset when the nearest one does.
+    let nearest = hull
+        .faces()
+        .iter()
+        .map(|f| {
+            let corner =
+                points[hull.vertices_adj_to_face()[f.first_vertex_or_edge as usize] as usize];
+            f.normal.dot(corner - centroid)
+        })
+        .fold(f32::MAX, f32::min);
+    let scale = (1.0 - inset_m / nearest.max(1e-6)).clamp(0.05, 1.0);
+    let shrunk: Vec<Vector> = points
+        .iter()
+        .map(|p| centroid + (*p - centroid) * scale)
+        .collect();
+    let shape = SharedShape::convex_hull(&shrunk).unwrap_or(shape);
+    (pose, shape)
 }
 
 /// The open hand's parts as (pose in the hand frame, shape): the housing's hull, then each

@@ -162,13 +162,14 @@ pub fn approach_blocked(
 pub fn finger_sweep(
     model: &ObjectModel,
     hand: &PandaHand,
+    physics: &PhysicsConfig,
     world_from_object: &Isometry3<f32>,
     world_from_hand: &Isometry3<f32>,
 ) -> [Option<f32>; 2] {
     let object_pose = pose_from_isometry(world_from_object);
     [0, 1].map(|k| {
         let side = SIDES[k];
-        let (finger_from_box, cuboid) = finger_box(hand, k);
+        let (finger_from_shape, shape) = finger_shape(physics, hand, k);
         let direction = world_from_hand.rotation * Vector3::y() * (-side);
         let options = query::ShapeCastOptions {
             max_time_of_impact: hand.finger_travel(),
@@ -178,10 +179,10 @@ pub fn finger_sweep(
         query::cast_shapes(
             &part_pose(
                 world_from_hand,
-                &(finger_frame(hand, hand.max_width_m, k) * finger_from_box),
+                &(finger_frame(hand, hand.max_width_m, k) * finger_from_shape),
             ),
             Vector::new(direction.x, direction.y, direction.z),
-            &cuboid,
+            shape.as_ref(),
             &object_pose,
             Vector::ZERO,
             model.shape.as_ref(),
@@ -220,7 +221,7 @@ pub fn first_touch(
     // the fingers start (moving) where the first of them touches, less a margin: until then
     // nothing touches the free object in zero gravity, so the skipped free travel changes
     // nothing but the time it takes.
-    let sweep = finger_sweep(model, hand, lab_from_object, &lab_from_hand);
+    let sweep = finger_sweep(model, hand, physics, lab_from_object, &lab_from_hand);
     sweep
         .iter()
         .flatten()

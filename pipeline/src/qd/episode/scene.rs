@@ -2,6 +2,7 @@
 //! world's solver settings and collision groups.
 
 use super::*;
+use crate::qd::hull_triangle::hull_triangle_separation;
 
 /// Narrowest opening that still holds something between the pads (m).
 pub(super) const MIN_WIDTH: f32 = 2e-4;
@@ -120,6 +121,44 @@ pub(super) struct Scene {
 
 pub(super) const SIDES: [f32; 2] = [1.0, -1.0];
 
+/// Whether the convex `shape` overlaps `object`'s surface. Against a mesh, triangle by
+/// triangle: a hull by the separating-axis test of [`crate::qd::hull_triangle`] (the finger's
+/// hull in a pinch: parry's GJK test reports overlaps there that its contact query denies),
+/// any other shape by parry's convex-triangle test; against any other object, parry's test.
+pub(super) fn overlaps(
+    pose: &Pose,
+    shape: &dyn Shape,
+    object_pose: &Pose,
+    object: &dyn Shape,
+) -> bool {
+    let Some(mesh) = object.as_trimesh() else {
+        return query::intersection_test(pose, shape, object_pose, object)
+            .map(|r| r.intersecting)
+            .unwrap_or(false);
+    };
+    let mesh_from_shape = object_pose.inverse() * pose;
+    let bounds = shape.compute_aabb(&mesh_from_shape);
+    let query_node = rapier3d::parry::partitioning::BvhNode::leaf(bounds, 0);
+    mesh.bvh()
+        .leaves(|node| node.intersects(&query_node))
+        .filter(|&id| (id as usize) < mesh.num_triangles())
+        .any(|id| {
+            let triangle = mesh.triangle(id);
+            match shape.as_convex_polyhedron() {
+                Some(hull) => {
+                    let shape_from_mesh = mesh_from_shape.inverse();
+                    let tri = [triangle.a, triangle.b, triangle.c].map(|v| shape_from_mesh * v);
+                    hull_triangle_separation(hull, tri, 0.0) < 0.0
+                }
+                None => {
+                    query::intersection_test(&mesh_from_shape, shape, &Pose::IDENTITY, &triangle)
+                        .map(|r| r.intersecting)
+                        .unwrap_or(false)
+                }
+            }
+        })
+}
+
 /// Distance between the hands of two slots along the world's x axis (m): farther than any
 /// object the hand holds, so that the broad phase never pairs two slots' bodies (those of
 /// slots that share collision groups are 16 m apart).
@@ -224,9 +263,9 @@ impl Scene {
             .pose(pose)
             .can_sleep(false)
             .build();
-            let (finger_from_box, cuboid) = finger_box(hand, k);
-            let col = ColliderBuilder::new(SharedShape::new(cuboid))
-                .position(pose_from_isometry(&finger_from_box))
+            let (finger_from_shape, shape) = finger_shape(physics, hand, k);
+            let col = ColliderBuilder::new(shape)
+                .position(pose_from_isometry(&finger_from_shape))
                 .mass(hand.finger_mass_kg)
                 .friction(friction)
                 .collision_groups(finger_groups)
@@ -457,21 +496,20 @@ impl Scene {
             if self.deepest(world, k) < -physics.max_penetration_m {
                 return true;
             }
-            // Parry: the finger's box shrunk by the tolerance must not overlap the object.
-            let (finger_from_box, b) = finger_box(hand, k);
-            let shrunk = Cuboid::new(
-                (b.half_extents - Vector::splat(physics.max_penetration_m))
-                    .max(Vector::splat(1e-4)),
-            );
-            let box_pose =
-                world.bodies[self.fingers[k]].position() * pose_from_isometry(&finger_from_box);
+            // Parry: the finger's shape moved in by the tolerance must not overlap the object.
+            let (finger_from_shape, shrunk) =
+                finger_shape_inset(physics, hand, k, physics.max_penetration_m);
+            let shape_pose =
+                world.bodies[self.fingers[k]].position() * pose_from_isometry(&finger_from_shape);
             // Checked against the collision mesh the solver used: this guards against the
             // solver and parry's geometry disagreeing, not against the decimation error.
             let object = &world.colliders[self.object_collider];
-            let overlap =
-                query::intersection_test(&box_pose, &shrunk, object.position(), object.shape())
-                    .map(|r| r.intersecting)
-                    .unwrap_or(false);
+            let overlap = overlaps(
+                &shape_pose,
+                shrunk.as_ref(),
+                object.position(),
+                object.shape(),
+            );
             if overlap {
                 return true;
             }

@@ -55,6 +55,14 @@ pub struct PhysicsConfig {
     /// box grown by a tenth (parry's default): the same contacts, fewer box-triangle tests.
     #[serde(default = "tight_finger_triangles_default")]
     pub tight_finger_triangles: bool,
+    /// Whether the fingers meet the object in the episode as the convex hulls of the Franka
+    /// finger mesh ([`crate::qd::hull_triangle`]) rather than as their contact boxes
+    /// ([`crate::hand::PandaHand::finger_box`]). Off by default: with the hulls, the verdicts
+    /// agree less with many more substeps (knife: 12 of 40 drops held by five times the
+    /// substeps, against 5 with boxes) and no better with pybullet (BENCHMARKS.md, "Finger
+    /// hulls").
+    #[serde(default = "finger_hulls_default")]
+    pub finger_hulls: bool,
     /// Natural frequency of the contact constraints (Hz); stiff so that 70 N fingers do not
     /// pass through thin walls or squeeze a 1.5 mm wall (at 300 Hz, with the solver converged,
     /// the pads sank 0.3-0.4 mm into it each).
@@ -149,6 +157,10 @@ pub(super) fn friction_in_bias_pass_default() -> bool {
     PhysicsConfig::default().friction_in_bias_pass
 }
 
+pub(super) fn finger_hulls_default() -> bool {
+    PhysicsConfig::default().finger_hulls
+}
+
 pub(super) fn tight_finger_triangles_default() -> bool {
     PhysicsConfig::default().tight_finger_triangles
 }
@@ -179,6 +191,7 @@ impl Default for PhysicsConfig {
             confirm_drops_factor: 3,
             friction_in_bias_pass: true,
             tight_finger_triangles: true,
+            finger_hulls: false,
             contact_hz: 600.0,
             contact_damping: 1.0,
             density_kg_per_m3: 700.0,
