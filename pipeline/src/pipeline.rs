@@ -121,8 +121,8 @@ pub struct PipelineConfig {
 
 impl Default for PipelineConfig {
     /// 512-pixel default views, the default QD search, the default scoring
-    /// ([`crate::score::Scoring::Clearance`]), 3 control grasps with seed 0, the 10 best grasps
-    /// drawn, the default planner with 10 tries, binary PLY.
+    /// ([`crate::score::Scoring::Clearance`]), 3 control grasps with seed 0, the 3 best grasps
+    /// drawn, the default planner with 20 tries (the plan bench's top 20), binary PLY.
     fn default() -> Self {
         Self {
             views: ViewOptions::with_size(512),
@@ -132,7 +132,7 @@ impl Default for PipelineConfig {
             seed: 0,
             top_n_drawn: 3,
             plan: PlanConfig::default(),
-            plan_tries: 10,
+            plan_tries: 20,
             ply_encoding: PlyEncoding::BinaryLittleEndian,
         }
     }

@@ -1,5 +1,5 @@
-//! The arm plans the best reachable grasp of mug/pour (g* of knife/cut, the knife turned so
-//! that g* comes from the arm's side) from the bundled
+//! The arm plans the best reachable grasp of mug/pour (and of knife/cut, the knife turned so
+//! that the best grasp any turn makes reachable comes from the arm's side) from the bundled
 //! archives (`assets/archives/`, searched with the object on a table), through the offline
 //! pipeline (`Pipeline::offline`): wgpu views, geometric segmenter, offline labeler and reasoner,
 //! the default scoring, then the plan stage and `plan.json`.
@@ -56,7 +56,7 @@ fn plan_ranked(
         .iter()
         .filter(|e| e.score > 0.0)
         .map(|e| e.archive_index)
-        .take(10)
+        .take(pipeline.config().plan_tries)
         .collect();
     let ranked = reorder(&object, &archive, &pipeline.config().plan, ranked);
     let planned = pipeline.plan_ranked(&object, &archive, &ranked).unwrap();
@@ -78,17 +78,11 @@ fn reachable_alone(object: &Object, archive: &Archive, cfg: &PlanConfig, index: 
 }
 
 /// Plans the ranking and checks that the grasp planned is the first one in rank order that
-/// the arm reaches when planned alone (g* itself when `g_star_reachable`), with its width and a
-/// full approach in `plan.json`.
-fn plan_best(
-    name: &str,
-    task: &str,
-    grasp_label: &str,
-    placement: ObjectPlacement,
-    g_star_reachable: bool,
-) {
+/// the arm reaches when planned alone, with its width and a full approach in `plan.json`;
+/// returns its archive index.
+fn plan_best(name: &str, task: &str, grasp_label: &str, placement: ObjectPlacement) -> usize {
     let first_reachable = std::cell::Cell::new(None);
-    let (summary, best, archive, dir) = plan_ranked(
+    let (summary, _, archive, dir) = plan_ranked(
         name,
         task,
         grasp_label,
@@ -107,9 +101,6 @@ fn plan_best(
     assert_eq!(summary.planned_rank, Some(rank), "{summary:?}");
     assert_eq!(summary.planned_archive_index, Some(index));
     assert_eq!(summary.unreachable.len(), rank);
-    if g_star_reachable {
-        assert_eq!(index, best, "g* not planned: {summary:?}");
-    }
     let plan = read_plan(&dir.path().join("plan.json")).unwrap();
     assert!(
         plan.waypoints.len() >= 3,
@@ -118,13 +109,14 @@ fn plan_best(
     );
     let grasp = &archive.grasps[index];
     assert!((plan.grasp_width_m - grasp.width_m).abs() < 1e-6);
+    index
 }
 
 #[test]
 fn mug_pour_first_reachable_handle_grasp_is_planned() {
     // The top handle grasps of the bundled archive come from all around the handle; at the
     // default pose the arm reaches some of them only.
-    plan_best("mug", "pour", "handle", ObjectPlacement::default(), false);
+    plan_best("mug", "pour", "handle", ObjectPlacement::default());
 }
 
 #[test]
@@ -134,7 +126,7 @@ fn mug_pour_first_reachable_handle_grasp_is_planned_with_the_handle_towards_the_
         yaw_rad: std::f32::consts::PI,
         ..ObjectPlacement::default()
     };
-    plan_best("mug", "pour", "handle", placement, false);
+    plan_best("mug", "pour", "handle", placement);
 }
 
 #[test]
@@ -171,35 +163,46 @@ fn unreachable_grasps_are_skipped_in_rank_order_with_their_reasons() {
 }
 
 #[test]
-fn knife_cut_g_star_is_planned_where_the_arm_reaches_it() {
-    // g* may come at the knife from any side, also from beyond it towards the robot's base,
-    // which the arm cannot do. Turned on the table as an operator would place it for the task
-    // (the smallest turn, in steps of 30 degrees, at which the arm reaches g* planned alone),
-    // the plan stage must plan g* itself.
+fn knife_cut_is_planned_for_the_best_grasp_a_turn_of_the_knife_lets_the_arm_reach() {
+    // The top grasps of knife/cut come at the handle from any side, also from beyond it
+    // towards the robot's base, which the arm cannot do. Turned on the table as an operator
+    // would place it for the task (the smallest turn, in steps of 30 degrees, at which the arm
+    // reaches the best-ranked grasp that some turn lets it reach), the plan stage must plan
+    // that grasp: every better one is out of reach at that turn too. (The bundled archive's
+    // g* comes at the handle's end level with it, 1 cm above the table: no turn reaches it.)
+    let ranked = std::cell::RefCell::new(Vec::new());
     let (_, best, archive, _) = plan_ranked(
         "knife",
         "cut",
         "handle",
         ObjectPlacement::default(),
-        |_, _, _, ranked| ranked,
+        |_, _, _, r| {
+            ranked.borrow_mut().clone_from(&r);
+            r
+        },
     );
+    let ranked = ranked.into_inner();
+    assert_eq!(ranked.first(), Some(&best));
     let object = Catalogue::bundled()
         .unwrap()
         .load_object("knife", &LoadOptions::default())
         .unwrap();
-    let placement = [0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6]
-        .into_iter()
-        .map(|k| ObjectPlacement {
-            yaw_rad: (k as f32 * 30.0).to_radians(),
-            ..ObjectPlacement::default()
+    let turns = [0, 1, -1, 2, -2, 3, -3, 4, -4, 5, -5, 6].map(|k| ObjectPlacement {
+        yaw_rad: (k as f32 * 30.0).to_radians(),
+        ..ObjectPlacement::default()
+    });
+    let (index, placement) = ranked
+        .iter()
+        .find_map(|&index| {
+            turns.iter().find_map(|placement| {
+                let cfg = PlanConfig {
+                    placement: placement.clone(),
+                    ..PlanConfig::default()
+                };
+                reachable_alone(&object, &archive, &cfg, index).then(|| (index, placement.clone()))
+            })
         })
-        .find(|placement| {
-            let cfg = PlanConfig {
-                placement: placement.clone(),
-                ..PlanConfig::default()
-            };
-            reachable_alone(&object, &archive, &cfg, best)
-        })
-        .expect("the arm reaches g* of knife/cut at no turn of the knife");
-    plan_best("knife", "cut", "handle", placement, true);
+        .expect("no turn of the knife lets the arm reach any of its best grasps for cut");
+    let planned = plan_best("knife", "cut", "handle", placement);
+    assert_eq!(planned, index);
 }

@@ -65,7 +65,7 @@ pub struct BatchSettings {
 impl Default for BatchSettings {
     /// `tagrasp qd`'s and `tagrasp run`'s defaults: 20,000 points, seed 0, 20,000 ME-scs
     /// evaluations of the contact genome, 4 replays, 70 N, raced shakes, 512-pixel views, the
-    /// clearance scoring, 10 plan tries.
+    /// clearance scoring, 20 plan tries.
     fn default() -> Self {
         let qd = QdConfig::default();
         Self {
@@ -79,7 +79,7 @@ impl Default for BatchSettings {
             full_shakes: !qd.race,
             view_size: 512,
             score: Scoring::default(),
-            plan_tries: 10,
+            plan_tries: 20,
         }
     }
 }
