@@ -37,7 +37,7 @@ use rand::SeedableRng as _;
 use rayon::prelude::*;
 
 /// The share of the gripper's force cap at which a grasp counts as firm in the tiered
-/// scorings: the held grasps of the bundled archives press with 59-75 N (10th to 90th
+/// scorings: the held grasps of the bundled archives press with 56-72 N (10th to 90th
 /// percentile) against the Panda's 70 N, so nearly every held grasp is firm and the distance
 /// from L_task decides among them.
 pub const FORCE_SHARE: f32 = 0.8;

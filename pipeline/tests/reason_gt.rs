@@ -178,7 +178,7 @@ fn offline_reasoner_on_the_dev_set_with_gt_parts() {
 
 /// g* of every scoring on the 41 combinations, with the ground-truth parts as the segmentation
 /// (so that the ranking is measured alone) and the offline reasoner's answers; the objects'
-/// archives are the bundled ones (`assets/archives/<object>.json`, 3,000 evaluations on a
+/// archives are the bundled ones (`assets/archives/<object>.json`, 10,000 evaluations on a
 /// table, seed 0).
 #[test]
 fn g_star_lies_in_the_grasp_region_with_the_default_scoring() {

@@ -175,7 +175,7 @@ fn g_star_lies_in_the_grasp_region_with_the_predicted_parts() {
     println!("{}", report.table());
     let default = report.summary(Scoring::default()).unwrap();
     assert_eq!(default.combinations, 41);
-    // Measured: 41 of 41 (the paper's score 30, threshold and lexicographic 37); the aim
+    // Measured: 40 of 41 (the paper's score, threshold and lexicographic 34); the aim
     // (issue 26) is 90 %.
     assert!(
         default.in_region >= 40,

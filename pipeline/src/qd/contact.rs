@@ -361,24 +361,9 @@ fn finger_manifolds<ManifoldData, ContactData>(
 mod tests {
     use super::*;
     use crate::qd::model::ObjectModel;
-    use crate::qd::testutil::{object_from_mesh, sphere_mesh};
+    use crate::qd::testutil::{manifold_points as points, object_from_mesh, sphere_mesh};
     use rapier3d::parry::bounding_volume::Aabb;
     use rapier3d::parry::math::Rotation;
-
-    /// The contact points (within `prediction`) of a set of manifolds, in a canonical order.
-    fn points(manifolds: &[ContactManifold<(), ()>], prediction: Real) -> Vec<[Real; 7]> {
-        let mut out: Vec<[Real; 7]> = manifolds
-            .iter()
-            .flat_map(|m| m.points.iter())
-            .filter(|p| p.dist <= prediction)
-            .map(|p| {
-                let (a, b) = (p.local_p1, p.local_p2);
-                [a.x, a.y, a.z, b.x, b.y, b.z, p.dist]
-            })
-            .collect();
-        out.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
-        out
-    }
 
     #[test]
     fn finger_meets_the_same_contacts_as_parry_with_fewer_triangles() {

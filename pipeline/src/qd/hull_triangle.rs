@@ -309,6 +309,7 @@ pub fn hull_triangle_manifold<ManifoldData, ContactData>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::qd::testutil::manifold_points as points;
     use rapier3d::parry::math::Rotation;
     use rapier3d::parry::query::details::contact_manifold_cuboid_triangle;
     use rapier3d::parry::shape::{Cuboid, SupportMap as _};
@@ -322,21 +323,6 @@ mod tests {
             })
             .collect();
         ConvexPolyhedron::from_convex_hull(&corners).expect("a box")
-    }
-
-    /// The contact points of a manifold (within `prediction`), sorted.
-    fn points(manifold: &ContactManifold<(), ()>, prediction: Real) -> Vec<[Real; 7]> {
-        let mut out: Vec<[Real; 7]> = manifold
-            .points
-            .iter()
-            .filter(|p| p.dist <= prediction)
-            .map(|p| {
-                let (a, b) = (p.local_p1, p.local_p2);
-                [a.x, a.y, a.z, b.x, b.y, b.z, p.dist]
-            })
-            .collect();
-        out.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
-        out
     }
 
     #[test]
@@ -408,7 +394,10 @@ mod tests {
                 &mut parry,
                 false,
             );
-            let (expected, got) = (points(&parry, prediction), points(&ours, prediction));
+            let (expected, got) = (
+                points(std::slice::from_ref(&parry), prediction),
+                points(std::slice::from_ref(&ours), prediction),
+            );
             let deepest = |p: &[[Real; 7]]| p.iter().map(|q| q[6]).fold(Real::MAX, Real::min);
             assert_eq!(expected.is_empty(), got.is_empty(), "pose {k}");
             if !expected.is_empty() {

@@ -66,6 +66,25 @@ pub(crate) mod testutil {
     use nalgebra::{Point3, Vector3};
     use rand::{Rng as _, SeedableRng as _};
 
+    /// The contact points (within `prediction`) of a set of manifolds as (point on shape 1,
+    /// point on shape 2, distance), in a canonical order, for comparing two contact generators.
+    pub fn manifold_points(
+        manifolds: &[rapier3d::parry::query::ContactManifold<(), ()>],
+        prediction: f32,
+    ) -> Vec<[f32; 7]> {
+        let mut out: Vec<[f32; 7]> = manifolds
+            .iter()
+            .flat_map(|m| m.points.iter())
+            .filter(|p| p.dist <= prediction)
+            .map(|p| {
+                let (a, b) = (p.local_p1, p.local_p2);
+                [a.x, a.y, a.z, b.x, b.y, b.z, p.dist]
+            })
+            .collect();
+        out.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+        out
+    }
+
     /// Hand above the object, approaching along -z (object frame), closing along the object's
     /// x axis if `closing_along_x`, else its y axis.
     pub fn top_down(z_tcp: f32, closing_along_x: bool) -> nalgebra::Isometry3<f32> {
