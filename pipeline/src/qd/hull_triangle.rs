@@ -6,10 +6,11 @@
 //! hull's edge or corner the triangle is clipped against a tilted face's plane, and contacts
 //! tens of millimetres deep appear. Here the normal is the axis of least penetration among the
 //! hull's face normals, the triangle's normal and the hull-edge x triangle-edge axes that are
-//! faces of the Minkowski difference (Gauss-map test, after Gregorius, GDC 2013), and the
-//! features clipped are those of that axis: a whole hull face (in pieces of at most four
-//! vertices), the hull's support feature along the triangle's normal, or the two edges. The
-//! clipping is parry's own ([`PolygonalFeature::contacts`]).
+//! faces of the Minkowski difference (Gauss-map test, after Gregorius, GDC 2013). The hull's
+//! face clipped against the whole triangle is that axis's own face, or else the face through
+//! the hull's support vertex along the axis that faces the triangle most, whole (in pieces of
+//! at most four vertices); the clipping is parry's own ([`PolygonalFeature::contacts`]), and no
+//! point deeper than the least penetration is kept.
 
 use rapier3d::parry::math::{Pose, Real, Vector};
 use rapier3d::parry::query::ContactManifold;
@@ -162,7 +163,7 @@ pub fn hull_triangle_separation(
     tri: [Vector; 3],
     prediction: Real,
 ) -> Real {
-    least_penetration(hull, tri, prediction).map_or(prediction, |(_, sep, _)| sep.max(-Real::MAX))
+    least_penetration(hull, tri, prediction).map_or(prediction, |(_, sep, _)| sep)
 }
 
 /// Hull face `id` as polygonal features of at most four vertices (a fan of quadrilaterals
