@@ -11,7 +11,7 @@ use rand::{Rng as _, SeedableRng as _};
 use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
 use std::hint::black_box;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use tagrasp_pipeline::Object;
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::input::LoadOptions;
@@ -21,7 +21,7 @@ use tagrasp_pipeline::views::ViewOptions;
 use tagrasp_pipeline::{AdapterPreference, GpuRenderer, Pipeline, PipelineConfig};
 
 fn assets() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets")
+    Catalogue::assets_dir().expect("the bundled assets")
 }
 
 /// Parallel-jaw grasps sampled on the surface, a fixed workload for timing the planner: a random

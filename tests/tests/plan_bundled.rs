@@ -4,7 +4,6 @@
 //! pipeline (`Pipeline::offline`): wgpu views, geometric segmenter, offline labeler and reasoner,
 //! the default scoring, then the plan stage and `plan.json`.
 
-use std::path::Path;
 use tagrasp_pipeline::archive::Archive;
 use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::input::LoadOptions;
@@ -28,8 +27,9 @@ fn plan_ranked(
     let object = catalogue
         .load_object(name, &LoadOptions::default())
         .unwrap();
-    let archive_path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../assets/archives")
+    let archive_path = Catalogue::assets_dir()
+        .unwrap()
+        .join("archives")
         .join(format!("{name}.json"));
     let archive = tagrasp_pipeline::archive::json::read(&archive_path).unwrap();
     let renderer = GpuRenderer::new(AdapterPreference::Cpu).unwrap();
