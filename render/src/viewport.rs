@@ -141,6 +141,65 @@ fn line_vertex_state(module: &wgpu::ShaderModule) -> wgpu::VertexState<'_> {
     }
 }
 
+/// The depth test of the scene passes: nearer or equal passes, and writes its depth.
+fn scene_depth() -> Option<wgpu::DepthStencilState> {
+    Some(wgpu::DepthStencilState {
+        format: DEPTH_FORMAT,
+        depth_write_enabled: Some(true),
+        depth_compare: Some(wgpu::CompareFunction::LessEqual),
+        stencil: wgpu::StencilState::default(),
+        bias: wgpu::DepthBiasState::default(),
+    })
+}
+
+/// A pass's line and triangle pipelines into the offscreen targets with the scene's depth
+/// test: `module`'s line and triangle vertex stages and its fragment entries `fragments`
+/// (lines, triangles), labelled "viewport lines" and "viewport triangles" with `label_suffix`.
+fn line_and_triangle_pipelines(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    module: &wgpu::ShaderModule,
+    fragments: [&str; 2],
+    label_suffix: &str,
+) -> [wgpu::RenderPipeline; 2] {
+    let pipeline = |label: String, vertex, primitive, fragment_entry| {
+        device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(&label),
+            layout: Some(layout),
+            vertex,
+            primitive,
+            depth_stencil: scene_depth(),
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module,
+                entry_point: Some(fragment_entry),
+                compilation_options: Default::default(),
+                targets: &OFFSCREEN_TARGETS,
+            }),
+            multiview_mask: None,
+            cache: None,
+        })
+    };
+    let strip = wgpu::PrimitiveState {
+        topology: wgpu::PrimitiveTopology::TriangleStrip,
+        ..Default::default()
+    };
+    [
+        pipeline(
+            format!("viewport lines{label_suffix}"),
+            line_vertex_state(module),
+            strip,
+            fragments[0],
+        ),
+        pipeline(
+            format!("viewport triangles{label_suffix}"),
+            triangle_vertex_state(module),
+            TRIANGLE_PRIMITIVE,
+            fragments[1],
+        ),
+    ]
+}
+
 /// A vertex buffer that grows to the largest contents written to it (by powers of two).
 #[derive(Default)]
 struct GrowingBuffer {
@@ -493,17 +552,6 @@ impl ViewportRenderer {
             label: Some("viewport_blit.wgsl"),
             source: wgpu::ShaderSource::Wgsl(BLIT_WGSL.into()),
         });
-        let depth = Some(wgpu::DepthStencilState {
-            format: DEPTH_FORMAT,
-            depth_write_enabled: Some(true),
-            depth_compare: Some(wgpu::CompareFunction::LessEqual),
-            stencil: wgpu::StencilState::default(),
-            bias: wgpu::DepthBiasState::default(),
-        });
-        let strip = wgpu::PrimitiveState {
-            topology: wgpu::PrimitiveTopology::TriangleStrip,
-            ..Default::default()
-        };
         let point_attributes = [wgpu::VertexAttribute {
             format: wgpu::VertexFormat::Float32x3,
             offset: 0,
@@ -538,7 +586,7 @@ impl ViewportRenderer {
                 topology: wgpu::PrimitiveTopology::PointList,
                 ..Default::default()
             },
-            depth_stencil: depth.clone(),
+            depth_stencil: scene_depth(),
             multisample: wgpu::MultisampleState::default(),
             fragment: Some(wgpu::FragmentState {
                 module: &points_module,
@@ -549,35 +597,12 @@ impl ViewportRenderer {
             multiview_mask: None,
             cache: None,
         });
-        let scene_pipeline = |label, vertex, primitive, fragment_entry| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(&scene_layout),
-                vertex,
-                primitive,
-                depth_stencil: depth.clone(),
-                multisample: wgpu::MultisampleState::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &scene_module,
-                    entry_point: Some(fragment_entry),
-                    compilation_options: Default::default(),
-                    targets: &OFFSCREEN_TARGETS,
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let line_pipeline = scene_pipeline(
-            "viewport lines",
-            line_vertex_state(&scene_module),
-            strip,
-            "fs_line",
-        );
-        let triangle_pipeline = scene_pipeline(
-            "viewport triangles",
-            triangle_vertex_state(&scene_module),
-            TRIANGLE_PRIMITIVE,
-            "fs_triangle",
+        let [line_pipeline, triangle_pipeline] = line_and_triangle_pipelines(
+            device,
+            &scene_layout,
+            &scene_module,
+            ["fs_line", "fs_triangle"],
+            "",
         );
         let blit_entry = if target.colour_format.is_srgb() {
             "fs_blit_srgb"

@@ -4,8 +4,8 @@
 //! the lines, into the colour image, each hidden where a point is nearer and depth tested among
 //! themselves (`shaders/viewport_resolve.wgsl`).
 
-use super::triangles::{TriangleVertex, triangle_vertex_state};
-use super::{DEPTH_FORMAT, LineSegment};
+use super::LineSegment;
+use super::triangles::TriangleVertex;
 
 const RESOLVE_WGSL: &str = include_str!("../../../shaders/viewport_resolve.wgsl");
 
@@ -58,45 +58,12 @@ impl OverPoints {
             bind_group_layouts: &[Some(frame_layout), Some(&layout)],
             immediate_size: 0,
         });
-        let depth_stencil = Some(wgpu::DepthStencilState {
-            format: DEPTH_FORMAT,
-            depth_write_enabled: Some(true),
-            depth_compare: Some(wgpu::CompareFunction::LessEqual),
-            stencil: wgpu::StencilState::default(),
-            bias: wgpu::DepthBiasState::default(),
-        });
-        let pipeline = |label, vertex, primitive, fragment_entry| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(&pipeline_layout),
-                vertex,
-                primitive,
-                depth_stencil: depth_stencil.clone(),
-                multisample: wgpu::MultisampleState::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some(fragment_entry),
-                    compilation_options: Default::default(),
-                    targets: &super::OFFSCREEN_TARGETS,
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let line_pipeline = pipeline(
-            "viewport lines over splats",
-            super::line_vertex_state(&module),
-            wgpu::PrimitiveState {
-                topology: wgpu::PrimitiveTopology::TriangleStrip,
-                ..Default::default()
-            },
-            "fs_line_over_points",
-        );
-        let triangle_pipeline = pipeline(
-            "viewport triangles over splats",
-            triangle_vertex_state(&module),
-            super::TRIANGLE_PRIMITIVE,
-            "fs_triangle_over_points",
+        let [line_pipeline, triangle_pipeline] = super::line_and_triangle_pipelines(
+            device,
+            &pipeline_layout,
+            &module,
+            ["fs_line_over_points", "fs_triangle_over_points"],
+            " over splats",
         );
         Self {
             line_pipeline,
