@@ -81,7 +81,7 @@ pub struct PlanArgs {
     #[arg(long, value_name = "SCORING", default_value = "clearance", value_parser = parse_scoring)]
     pub score: Scoring,
     /// Grasps on L_grasp the planner tries, best first.
-    #[arg(long, value_name = "N", default_value_t = 20)]
+    #[arg(long, value_name = "N", default_value_t = BatchSettings::default().plan_tries)]
     pub plan_tries: usize,
 }
 

@@ -105,7 +105,7 @@ pub struct Args {
     #[arg(long)]
     pub plan: bool,
     /// With --plan: try at most this many grasps on L_grasp, best first.
-    #[arg(long, default_value_t = 20, value_name = "N")]
+    #[arg(long, default_value_t = PipelineConfig::default().plan_tries, value_name = "N")]
     pub plan_tries: usize,
     /// With --plan: where the centre of the object's bounding box stands on the table, in the
     /// robot base frame (m).

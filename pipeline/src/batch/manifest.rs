@@ -79,7 +79,7 @@ impl Default for BatchSettings {
             full_shakes: !qd.race,
             view_size: 512,
             score: Scoring::default(),
-            plan_tries: 20,
+            plan_tries: PipelineConfig::default().plan_tries,
         }
     }
 }

@@ -112,12 +112,15 @@ pub(super) fn finger_shape_inset(
         })
         .fold(f32::MAX, f32::min);
     let scale = (1.0 - inset_m / nearest.max(1e-6)).clamp(0.05, 1.0);
-    let shrunk: Vec<Vector> = points
-        .iter()
-        .map(|p| centroid + (*p - centroid) * scale)
-        .collect();
-    let shape = SharedShape::convex_hull(&shrunk).unwrap_or(shape);
-    (pose, shape)
+    // Scaled about the centroid: scaled about the origin (the same faces, no new hull), then
+    // moved back towards the centroid.
+    match hull.clone().scaled(Vector::splat(scale)) {
+        Some(shrunk) => (
+            pose * Translation3::from(vector_from_vec(centroid * (1.0 - scale))),
+            SharedShape::new(shrunk),
+        ),
+        None => (pose, shape),
+    }
 }
 
 /// The open hand's parts as (pose in the hand frame, shape): the housing's hull, then each

@@ -137,6 +137,8 @@ pub(super) fn overlaps(
             .unwrap_or(false);
     };
     let mesh_from_shape = object_pose.inverse() * pose;
+    let shape_from_mesh = mesh_from_shape.inverse();
+    let hull = shape.as_convex_polyhedron();
     let bounds = shape.compute_aabb(&mesh_from_shape);
     let query_node = rapier3d::parry::partitioning::BvhNode::leaf(bounds, 0);
     mesh.bvh()
@@ -144,9 +146,8 @@ pub(super) fn overlaps(
         .filter(|&id| (id as usize) < mesh.num_triangles())
         .any(|id| {
             let triangle = mesh.triangle(id);
-            match shape.as_convex_polyhedron() {
+            match hull {
                 Some(hull) => {
-                    let shape_from_mesh = mesh_from_shape.inverse();
                     let tri = [triangle.a, triangle.b, triangle.c].map(|v| shape_from_mesh * v);
                     hull_triangle_separation(hull, tri, 0.0) < 0.0
                 }
