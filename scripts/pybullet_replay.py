@@ -255,7 +255,12 @@ def main():
     parser.add_argument("--iterations", type=int, default=150, help="CoACD's MCTS iterations")
     parser.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "tagrasp_coacd"))
     args = parser.parse_args()
-    groups = [("Held", {"Held"}), ("Dropped", {"Dropped"}), ("Miss/NoContact", {"Miss", "NoContact"})]
+    groups = [
+        ("Held", {"Held"}),
+        ("Dropped", {"Dropped"}),
+        ("Unsettled", {"Unsettled"}),
+        ("Miss/NoContact", {"Miss", "NoContact"}),
+    ]
     print(f"pybullet {p.getAPIVersion()}, step 1/{args.hz:.0f} s")
     print("| object | tagrasp outcome | grasps | held in pybullet | start in collision |")
     print("|---|---|---|---|---|")

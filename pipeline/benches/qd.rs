@@ -62,6 +62,7 @@ fn anchor_ms(status: GraspStatus) -> [f64; 2] {
     match status {
         GraspStatus::Held
         | GraspStatus::Dropped
+        | GraspStatus::Unsettled
         | GraspStatus::Anomaly
         // Only in raced rows, which report no anchor.
         | GraspStatus::Outclassed => [60.0, 100.0],

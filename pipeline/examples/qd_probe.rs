@@ -7,6 +7,8 @@
 //! `PROBE_SHAKE_HZ` and `PROBE_SHAKE_SUB` (the same for the lift and shake),
 //! `PROBE_STAB` (relaxation passes per substep), `PROBE_PGS` (velocity passes per substep),
 //! `PROBE_CONFIRM` (substeps factor of the confirming run of dropped grasps, 1: none),
+//! `PROBE_RECHECK` (the factors of the runs that recheck a confirmed drop, comma-separated; empty:
+//! none),
 //! `PROBE_FBIAS` (0 or 1: friction in the
 //! position-correcting pass), `PROBE_CLUSTER` (0 or 1: contact clustering), `PROBE_TIGHT` (0
 //! or 1: fingers meet only the triangles that can touch them), `PROBE_HULL` (0 or 1: the fingers as
@@ -33,7 +35,7 @@ use tagrasp_pipeline::catalogue::resolve_object;
 use tagrasp_pipeline::input::LoadOptions;
 use tagrasp_pipeline::qd::{
     COLLISION_MESH_ERROR, EpisodeSpec, GraspOutcome, ObjectModel, QdConfig, decode_genome,
-    evaluate_grasp, random_genome, simulate_batch,
+    evaluate_grasp, random_genome, simulate_chunks,
 };
 
 fn env(key: &str) -> Option<f32> {
@@ -82,6 +84,20 @@ fn main() {
     }
     if let Some(v) = env("PROBE_STAB") {
         cfg.physics.stabilization_iterations = v as usize;
+    }
+    if let Ok(v) = std::env::var("PROBE_RECHECK") {
+        let factors: Result<Vec<usize>, _> = v
+            .split(',')
+            .filter(|f| !f.trim().is_empty())
+            .map(|f| f.trim().parse())
+            .collect();
+        match factors {
+            Ok(factors) => cfg.physics.recheck_drops_factors = factors,
+            Err(e) => {
+                eprintln!("PROBE_RECHECK {v:?}: {e}");
+                std::process::exit(1);
+            }
+        }
     }
     if let Some(v) = env("PROBE_CONFIRM") {
         cfg.physics.confirm_drops_factor = v as usize;
@@ -167,12 +183,10 @@ fn main() {
             .iter()
             .map(|(_, pose)| EpisodeSpec::nominal(*pose, cfg.friction))
             .collect();
-        // PROBE_CHUNK: a world per chunk of that many genomes, as the search splits a batch.
+        // PROBE_CHUNK: a world per chunk of that many genomes, as the search splits a batch
+        // (the chunks run on rayon's threads: RAYON_NUM_THREADS=1 for a figure per core).
         let chunk = env("PROBE_CHUNK").map_or(specs.len().max(1), |v| (v as usize).max(1));
-        let outcomes: Vec<GraspOutcome> = specs
-            .chunks(chunk)
-            .flat_map(|c| simulate_batch(&model, &cfg.hand, &cfg.physics, c, lanes))
-            .collect();
+        let outcomes = simulate_chunks(&model, &cfg.hand, &cfg.physics, &specs, chunk, lanes);
         let secs = all.elapsed().as_secs_f64() / poses.len().max(1) as f64;
         poses
             .iter()

@@ -14,7 +14,7 @@ use rand::SeedableRng as _;
 use rayon::prelude::*;
 use tagrasp_pipeline::qd::{
     COLLISION_MESH_ERROR, EpisodeSpec, Genome, GraspStatus, MAX_LANES, ObjectModel, PhysicsConfig,
-    QdConfig, decode_genome, evaluate_grasp, random_genome, simulate_batch,
+    QdConfig, decode_genome, evaluate_grasp, random_genome, simulate_batch, simulate_chunks,
 };
 
 /// Substeps of the reference's closing steps: outcomes at 32 and at 64 agree on 96 % of the
@@ -120,76 +120,82 @@ fn random_specs(
 }
 
 /// The first `wanted` random genomes of `name` that the default settings drop, run as the search
-/// runs them (chunks of 32 side by side), then run again side by side at the reference's
-/// settings: asserts that at least `min_share` of them fail there too (are not held: a failure
-/// stays a failure, whether it drops or its fingers end without contact).
-fn drops_agree_with_reference(name: &str, wanted: usize, min_share: f64) {
+/// runs them (chunks of 32 side by side, their drops checked together), then run again side by
+/// side at the reference's settings: asserts that at least `min_share` of them fail there too
+/// (are not held: a failure stays a failure, whether it drops or its fingers end without
+/// contact). Returns the reference's held share of the [`GraspStatus::Unsettled`] grasps met on
+/// the way, and their count.
+fn drops_agree_with_reference(name: &str, wanted: usize, min_share: f64) -> (f64, usize) {
     let object = bundled(name);
     let cfg = QdConfig::default();
     let model = ObjectModel::new(&object, cfg.physics.density_kg_per_m3).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let mut dropped: Vec<EpisodeSpec> = Vec::new();
+    let mut unsettled: Vec<EpisodeSpec> = Vec::new();
     let mut drawn = 0;
     while dropped.len() < wanted && drawn < 40_000 {
         let specs = random_specs(&model, &cfg, &mut rng, 512);
         drawn += specs.len();
-        let outcomes: Vec<GraspStatus> = specs
-            .par_chunks(32)
-            .flat_map_iter(|chunk| {
-                simulate_batch(&model, &cfg.hand, &cfg.physics, chunk, MAX_LANES)
-                    .into_iter()
-                    .map(|o| o.status)
-            })
-            .collect();
-        dropped.extend(
-            specs
-                .into_iter()
-                .zip(outcomes)
-                .filter(|(_, status)| *status == GraspStatus::Dropped)
-                .map(|(spec, _)| spec),
-        );
+        let outcomes = simulate_chunks(&model, &cfg.hand, &cfg.physics, &specs, 32, MAX_LANES);
+        for (spec, outcome) in specs.into_iter().zip(outcomes) {
+            match outcome.status {
+                GraspStatus::Dropped => dropped.push(spec),
+                GraspStatus::Unsettled => unsettled.push(spec),
+                _ => {}
+            }
+        }
     }
     dropped.truncate(wanted);
     assert_eq!(dropped.len(), wanted, "{name}: {drawn} genomes drawn");
     let reference = reference_physics(&cfg.physics);
-    let again: Vec<GraspStatus> = dropped
-        .par_chunks(8)
-        .flat_map_iter(|chunk| {
-            simulate_batch(&model, &cfg.hand, &reference, chunk, MAX_LANES)
-                .into_iter()
-                .map(|o| o.status)
-        })
-        .collect();
-    let still = again.iter().filter(|s| **s == GraspStatus::Dropped).count();
-    let held = again.iter().filter(|s| **s == GraspStatus::Held).count();
+    let held_by_reference = |specs: &[EpisodeSpec]| -> usize {
+        specs
+            .par_chunks(8)
+            .flat_map_iter(|chunk| simulate_batch(&model, &cfg.hand, &reference, chunk, MAX_LANES))
+            .filter(|o| o.status == GraspStatus::Held)
+            .count()
+    };
+    let held = held_by_reference(&dropped);
+    let unsettled_held = held_by_reference(&unsettled);
     eprintln!(
-        "{name}: of {wanted} grasps dropped by the default ({drawn} genomes drawn), {still} drop \
-         at {REFERENCE_SUBSTEPS} / {} substeps, {held} are held",
-        reference.shake_substeps
+        "{name}: of {wanted} grasps dropped by the default ({drawn} genomes drawn), {held} are held \
+         at {REFERENCE_SUBSTEPS} / {} substeps; of {} unsettled, {unsettled_held}",
+        reference.shake_substeps,
+        unsettled.len()
     );
     let failed = wanted - held;
     assert!(
         failed as f64 >= min_share * wanted as f64,
         "{name}: {held} of {wanted} dropped grasps are held with many more substeps"
     );
+    (
+        unsettled_held as f64 / unsettled.len().max(1) as f64,
+        unsettled.len(),
+    )
 }
 
-/// A drop is confirmed with three times the substeps ([`PhysicsConfig::confirm_drops_factor`]):
-/// without that, five times the substeps held 45 of the mug's 125 dropped random grasps (36 %).
-/// On 10,000 genomes five times the substeps hold 8 % of the confirmed drops (BENCHMARKS.md,
-/// "Dropped verdicts"); here 3 of 40 (without the confirmation, 15).
+/// A drop is confirmed with three times the substeps ([`PhysicsConfig::confirm_drops_factor`])
+/// and rechecked with two and four times ([`PhysicsConfig::recheck_drops_factors`]): without
+/// either, five times the substeps held 45 of the mug's 125 dropped random grasps (36 %). On
+/// 10,000 genomes five to ten times the substeps hold 3-6 % of the drops (BENCHMARKS.md,
+/// "Dropped verdicts").
 #[test]
 fn mug_drops_agree_with_many_more_substeps() {
-    drops_agree_with_reference("mug", 40, 0.85);
+    drops_agree_with_reference("mug", 40, 0.90);
 }
 
-/// Five times the substeps hold 20 % of the knife's confirmed drops on 4,000 random genomes,
-/// where that reference, run again with other neighbours side by side, holds 15 % of its own:
-/// the grasps at the edge of holding decide by the solver's order. Here 5 of 40 (without the
-/// confirmation, 20).
+/// The knife's drops at the edge of holding decide by the solver's order: 5, 8 and 10 times
+/// the substeps agree on 0.75-0.86 of their drops. Confirmed alone, five times the substeps
+/// hold 20 % of the drops; rechecked, 6-11 %, and the rechecks leave as unsettled grasps that
+/// the reference holds about half of (a check that holds every drop, or none, fails here).
 #[test]
 fn knife_drops_agree_with_many_more_substeps() {
-    drops_agree_with_reference("knife", 40, 0.75);
+    let (unsettled_held, unsettled) = drops_agree_with_reference("knife", 40, 0.90);
+    assert!(unsettled >= 5, "{unsettled} unsettled grasps");
+    assert!(
+        (0.2..=0.8).contains(&unsettled_held),
+        "the reference holds {unsettled_held:.2} of {unsettled} unsettled grasps"
+    );
 }
 
 /// Collision mesh accuracy of the finer reference (m): a quarter of the default's, with about

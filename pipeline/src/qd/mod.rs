@@ -18,7 +18,7 @@ pub mod search;
 
 pub use episode::{
     CLOSING_LANES_PER_LANE, EpisodeSpec, GraspOutcome, GraspStatus, MAX_LANES, PhysicsConfig,
-    first_touch, simulate, simulate_batch, table_rejects,
+    first_touch, simulate, simulate_batch, simulate_chunks, table_rejects,
 };
 pub use model::{COLLISION_MESH_ERROR, MassModel, ObjectModel};
 pub use search::{

@@ -4,7 +4,7 @@
 use super::QdError;
 use super::episode::{
     EpisodeSpec, GraspOutcome, GraspStatus, MAX_LANES, PhysicsConfig, first_touch, simulate_batch,
-    table_rejects,
+    simulate_chunks, table_rejects,
 };
 use super::map_elites::{Cell, Elite, MapElites};
 use super::model::ObjectModel;
@@ -448,7 +448,7 @@ fn replays<'a>(
 /// that the worlds' lanes are filled with episodes that run, however many the pre-checks reject
 /// (on the mug 88 % of random 6-DoF poses, see [`RANDOM_CHUNK`]). The chunks depend on the specs
 /// alone, never on the thread count, so the outcomes are deterministic; they come back in the
-/// order of `specs`. The episodes that pass run their pre-checks again in [`simulate_batch`], a
+/// order of `specs`. The episodes that pass run their pre-checks again in [`simulate_chunks`], a
 /// small part of an episode's cost.
 fn simulate_in_chunks(
     pool: &rayon::ThreadPool,
@@ -470,10 +470,7 @@ fn simulate_in_chunks(
             .collect();
         let chunks = passed.len().div_ceil(chunk.max(1)).max(1);
         let size = passed.len().div_ceil(chunks).max(1);
-        let simulated: Vec<GraspOutcome> = passed
-            .par_chunks(size)
-            .flat_map_iter(|chunk| simulate_batch(model, &cfg.hand, &cfg.physics, chunk, MAX_LANES))
-            .collect();
+        let simulated = simulate_chunks(model, &cfg.hand, &cfg.physics, &passed, size, MAX_LANES);
         let mut simulated = simulated.into_iter();
         rejected
             .into_iter()

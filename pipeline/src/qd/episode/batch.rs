@@ -1,5 +1,7 @@
 //! Episodes run side by side: a closing world and a shaking world stepped in the same pass.
 
+use rayon::prelude::*;
+
 use super::*;
 
 /// Simulates one grasp. `world_from_object` places the object (identity for the nominal
@@ -66,11 +68,8 @@ pub(super) fn step_slots(
 /// differently (as it can between two substep counts). For a given list and `lanes` the
 /// outcomes are deterministic.
 ///
-/// A [`GraspStatus::Dropped`] verdict is confirmed: with
-/// [`PhysicsConfig::confirm_drops_factor`] above 1, the dropped grasps run again, side by side,
-/// with that many times the substeps, and their outcomes are those. A grasp drops at the edge of
-/// holding, where the outcome depends on the solver's convergence; the held ones already agree
-/// with the finer solver.
+/// A [`GraspStatus::Dropped`] verdict is checked as [`simulate_chunks`] checks it, with all of
+/// `specs` as one chunk.
 pub fn simulate_batch(
     model: &ObjectModel,
     hand: &PandaHand,
@@ -78,30 +77,72 @@ pub fn simulate_batch(
     specs: &[EpisodeSpec],
     lanes: usize,
 ) -> Vec<GraspOutcome> {
-    let mut outcomes = simulate_batch_once(model, hand, physics, specs, lanes);
+    simulate_chunks(model, hand, physics, specs, specs.len(), lanes)
+}
+
+/// Simulates `specs` as [`simulate_batch`] does, in chunks of `chunk` (a pair of worlds each,
+/// in parallel on rayon's pool), then checks the drops of all chunks together, side by side in
+/// chunks of the same size, so that the few drops of each chunk still fill the lanes. The
+/// chunks depend on `specs` alone: the outcomes are deterministic.
+///
+/// A drop happens at the edge of holding, where the verdict depends on the solver, so it is
+/// checked. A dropped grasp runs again with [`PhysicsConfig::confirm_drops_factor`] times the
+/// substeps, and that run's outcome is its own. If it drops again, it runs with each of
+/// [`PhysicsConfig::recheck_drops_factors`] times the substeps in turn; held by any of them,
+/// it is [`GraspStatus::Unsettled`], a grasp whose verdict the solver's order decides.
+pub fn simulate_chunks(
+    model: &ObjectModel,
+    hand: &PandaHand,
+    physics: &PhysicsConfig,
+    specs: &[EpisodeSpec],
+    chunk: usize,
+    lanes: usize,
+) -> Vec<GraspOutcome> {
+    let chunk = chunk.max(1);
+    let run = |physics: &PhysicsConfig, specs: &[EpisodeSpec]| -> Vec<GraspOutcome> {
+        specs
+            .par_chunks(chunk)
+            .flat_map_iter(|c| simulate_batch_once(model, hand, physics, c, lanes))
+            .collect()
+    };
+    let mut outcomes = run(physics, specs);
     if physics.confirm_drops_factor <= 1 {
         return outcomes;
     }
-    let dropped: Vec<usize> = (0..outcomes.len())
+    let factors = std::iter::once(physics.confirm_drops_factor)
+        .chain(physics.recheck_drops_factors.iter().copied());
+    let mut pending: Vec<usize> = (0..outcomes.len())
         .filter(|&i| outcomes[i].status == GraspStatus::Dropped)
         .collect();
-    if dropped.is_empty() {
-        return outcomes;
-    }
-    let finer = physics.finer(physics.confirm_drops_factor);
-    let again: Vec<EpisodeSpec> = dropped.iter().map(|&i| specs[i]).collect();
-    let confirmed = simulate_batch_once(model, hand, &finer, &again, lanes);
-    for (&i, outcome) in dropped.iter().zip(confirmed) {
-        let first_steps = outcomes[i].steps;
-        outcomes[i] = GraspOutcome {
-            steps: first_steps + outcome.steps,
-            ..outcome
-        };
+    for (round, factor) in factors.enumerate() {
+        if pending.is_empty() {
+            break;
+        }
+        let again: Vec<EpisodeSpec> = pending.iter().map(|&i| specs[i]).collect();
+        let checked = run(&physics.finer(factor), &again);
+        let mut next = Vec::new();
+        for (&i, outcome) in pending.iter().zip(checked) {
+            let steps = outcomes[i].steps + outcome.steps;
+            if round == 0 {
+                outcomes[i] = GraspOutcome { steps, ..outcome };
+                if outcomes[i].status == GraspStatus::Dropped {
+                    next.push(i);
+                }
+            } else {
+                outcomes[i].steps = steps;
+                if outcome.status == GraspStatus::Held {
+                    outcomes[i].status = GraspStatus::Unsettled;
+                } else {
+                    next.push(i);
+                }
+            }
+        }
+        pending = next;
     }
     outcomes
 }
 
-/// [`simulate_batch`] without confirming the drops.
+/// Simulates `specs` side by side in one pair of worlds, without checking the drops.
 fn simulate_batch_once(
     model: &ObjectModel,
     hand: &PandaHand,

@@ -38,7 +38,7 @@ use rapier3d::parry::shape::Cuboid;
 use rapier3d::prelude::*;
 use serde::{Deserialize, Serialize};
 
-pub use batch::{simulate, simulate_batch};
+pub use batch::{simulate, simulate_batch, simulate_chunks};
 pub use outcome::{GraspOutcome, GraspStatus};
 pub use precheck::{
     approach_blocked, below_table, finger_sweep, first_touch, precheck, table_rejects,

@@ -21,6 +21,10 @@ pub enum GraspStatus {
     NoContact,
     /// The object was lost during the shake.
     Dropped,
+    /// Dropped, and dropped again with more substeps, but held by a run with still more
+    /// ([`PhysicsConfig::recheck_drops_factors`]): a grasp at the edge of holding, whose
+    /// verdict the solver's order decides. Not a success.
+    Unsettled,
     /// Rapier reported a finger penetrating the object deeper than trusted.
     Anomaly,
     /// The shake was stopped once the object had slipped as far as the episode's slip limit
@@ -60,6 +64,7 @@ impl GraspOutcome {
             self.status,
             GraspStatus::Held
                 | GraspStatus::Dropped
+                | GraspStatus::Unsettled
                 | GraspStatus::Anomaly
                 | GraspStatus::Outclassed
         )

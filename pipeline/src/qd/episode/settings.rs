@@ -35,12 +35,18 @@ pub struct PhysicsConfig {
     #[serde(default = "stabilization_iterations_default")]
     pub stabilization_iterations: usize,
     /// How many times the substeps a grasp that dropped runs again with, to confirm it (1: not
-    /// confirmed). A drop happens at the edge of holding, where the verdict depends on the
-    /// solver's convergence: of the mug's random grasps dropped with the default substeps, five
-    /// times the substeps hold 36 %, and 8 % of those confirmed with three times; an evaluation
-    /// costs 12-17 % more (see BENCHMARKS.md, "Dropped verdicts").
+    /// confirmed, nor rechecked). A drop happens at the edge of holding, where the verdict
+    /// depends on the solver's convergence: of the mug's random grasps dropped with the default
+    /// substeps, five times the substeps hold 36 %, and 8 % of those confirmed with three times
+    /// (see BENCHMARKS.md, "Dropped verdicts").
     #[serde(default = "confirm_drops_factor_default")]
     pub confirm_drops_factor: usize,
+    /// How many times the substeps a confirmed drop runs again with, one after another while it
+    /// keeps failing: held by any, it is [`GraspStatus::Unsettled`]. Some grasps end one way or
+    /// the other with the solver's order (on the knife, 5, 8 and 10 times the substeps agree on
+    /// 0.75-0.86 of their drops); these runs keep them out of the drops.
+    #[serde(default = "recheck_drops_factors_default")]
+    pub recheck_drops_factors: Vec<usize>,
     /// Velocity passes per substep (rapier's internal PGS iterations; 1 is rapier's default).
     #[serde(default = "pgs_iterations_default")]
     pub pgs_iterations: usize,
@@ -149,6 +155,10 @@ pub(super) fn confirm_drops_factor_default() -> usize {
     PhysicsConfig::default().confirm_drops_factor
 }
 
+pub(super) fn recheck_drops_factors_default() -> Vec<usize> {
+    PhysicsConfig::default().recheck_drops_factors
+}
+
 pub(super) fn pgs_iterations_default() -> usize {
     PhysicsConfig::default().pgs_iterations
 }
@@ -172,7 +182,8 @@ impl PhysicsConfig {
         Self {
             substeps: self.substeps * factor,
             shake_substeps: self.shake_substeps * factor,
-            confirm_drops_factor: 3,
+            confirm_drops_factor: 1,
+            recheck_drops_factors: Vec::new(),
             ..self.clone()
         }
     }
@@ -189,6 +200,7 @@ impl Default for PhysicsConfig {
             stabilization_iterations: 2,
             pgs_iterations: 1,
             confirm_drops_factor: 3,
+            recheck_drops_factors: vec![2, 4],
             friction_in_bias_pass: true,
             tight_finger_triangles: true,
             finger_hulls: false,
