@@ -17,10 +17,10 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::cell::Cell;
 use std::hint::black_box;
-use std::path::PathBuf;
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 use tagrasp_pipeline::ViewImage;
+use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::input::{LoadOptions, load_object};
 use tagrasp_pipeline::segment::sam::{SamOptions, SamSegmenter, SamVariant};
 use tagrasp_pipeline::segment::{GeometricSegmenter, Segmenter};
@@ -39,7 +39,9 @@ struct Scene {
 fn scene() -> &'static Scene {
     static SCENE: OnceLock<Scene> = OnceLock::new();
     SCENE.get_or_init(|| {
-        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/ycb/025_mug.stl");
+        let path = Catalogue::assets_dir()
+            .expect("the bundled assets")
+            .join("ycb/025_mug.stl");
         let object = load_object(&path, "mug", &LoadOptions::default()).expect("bundled mesh");
         let context = create_headless_context(AdapterPreference::Cpu).expect("an adapter");
         let renderer = HeadlessRenderer::new(&context).expect("renderer");

@@ -13,8 +13,8 @@
 //! Every combination must end in labels of the vocabulary (structured output constrains a
 //! small model to them) or a clear error; the count of valid answers is printed.
 
-use std::path::PathBuf;
 use std::time::Duration;
+use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::eval;
 use tagrasp_pipeline::llm::{LlmClient, LlmConfig};
 use tagrasp_pipeline::reason::openai::OpenAiReasoner;
@@ -35,7 +35,9 @@ fn a_local_model_server_answers_every_development_combination_with_vocabulary_la
         ..LlmConfig::default()
     };
     let reasoner = OpenAiReasoner::new(LlmClient::with_key(config, "local".to_owned()).unwrap());
-    let gt = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/gt");
+    let gt = Catalogue::assets_dir()
+        .expect("the bundled assets")
+        .join("gt");
     let eval::GroundTruth { parts, tasks } = eval::load_dir(&gt).expect("the development set");
     let (mut valid, mut refused, mut total) = (0, 0, 0);
     for (object, by_task) in &tasks.objects {

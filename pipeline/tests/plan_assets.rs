@@ -1,10 +1,13 @@
 //! `assets/panda_arm/panda_arm.json` describes exactly the model the planner uses.
 
 use std::path::PathBuf;
+use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::plan::collision::panda_arm_description;
 
 fn asset() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../assets/panda_arm/panda_arm.json")
+    Catalogue::assets_dir()
+        .expect("the bundled assets")
+        .join("panda_arm/panda_arm.json")
 }
 
 #[test]

@@ -4,8 +4,8 @@
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use rand::SeedableRng as _;
 use rand_chacha::ChaCha8Rng;
-use std::path::Path;
 use tagrasp_pipeline::Object;
+use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::object::TriMesh;
 use tagrasp_pipeline::plan::collision::ContactRules;
 use tagrasp_pipeline::plan::kinematics::{self as kin, Joints};
@@ -64,8 +64,9 @@ fn object_from_mesh(name: &str, mesh: TriMesh) -> Object {
 }
 
 fn ycb(file: &str) -> Object {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../assets/ycb")
+    let path = Catalogue::assets_dir()
+        .expect("the bundled assets")
+        .join("ycb")
         .join(file);
     let mesh = tagrasp_pipeline::input::load_object(&path, file, &Default::default())
         .unwrap()
