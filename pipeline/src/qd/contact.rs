@@ -251,14 +251,14 @@ impl BoxCulling {
     }
 }
 
-/// One manifold per triangle of `mesh` that can touch `cuboid` (placed at `mesh_from_box`),
+/// One manifold per triangle of `mesh` that can touch `finger` (placed at `mesh_from_finger`),
 /// into `manifolds` in triangle order, each triangle keeping its manifold of the last step.
-/// `box_first`: the pair's first shape is the box (parry's manifold frames follow the pair).
+/// `finger_first`: the pair's first shape is the finger (parry's manifold frames follow the pair).
 fn finger_manifolds<ManifoldData, ContactData>(
     mesh_from_finger: &Pose,
     mesh: &TriMesh,
     finger: Finger<'_>,
-    box_first: bool,
+    finger_first: bool,
     prediction: Real,
     manifolds: &mut Vec<ContactManifold<ManifoldData, ContactData>>,
     workspace: &mut Option<ContactManifoldsWorkspace>,
@@ -306,13 +306,17 @@ fn finger_manifolds<ManifoldData, ContactData>(
 
     // The manifolds of the last step are in triangle order too: walk both lists together.
     let triangle_of = |m: &ContactManifold<ManifoldData, ContactData>| {
-        if box_first { m.subshape2 } else { m.subshape1 }
+        if finger_first {
+            m.subshape2
+        } else {
+            m.subshape1
+        }
     };
     let mut old = std::mem::take(manifolds).into_iter().peekable();
     for &id in &ws.triangles {
         while old.next_if(|m| triangle_of(m) < id).is_some() {}
         let mut manifold = old.next_if(|m| triangle_of(m) == id).unwrap_or_else(|| {
-            let (id1, id2) = if box_first { (0, id) } else { (id, 0) };
+            let (id1, id2) = if finger_first { (0, id) } else { (id, 0) };
             ContactManifold::with_data(id1, id2, ManifoldData::default())
         });
         let triangle = mesh.triangle(id);
@@ -326,11 +330,11 @@ fn finger_manifolds<ManifoldData, ContactData>(
                 constraints,
                 prediction,
                 &mut manifold,
-                !box_first,
+                !finger_first,
             ),
             // Box-triangle pairs are always supported by parry's default dispatcher.
             Finger::Box(ref cuboid) => {
-                let _ = if box_first {
+                let _ = if finger_first {
                     DefaultQueryDispatcher.contact_manifold_convex_convex(
                         &finger_from_mesh,
                         cuboid,
@@ -392,13 +396,13 @@ mod tests {
                 dir * (0.06 + finger.half_extents.y - depth),
                 spin * rotation,
             );
-            for box_first in [false, true] {
-                let pos12 = if box_first {
+            for finger_first in [false, true] {
+                let pos12 = if finger_first {
                     mesh_from_box.inverse()
                 } else {
                     mesh_from_box
                 };
-                let (g1, g2): (&dyn Shape, &dyn Shape) = if box_first {
+                let (g1, g2): (&dyn Shape, &dyn Shape) = if finger_first {
                     (&finger, mesh)
                 } else {
                     (mesh, &finger)
@@ -417,7 +421,11 @@ mod tests {
                 }
                 let expected = points(&parry, prediction);
                 let got = points(&ours, prediction);
-                assert_eq!(expected.len(), got.len(), "pose {k}, box first {box_first}");
+                assert_eq!(
+                    expected.len(),
+                    got.len(),
+                    "pose {k}, finger first {finger_first}"
+                );
                 for (e, g) in expected.iter().zip(&got) {
                     assert!(
                         e.iter().zip(g).all(|(x, y)| (x - y).abs() < 1e-6),

@@ -296,6 +296,18 @@ mod tests {
         assert_eq!(robustness(&model, &none, &pose, 1), 0.0);
     }
 
+    /// The 40 mm box is held, the fingers 40 mm apart, pressing within 10 % of the hand's limit.
+    fn assert_holds_40mm_at_the_force_limit(out: &GraspOutcome, hand: &PandaHand) {
+        assert_eq!(out.status, GraspStatus::Held, "{out:?}");
+        assert!((out.width_m - 0.04).abs() < 0.002, "width {}", out.width_m);
+        assert!(
+            (out.force_n - hand.max_force_n).abs() < 0.1 * hand.max_force_n,
+            "force {} vs limit {}",
+            out.force_n,
+            hand.max_force_n
+        );
+    }
+
     #[test]
     fn box_40mm_is_grasped_with_force_near_the_limit() {
         // 40 mm across x, 100 mm along y, 60 mm tall.
@@ -307,14 +319,7 @@ mod tests {
         // TCP 15 mm below the top face, closing across the 40 mm width (hand +y = object x).
         let pose = top_down(0.015, true);
         let out = evaluate_grasp(&model, &hand, &physics, &pose, 1.0);
-        assert_eq!(out.status, GraspStatus::Held, "{out:?}");
-        assert!((out.width_m - 0.04).abs() < 0.002, "width {}", out.width_m);
-        assert!(
-            (out.force_n - hand.max_force_n).abs() < 0.1 * hand.max_force_n,
-            "force {} vs limit {}",
-            out.force_n,
-            hand.max_force_n
-        );
+        assert_holds_40mm_at_the_force_limit(&out, &hand);
         // p_g between the pads: on the box's mid-plane x = 0, near the TCP height.
         assert!(out.contact.x.abs() < 0.003, "{:?}", out.contact);
         assert!((out.contact.z - 0.015).abs() < 0.012, "{:?}", out.contact);
@@ -343,13 +348,7 @@ mod tests {
             ..PhysicsConfig::default()
         };
         let out = evaluate_grasp(&model, &hand, &hulls, &pose, 1.0);
-        assert_eq!(out.status, GraspStatus::Held, "{out:?}");
-        assert!((out.width_m - 0.04).abs() < 0.002, "width {}", out.width_m);
-        assert!(
-            (out.force_n - hand.max_force_n).abs() < 0.1 * hand.max_force_n,
-            "force {}",
-            out.force_n
-        );
+        assert_holds_40mm_at_the_force_limit(&out, &hand);
         // The TCP is 15 mm below the top; the pads reach 8.8 mm either side of it.
         assert!((out.contact.z - 0.015).abs() < 0.0088, "{:?}", out.contact);
         let boxes = evaluate_grasp(&model, &hand, &PhysicsConfig::default(), &pose, 1.0);
