@@ -57,10 +57,11 @@ pub struct Args {
     /// replace: the same archive, sooner.
     #[arg(long)]
     pub full_shakes: bool,
-    /// The fingers meet the object as the convex hulls of the Franka finger mesh, as pybullet
-    /// simulates them, instead of as their contact boxes (see BENCHMARKS.md, "Finger hulls").
+    /// The fingers meet the object as their contact boxes (19 mm pads from the joints to the
+    /// tips) instead of as the hulls of the Franka finger mesh (see BENCHMARKS.md, "Finger
+    /// hulls").
     #[arg(long)]
-    pub finger_hulls: bool,
+    pub finger_boxes: bool,
     /// On Ctrl-C, write the archive found so far in place of the folder's previous files (by
     /// default they are kept and nothing is written).
     #[arg(long)]
@@ -82,7 +83,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     cfg.hand = cfg.hand.with_max_force(args.max_force);
     cfg.physics.table = args.table;
-    cfg.physics.finger_hulls = args.finger_hulls;
+    cfg.physics.finger_hulls = !args.finger_boxes;
     cfg.validate().context("the QD settings")?;
     let output = OutputDir::begin(&args.out)?;
     let cancel = cancel_on_ctrl_c();

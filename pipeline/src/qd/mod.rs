@@ -13,6 +13,7 @@ pub mod episode;
 pub(crate) mod frame;
 pub(crate) mod hull_triangle;
 mod map_elites;
+pub(crate) mod merged_hull;
 pub mod model;
 pub mod search;
 
@@ -336,23 +337,27 @@ mod tests {
 
     #[test]
     fn the_finger_hulls_hold_the_40mm_box_on_their_pads() {
-        // As above, with the fingers as the Franka hulls: the pads (the last 18 mm of each
-        // finger, where its inner face is the plane of the pad) press the box, and the finger
-        // recedes from it towards the joint, so p_g lies on the pads, lower than the boxes'.
+        // As above: with the fingers as the Franka hulls (the default), the pads (the last
+        // 18 mm of each finger, where its inner face is the plane of the pad) press the box, and
+        // the finger recedes from it towards the joint, so p_g lies on the pads, lower than
+        // the boxes' (which reach from the joints to the tips).
         let object = object_from_mesh("box", box_mesh(0.02, 0.05, 0.03), 3000);
         let model = model_of(&object);
         let hand = PandaHand::default();
         let pose = top_down(0.015, true);
-        let hulls = PhysicsConfig {
-            finger_hulls: true,
-            ..PhysicsConfig::default()
-        };
+        let hulls = PhysicsConfig::default();
+        assert!(hulls.finger_hulls);
         let out = evaluate_grasp(&model, &hand, &hulls, &pose, 1.0);
         assert_holds_40mm_at_the_force_limit(&out, &hand);
         // The TCP is 15 mm below the top; the pads reach 8.8 mm either side of it.
         assert!((out.contact.z - 0.015).abs() < 0.0088, "{:?}", out.contact);
-        let boxes = evaluate_grasp(&model, &hand, &PhysicsConfig::default(), &pose, 1.0);
-        assert!(out.contact.z < boxes.contact.z - 0.003, "{out:?} {boxes:?}");
+        let boxes = PhysicsConfig {
+            finger_hulls: false,
+            ..PhysicsConfig::default()
+        };
+        let boxed = evaluate_grasp(&model, &hand, &boxes, &pose, 1.0);
+        assert_holds_40mm_at_the_force_limit(&boxed, &hand);
+        assert!(out.contact.z < boxed.contact.z - 0.003, "{out:?} {boxed:?}");
     }
 
     #[test]

@@ -3,17 +3,26 @@
 //! contact boxes.
 //!
 //! The housing is its hull in the pre-checks and in the episode. The fingers meet the object in
-//! the episode as boxes ([`PandaHand::finger_box`]: the pad's inner face, width and reach,
-//! within 2.5 mm of the hull on the inner side), or as their hulls with
-//! [`PhysicsConfig::finger_hulls`], through the separating-axis manifolds of
-//! [`crate::qd::hull_triangle`]. The pre-checks reject an open hand whose finger hulls or boxes
-//! meet the object.
+//! the episode as their hulls, nearly coplanar faces merged ([`merge_coplanar_faces`]), through
+//! the separating-axis manifolds of [`crate::qd::hull_triangle`]; or, with
+//! [`PhysicsConfig::finger_hulls`] off, as boxes ([`PandaHand::finger_box`]: the pad's inner
+//! face, width and reach, 2.5 mm proud of the hull at the finger's base). The pre-checks reject
+//! an open hand whose finger hulls or boxes meet the object.
 
 use super::*;
+use crate::qd::merged_hull::merge_coplanar_faces;
 use std::sync::OnceLock;
 
+/// Largest angle between a finger hull's faces merged into one ([`merge_coplanar_faces`]).
+const FINGER_MERGE_ANGLE_RAD: f32 = 3.0 * std::f32::consts::PI / 180.0;
+
+/// Largest spread (m) of a merged finger face's vertices along its normal: the merged hull lies
+/// within 0.4 mm of the finger's, and the pad stays apart from the face 4 degrees off it that
+/// slopes back to the finger's base.
+const FINGER_MERGE_SPREAD_M: f32 = 5.0e-4;
+
 /// Convex hulls of the housing (flange frame) and of each finger (its joint frame, the -y
-/// finger turned half a turn about z).
+/// finger turned half a turn about z; faces merged, containing the finger's hull).
 pub(super) struct HandHulls {
     pub(super) palm: SharedShape,
     pub(super) fingers: [SharedShape; 2],
@@ -39,7 +48,10 @@ pub(super) fn hand_hulls() -> &'static HandHulls {
                 .iter()
                 .map(|p| vec_from_point(&PandaHand::finger_point(p, side)))
                 .collect();
-            hull(points, "finger")
+            let hull = hull(points, "finger");
+            let polyhedron = hull.as_convex_polyhedron().expect("a convex hull");
+            merge_coplanar_faces(polyhedron, FINGER_MERGE_ANGLE_RAD, FINGER_MERGE_SPREAD_M)
+                .map_or(hull, SharedShape::new)
         });
         HandHulls { palm, fingers }
     })
@@ -68,8 +80,8 @@ pub(super) fn finger_box(hand: &PandaHand, k: usize) -> (Isometry3<f32>, Cuboid)
     )
 }
 
-/// Finger `k`'s shape in the episode and its pose in the finger's joint frame: its hull with
-/// [`PhysicsConfig::finger_hulls`], else its contact box.
+/// Finger `k`'s shape in the episode and its pose in the finger's joint frame: its merged hull
+/// with [`PhysicsConfig::finger_hulls`], else its contact box.
 pub(super) fn finger_shape(
     physics: &PhysicsConfig,
     hand: &PandaHand,

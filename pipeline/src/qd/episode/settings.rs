@@ -43,8 +43,9 @@ pub struct PhysicsConfig {
     pub confirm_drops_factor: usize,
     /// How many times the substeps a confirmed drop runs again with, one after another while it
     /// keeps failing: held by any, it is [`GraspStatus::Unsettled`]. Some grasps end one way or
-    /// the other with the solver's order (on the knife, 5, 8 and 10 times the substeps agree on
-    /// 0.75-0.86 of their drops); these runs keep them out of the drops.
+    /// the other with the solver's order (on the knife, 5, 6, 8 and 10 times the substeps agree
+    /// on 0.77-0.83 of their drops); these runs keep them out of the drops, and then 5, 8 and 10
+    /// times the substeps hold at most 6 % of the knife's and the mug's drops.
     #[serde(default = "recheck_drops_factors_default")]
     pub recheck_drops_factors: Vec<usize>,
     /// Velocity passes per substep (rapier's internal PGS iterations; 1 is rapier's default).
@@ -62,10 +63,11 @@ pub struct PhysicsConfig {
     #[serde(default = "tight_finger_triangles_default")]
     pub tight_finger_triangles: bool,
     /// Whether the fingers meet the object in the episode as the convex hulls of the Franka
-    /// finger mesh ([`crate::qd::hull_triangle`]) rather than as their contact boxes
-    /// ([`crate::hand::PandaHand::finger_box`]). Off by default: with the hulls, the verdicts
-    /// agree less with many more substeps (knife: 12 of 40 drops held by five times the
-    /// substeps, against 5 with boxes) and no better with pybullet (BENCHMARKS.md, "Finger
+    /// finger mesh, nearly coplanar faces merged (within 0.4 mm of it;
+    /// [`crate::qd::hull_triangle`]), rather than as their contact boxes
+    /// ([`crate::hand::PandaHand::finger_box`], 2.5 mm proud of the hull at the finger's base
+    /// and 3-4 mm at the tip's corners). On by default: the hull is the hand a robot has, and
+    /// its verdicts agree with many more substeps as the boxes' do (BENCHMARKS.md, "Finger
     /// hulls").
     #[serde(default = "finger_hulls_default")]
     pub finger_hulls: bool,
@@ -200,10 +202,10 @@ impl Default for PhysicsConfig {
             stabilization_iterations: 2,
             pgs_iterations: 1,
             confirm_drops_factor: 3,
-            recheck_drops_factors: vec![2, 4],
+            recheck_drops_factors: vec![2, 4, 6],
             friction_in_bias_pass: true,
             tight_finger_triangles: true,
-            finger_hulls: false,
+            finger_hulls: true,
             contact_hz: 600.0,
             contact_damping: 1.0,
             density_kg_per_m3: 700.0,
