@@ -10,7 +10,8 @@
 //! `assets/panda_hand/`, bundled into the library): [`franka_meshes`] in their own frames,
 //! [`PandaHand::collision_meshes`] in the hand frame at an opening, also what the GUI, the
 //! pictures and the MCAP export draw. The boxes ([`PandaHand::boxes`]) are the nominal
-//! dimensions: the fingers' contact boxes of the QD episode.
+//! dimensions: the fingers' closing region, and their contact boxes in a QD episode whose fingers
+//! are not their hulls.
 
 use crate::archive::GripperSpec;
 use crate::input::{InputError, mesh_from_obj_bytes};

@@ -175,19 +175,19 @@ fn drops_agree_with_reference(name: &str, wanted: usize, min_share: f64) -> (f64
 }
 
 /// A drop is confirmed with three times the substeps ([`PhysicsConfig::confirm_drops_factor`])
-/// and rechecked with two and four times ([`PhysicsConfig::recheck_drops_factors`]): without
-/// either, five times the substeps held 45 of the mug's 125 dropped random grasps (36 %). On
-/// 10,000 genomes five to ten times the substeps hold 3-6 % of the drops (BENCHMARKS.md,
-/// "Dropped verdicts").
+/// and rechecked with two, four and six times ([`PhysicsConfig::recheck_drops_factors`]):
+/// without either, five to ten times the substeps hold half of the mug's drops. On 10,000
+/// genomes they hold at most 2 % of the drops (BENCHMARKS.md, "Dropped verdicts").
 #[test]
 fn mug_drops_agree_with_many_more_substeps() {
     drops_agree_with_reference("mug", 40, 0.90);
 }
 
-/// The knife's drops at the edge of holding decide by the solver's order: 5, 8 and 10 times
-/// the substeps agree on 0.75-0.86 of their drops. Confirmed alone, five times the substeps
-/// hold 20 % of the drops; rechecked, 6-11 %, and the rechecks leave as unsettled grasps that
-/// the reference holds about half of (a check that holds every drop, or none, fails here).
+/// The knife's drops at the edge of holding decide by the solver's order: 5, 6, 8 and 10 times
+/// the substeps agree on 0.78-0.84 of their drops. Confirmed alone, five to ten times the
+/// substeps hold 15-20 % of the drops; rechecked, 3-8 %, and the rechecks leave as unsettled
+/// grasps that the reference holds about half of (a check that holds every drop, or none, fails
+/// here).
 #[test]
 fn knife_drops_agree_with_many_more_substeps() {
     let (unsettled_held, unsettled) = drops_agree_with_reference("knife", 40, 0.90);

@@ -376,7 +376,12 @@ mod tests {
         let out = evaluate_grasp(&model, &hand, &PhysicsConfig::default(), &pose, 1.0);
         assert_eq!(out.status, GraspStatus::Held, "{out:?}");
         assert!((out.width_m - 0.04).abs() < 5e-4, "{out:?}");
-        assert!(out.contact.coords.norm() < 0.002, "p_g {:?}", out.contact);
+        // p_g midway between the pads (the closing axis is the box's x), and on the pads'
+        // face within 3 mm of the box's centre: the Franka pad's face is not symmetric (it
+        // starts 14 mm nearer the tip on one side), so the mean of its contact points is
+        // 2-3 mm off the pad's centre.
+        assert!(out.contact.x.abs() < 5e-4, "p_g {:?}", out.contact);
+        assert!(out.contact.coords.norm() < 0.003, "p_g {:?}", out.contact);
         assert!(
             (out.force_n - hand.max_force_n).abs() < 0.1 * hand.max_force_n,
             "force {}",

@@ -1,6 +1,6 @@
 //! The hand's collision shapes in parry: the convex hulls of the Franka collision meshes
-//! ([`crate::hand::franka_meshes`], as pybullet simulates them), made once, and the fingers'
-//! contact boxes.
+//! ([`crate::hand::franka_meshes`], as pybullet simulates them; the fingers' nearly coplanar
+//! faces merged), made once, and the fingers' contact boxes.
 //!
 //! The housing is its hull in the pre-checks and in the episode. The fingers meet the object in
 //! the episode as their hulls, nearly coplanar faces merged ([`merge_coplanar_faces`]), through

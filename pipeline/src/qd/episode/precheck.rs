@@ -155,7 +155,8 @@ pub fn approach_blocked(
 }
 
 /// The exact sweep of the closing fingers: how far (m) each finger (+y, -y) travels from the
-/// open hand towards the other side before its contact box first touches the object, `None` where
+/// open hand towards the other side before its episode shape ([`finger_shape`]: its hull by
+/// default) first touches the object, `None` where
 /// it meets nothing over its whole travel (half the stroke). A finger only moves along the
 /// closing axis until it touches the object, so these distances are where the simulated
 /// closing would first make contact.

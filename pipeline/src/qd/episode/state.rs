@@ -1,7 +1,6 @@
 //! One episode as a state machine over the steps of a world: closing, then lift and shake.
 
 use super::*;
-use rapier3d::parry::math::Vector2;
 
 /// One grasp to simulate: the grasp `object_from_hand` in the object's nominal frame (the hand
 /// goes there in the world), the object placed at `world_from_object` (identity for the nominal
@@ -269,8 +268,8 @@ impl Episode {
         if width < MIN_WIDTH || !(scene.pressing(world, 0) && scene.pressing(world, 1)) {
             return Progress::Done(self.outcome.clone());
         }
-        // p_g: the midpoint of the two fingers' contact patches' centroids (so that a finger
-        // with more contact points does not pull it to its side).
+        // p_g: the midpoint of the two fingers' mean contact points (so that a finger with more
+        // contact points does not pull it to its side).
         let mut centroids = [Vector::ZERO; 2];
         let mut points = Vec::new();
         for (k, c) in centroids.iter_mut().enumerate() {
@@ -279,7 +278,7 @@ impl Episode {
             if points.is_empty() {
                 return Progress::Done(self.outcome.clone());
             }
-            *c = patch_centroid(&points);
+            *c = points.iter().fold(Vector::ZERO, |a, p| a + *p) / points.len() as f32;
         }
         let mean = 0.5 * (centroids[0] + centroids[1]);
         self.outcome.contact = scene.object_pose(world).inverse() * point_from_vec(mean);
@@ -364,89 +363,10 @@ impl Episode {
     }
 }
 
-/// The centre of the patch that a finger's contact points span, seen along the closing axis
-/// (the world's y, the hand frame's): the area centroid of their convex hull in x-z, at their
-/// mean y; their mean where they span no area. Unlike their mean, it does not lean towards the
-/// corners of the pad where the manifolds put more points.
-fn patch_centroid(points: &[Vector]) -> Vector {
-    let mean = points.iter().fold(Vector::ZERO, |a, p| a + *p) / points.len().max(1) as f32;
-    let outline = convex_outline(points.iter().map(|p| Vector2::new(p.x, p.z)).collect());
-    let (mut area2, mut moment) = (0.0, Vector2::ZERO);
-    for (i, a) in outline.iter().enumerate() {
-        let b = outline[(i + 1) % outline.len()];
-        let cross = a.perp_dot(b);
-        area2 += cross;
-        moment += (*a + b) * cross;
-    }
-    // Below a square millimetre the hull's centroid is no better than the mean.
-    if area2.abs() < 2.0e-6 {
-        return mean;
-    }
-    let centroid = moment / (3.0 * area2);
-    Vector::new(centroid.x, mean.y, centroid.y)
-}
-
-/// The convex hull of `points` counter-clockwise (Andrew's monotone chain), without collinear
-/// points.
-fn convex_outline(mut points: Vec<Vector2>) -> Vec<Vector2> {
-    points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    if points.len() < 3 {
-        return points;
-    }
-    let turns_left = |o: Vector2, a: Vector2, b: Vector2| (a - o).perp_dot(b - o) > 0.0;
-    let mut hull: Vec<Vector2> = Vec::with_capacity(points.len() + 1);
-    for pass in [
-        &points[..],
-        &points.iter().rev().copied().collect::<Vec<_>>()[..],
-    ] {
-        let start = hull.len();
-        for &p in pass {
-            while hull.len() >= start + 2
-                && !turns_left(hull[hull.len() - 2], hull[hull.len() - 1], p)
-            {
-                hull.pop();
-            }
-            hull.push(p);
-        }
-        hull.pop();
-    }
-    hull
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::qd::testutil::{box_mesh, object_from_mesh, top_down};
-
-    #[test]
-    fn a_patch_centre_is_its_area_centroid_whatever_its_points() {
-        // A 20 x 10 mm patch (x-z) at y = 0.02, with a cluster of extra points at one corner
-        // and one inside: the mean leans to the corner, the patch's centre does not.
-        let mut points: Vec<Vector> = [
-            (-0.01, -0.005),
-            (0.01, -0.005),
-            (0.01, 0.005),
-            (-0.01, 0.005),
-        ]
-        .iter()
-        .map(|&(x, z)| Vector::new(x, 0.02, z))
-        .collect();
-        points.extend((0..6).map(|i| Vector::new(0.0099 - 1e-4 * i as f32, 0.0201, 0.0049)));
-        points.push(Vector::new(0.002, 0.0199, 0.001));
-        let centre = patch_centroid(&points);
-        assert!(centre.x.abs() < 1e-6 && centre.z.abs() < 1e-6, "{centre}");
-        assert!((centre.y - 0.02).abs() < 1e-4, "{centre}");
-        let mean = points.iter().copied().sum::<Vector>() / points.len() as f32;
-        assert!(mean.x > 0.004, "{mean}");
-        // Points on a line span no area: their mean.
-        let line = [
-            Vector::new(0.0, 0.0, 0.0),
-            Vector::new(0.01, 0.0, 0.0),
-            Vector::new(0.004, 0.0, 0.0),
-        ];
-        assert!((patch_centroid(&line) - Vector::new(0.014 / 3.0, 0.0, 0.0)).length() < 1e-7);
-        assert_eq!(patch_centroid(&line[..1]), line[0]);
-    }
 
     /// Steps `world` and `episode` until the fingers have closed on the object.
     fn close(
