@@ -449,7 +449,10 @@ fn replays<'a>(
 /// (on the mug 88 % of random 6-DoF poses, see [`RANDOM_CHUNK`]). The chunks depend on the specs
 /// alone, never on the thread count, so the outcomes are deterministic; they come back in the
 /// order of `specs`. The episodes that pass run their pre-checks again in [`simulate_chunks`], a
-/// small part of an episode's cost.
+/// small part of an episode's cost. Drops are confirmed, not rechecked
+/// ([`PhysicsConfig::without_rechecks`]): the archive keeps successes only, and a recheck only
+/// tells an unsettled failure from a drop, so the search's `Dropped` counts hold its unsettled
+/// grasps too.
 fn simulate_in_chunks(
     pool: &rayon::ThreadPool,
     model: &ObjectModel,
@@ -470,7 +473,8 @@ fn simulate_in_chunks(
             .collect();
         let chunks = passed.len().div_ceil(chunk.max(1)).max(1);
         let size = passed.len().div_ceil(chunks).max(1);
-        let simulated = simulate_chunks(model, &cfg.hand, &cfg.physics, &passed, size, MAX_LANES);
+        let physics = cfg.physics.without_rechecks();
+        let simulated = simulate_chunks(model, &cfg.hand, &physics, &passed, size, MAX_LANES);
         let mut simulated = simulated.into_iter();
         rejected
             .into_iter()

@@ -178,6 +178,16 @@ pub(super) fn tight_finger_triangles_default() -> bool {
 }
 
 impl PhysicsConfig {
+    /// These settings with drops confirmed ([`Self::confirm_drops_factor`]) but not rechecked:
+    /// what a search needs, since a recheck only tells an unsettled failure from a drop and
+    /// never makes a grasp a success.
+    pub fn without_rechecks(&self) -> Self {
+        Self {
+            recheck_drops_factors: Vec::new(),
+            ..self.clone()
+        }
+    }
+
     /// These settings with `factor` times the substeps of the closing and of the shake, and
     /// drops not confirmed again.
     pub fn finer(&self, factor: usize) -> Self {
