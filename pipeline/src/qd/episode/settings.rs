@@ -44,8 +44,8 @@ pub struct PhysicsConfig {
     /// How many times the substeps a confirmed drop runs again with, one after another while it
     /// keeps failing: held by any, it is [`GraspStatus::Unsettled`]. Some grasps end one way or
     /// the other with the solver's order (on the knife, 5, 6, 8 and 10 times the substeps agree
-    /// on 0.77-0.83 of their drops); these runs keep them out of the drops, and then 5, 8 and 10
-    /// times the substeps hold at most 6 % of the knife's and the mug's drops.
+    /// on 0.78-0.84 of their drops); these runs keep them out of the drops, and then 5, 8 and 10
+    /// times the substeps hold at most 8 % of the knife's drops and 2 % of the mug's.
     #[serde(default = "recheck_drops_factors_default")]
     pub recheck_drops_factors: Vec<usize>,
     /// Velocity passes per substep (rapier's internal PGS iterations; 1 is rapier's default).
