@@ -8,6 +8,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::path::PathBuf;
+use tagrasp_pipeline::catalogue::Catalogue;
 use tagrasp_pipeline::eval::{PartRegions, part_ious};
 use tagrasp_pipeline::generate::{Family, GenerateOptions, generate};
 use tagrasp_pipeline::input::{LoadOptions, load_object};
@@ -18,15 +19,17 @@ use tagrasp_pipeline::views::{ViewOptions, render_views};
 use tagrasp_pipeline::{Object, PcaFrame};
 use tagrasp_render::{AdapterPreference, HeadlessRenderer, create_headless_context};
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+/// The bundled assets folder, found as the CLI finds it (`TAGRASP_ASSETS`, else `assets/` above
+/// the working folder or the binary).
+fn assets() -> PathBuf {
+    Catalogue::assets_dir().expect("the bundled assets")
 }
 
 /// The development objects (gt name, mesh), sampled into 20k points, with their gt parts.
 fn dev_objects() -> Vec<(Object, tagrasp_pipeline::eval::GtObject)> {
     let mut out = Vec::new();
     for file in ["parts.json", "extra-parts.json"] {
-        let Ok(gt) = PartRegions::load(&repo().join("assets/gt").join(file)) else {
+        let Ok(gt) = PartRegions::load(&assets().join("gt").join(file)) else {
             eprintln!("assets/gt/{file} not found");
             continue;
         };
@@ -36,7 +39,7 @@ fn dev_objects() -> Vec<(Object, tagrasp_pipeline::eval::GtObject)> {
                 seed: 0,
                 ..LoadOptions::default()
             };
-            let object = load_object(&repo().join("assets/ycb").join(&g.mesh), &name, &opts)
+            let object = load_object(&assets().join("ycb").join(&g.mesh), &name, &opts)
                 .expect("bundled mesh");
             out.push((object, g));
         }
@@ -113,12 +116,8 @@ fn bench(c: &mut Criterion) {
         ..LoadOptions::default()
     };
     objects.push(
-        load_object(
-            &repo().join("assets/ycb/037_scissors.stl"),
-            "scissors",
-            &opts,
-        )
-        .expect("bundled mesh"),
+        load_object(&assets().join("ycb/037_scissors.stl"), "scissors", &opts)
+            .expect("bundled mesh"),
     );
     for family in Family::ALL {
         let mut g = generate(family, 0, &GenerateOptions::default()).object;
