@@ -408,7 +408,8 @@ fn validate(cfg: &QdConfig) -> Result<(), QdError> {
 }
 
 /// Robustness of a grasp: the share of `replays` noisy episodes (object pose and friction
-/// randomised with a seed) that hold.
+/// randomised with a seed) that hold. Their drops are confirmed, not rechecked, as the
+/// search's are: a recheck never makes a success.
 pub fn robustness(
     model: &ObjectModel,
     cfg: &QdConfig,
@@ -419,7 +420,7 @@ pub fn robustness(
     held_share(&simulate_batch(
         model,
         &cfg.hand,
-        &cfg.physics,
+        &cfg.physics.without_rechecks(),
         &specs,
         MAX_LANES,
     ))
